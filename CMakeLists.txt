@@ -1,0 +1,67 @@
+cmake_minimum_required(VERSION 3.20)
+project(rcgain VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(RCGAIN_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(RCGAIN_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(urdfdom REQUIRED)
+find_package(tinyxml2 REQUIRED)
+find_package(OpenSSL REQUIRED)
+find_package(Threads REQUIRED)
+
+# Warnings for project code only.
+set(RCGAIN_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
+
+add_library(rcgain
+  src/json_field.cpp
+  src/io.cpp
+  src/robot_json.cpp
+  src/robot_urdf.cpp
+  src/robot_validate.cpp
+  src/forward_dynamics.cpp
+)
+add_library(rcgain::rcgain ALIAS rcgain)
+target_include_directories(rcgain PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_compile_options(rcgain PRIVATE ${RCGAIN_WARNINGS})
+target_compile_definitions(rcgain PUBLIC RCGAIN_VERSION="${PROJECT_VERSION}")
+target_link_libraries(rcgain
+  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE ${urdfdom_LIBRARIES} tinyxml2::tinyxml2 OpenSSL::Crypto)
+target_include_directories(rcgain SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})
+
+add_executable(rcgain_cli
+  src/cli/main.cpp
+  src/cli/cli_common.cpp
+  src/cli/cmd_dynamics.cpp
+)
+set_target_properties(rcgain_cli PROPERTIES OUTPUT_NAME rcgain)
+target_compile_options(rcgain_cli PRIVATE ${RCGAIN_WARNINGS})
+target_link_libraries(rcgain_cli PRIVATE rcgain CLI11::CLI11)
+
+if(RCGAIN_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(RCGAIN_BUILD_BENCHMARKS)
+  add_subdirectory(tools/bench)
+endif()
+
+include(GNUInstallDirs)
+install(TARGETS rcgain rcgain_cli EXPORT rcgainTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/rcgain DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

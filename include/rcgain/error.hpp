@@ -1,0 +1,32 @@
+// The one error type for bad input: which file, which field (RFC 6901 JSON pointer), and why.
+// The command-line front end maps it to exit code 2.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace rcgain {
+
+class InputError : public std::runtime_error {
+ public:
+  InputError(std::string file, std::string pointer, std::string reason)
+      : std::runtime_error(format(file, pointer, reason)),
+        file_(std::move(file)),
+        pointer_(std::move(pointer)),
+        reason_(std::move(reason)) {}
+
+  const std::string& file() const { return file_; }
+  /// JSON pointer of the offending field ("" for the whole document, or an XML element path).
+  const std::string& pointer() const { return pointer_; }
+  const std::string& reason() const { return reason_; }
+
+ private:
+  static std::string format(const std::string& file, const std::string& pointer, const std::string& reason) {
+    std::string s = file.empty() ? std::string("<input>") : file;
+    if (!pointer.empty()) s += ": " + pointer;
+    return s + ": " + reason;
+  }
+  std::string file_, pointer_, reason_;
+};
+
+}  // namespace rcgain

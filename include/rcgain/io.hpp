@@ -1,0 +1,19 @@
+// File input and output: whole-file reads, atomic writes, content hashes.
+#pragma once
+
+#include <string>
+
+namespace rcgain {
+
+/// Reads a whole file; a missing or unreadable file is an InputError naming it.
+std::string read_file(const std::string& path);
+
+/// Writes `content` to `path` atomically: a temporary file in the same directory, flushed, then
+/// renamed over `path`, so a reader sees either the old file or the complete new one. The path
+/// "-" writes to standard output.
+void write_file_atomic(const std::string& path, const std::string& content);
+
+/// SHA-256 of `data` as 64 lower-case hex digits.
+std::string sha256_hex(const std::string& data);
+
+}  // namespace rcgain

@@ -1,0 +1,27 @@
+// Shared helpers of the rcgain subcommands: option parsing, printing, JSON output.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+namespace rcgain::cli {
+
+/// Exit codes: 0 success, 1 a negative verdict (not certified, verification failed), 2 bad input.
+enum Exit { kOk = 0, kNegative = 1, kBadInput = 2, kInternal = 3 };
+
+/// Parses "v1,v2,..." of finite numbers given to `option`; throws InputError naming the option.
+std::vector<double> parse_list(const std::string& text, const std::string& option);
+
+/// Writes `j` (pretty-printed, newline-terminated) atomically to `path` ("-" = stdout).
+void write_json(const std::string& path, const nlohmann::json& j);
+
+/// True when stderr is a terminal and progress should be shown.
+bool progress_enabled(bool quiet);
+
+/// Each subcommand adds itself to the app; its callback sets `exit_code`.
+void add_dynamics(CLI::App& app, int& exit_code);
+
+}  // namespace rcgain::cli

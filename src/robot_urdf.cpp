@@ -1,0 +1,175 @@
+// URDF reader through urdfdom: a serial chain of revolute/continuous joints; fixed joints are
+// merged into their parent link. Gravity is not part of URDF; an optional extension element
+// <rcgain gravity="gx gy gz"/> under <robot> sets it (default 0 0 -9.81), read with tinyxml2.
+#include <cmath>
+#include <sstream>
+
+#include <tinyxml2.h>
+#include <urdf_parser/urdf_parser.h>
+
+#include "rcgain/error.hpp"
+#include "rcgain/robot.hpp"
+
+namespace rcgain {
+
+namespace {
+
+struct Pose {
+  Mat3<double> R = Mat3<double>::identity();
+  Vec3<double> p;
+  Pose operator*(const Pose& o) const { return {R * o.R, R * o.p + p}; }
+};
+
+Pose to_pose(const urdf::Pose& u) {
+  // Rotation matrix of the unit quaternion (x, y, z, w) urdfdom computed from rpy.
+  double x = u.rotation.x, y = u.rotation.y, z = u.rotation.z, w = u.rotation.w;
+  Pose P;
+  P.R.m = {{{1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)},
+            {2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)},
+            {2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)}}};
+  P.p = {u.position.x, u.position.y, u.position.z};
+  return P;
+}
+
+/// Inertia of a point mass m at offset d about the origin: m(|d|²·1 − d dᵀ).
+Mat3<double> steiner(double m, const Vec3<double>& d) {
+  Mat3<double> S;
+  double dd = dot(d, d);
+  double v[3] = {d.x, d.y, d.z};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) S.m[i][j] = m * ((i == j ? dd : 0.0) - v[i] * v[j]);
+  return S;
+}
+
+Inertia from_matrix(const Mat3<double>& I) {
+  return {I.m[0][0], I.m[1][1], I.m[2][2], 0.5 * (I.m[0][1] + I.m[1][0]), 0.5 * (I.m[1][2] + I.m[2][1]),
+          0.5 * (I.m[0][2] + I.m[2][0])};
+}
+
+/// Adds `in` (its com and inertia expressed in frame T of the body) to the body inertial `acc`.
+void merge_inertial(LinkInertial& acc, double m2, const Vec3<double>& c2, const Mat3<double>& I2) {
+  double m1 = acc.mass;
+  Vec3<double> c1 = acc.com;
+  Mat3<double> I1 = acc.inertia.matrix();
+  double m = m1 + m2;
+  Vec3<double> c = m > 0 ? (1.0 / m) * (m1 * c1 + m2 * c2) : Vec3<double>{};
+  Mat3<double> I = I1 + steiner(m1, c1 - c) + I2 + steiner(m2, c2 - c);
+  acc.mass = m;
+  acc.com = c;
+  acc.inertia = from_matrix(I);
+}
+
+std::string link_ptr(const std::string& name) { return "/robot/link[@name='" + name + "']"; }
+std::string joint_ptr(const std::string& name) { return "/robot/joint[@name='" + name + "']"; }
+
+struct Walker {
+  const std::string& file;
+  /// Movable joints found below the body being assembled, with their frames in the body frame.
+  std::vector<std::pair<urdf::JointConstSharedPtr, Pose>> movable;
+
+  /// Folds `link` (at pose T in the body frame) and its fixed descendants into `body`.
+  void fold(const urdf::LinkConstSharedPtr& link, const Pose& T, LinkInertial* body) {
+    if (body && link->inertial) {
+      const auto& in = *link->inertial;
+      LinkInertial own;
+      own.mass = in.mass;
+      own.inertia = {in.ixx, in.iyy, in.izz, in.ixy, in.iyz, in.ixz};
+      validate_inertial(own, file, link_ptr(link->name) + "/inertial");
+      Pose Ti = T * to_pose(in.origin);
+      merge_inertial(*body, in.mass, Ti.p, Ti.R * own.inertia.matrix() * transpose(Ti.R));
+    }
+    for (const auto& j : link->child_joints) {
+      Pose Tj = T * to_pose(j->parent_to_joint_origin_transform);
+      switch (j->type) {
+        case urdf::Joint::FIXED: {
+          for (const auto& c : link->child_links)
+            if (c->name == j->child_link_name) fold(c, Tj, body);
+          break;
+        }
+        case urdf::Joint::REVOLUTE:
+        case urdf::Joint::CONTINUOUS: movable.emplace_back(j, Tj); break;
+        case urdf::Joint::PRISMATIC:
+          throw InputError(file, joint_ptr(j->name), "prismatic joints are not supported (revolute chains only)");
+        case urdf::Joint::FLOATING:
+          throw InputError(file, joint_ptr(j->name), "floating joints are not supported (fixed-base serial chains only)");
+        case urdf::Joint::PLANAR:
+          throw InputError(file, joint_ptr(j->name), "planar joints are not supported (revolute chains only)");
+        default: throw InputError(file, joint_ptr(j->name), "joint of unknown type");
+      }
+    }
+  }
+};
+
+Vec3<double> read_gravity(const std::string& text, const std::string& file) {
+  tinyxml2::XMLDocument doc;
+  if (doc.Parse(text.c_str(), text.size()) != tinyxml2::XML_SUCCESS)
+    throw InputError(file, "", std::string("not valid XML: ") + doc.ErrorStr());
+  const auto* robot = doc.FirstChildElement("robot");
+  if (!robot) throw InputError(file, "/robot", "a URDF needs a <robot> root element");
+  const auto* ext = robot->FirstChildElement("rcgain");
+  if (!ext) return {0, 0, -9.81};
+  const char* g = ext->Attribute("gravity");
+  if (!g) throw InputError(file, "/robot/rcgain/@gravity", "required attribute is missing");
+  std::istringstream s(g);
+  double v[3];
+  for (double& x : v)
+    if (!(s >> x) || !std::isfinite(x)) throw InputError(file, "/robot/rcgain/@gravity", "must be three finite numbers");
+  std::string rest;
+  if (s >> rest) throw InputError(file, "/robot/rcgain/@gravity", "must be three finite numbers");
+  return {v[0], v[1], v[2]};
+}
+
+}  // namespace
+
+Robot parse_robot_urdf(const std::string& text, const std::string& file) {
+  Robot r;
+  r.source = file;
+  r.convention = Convention::Frames;
+  r.gravity = read_gravity(text, file);
+  urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(text);
+  if (!model) throw InputError(file, "/robot", "urdfdom could not parse this URDF (see the message above)");
+  r.name = model->getName();
+  urdf::LinkConstSharedPtr root = model->getRoot();
+  if (!root) throw InputError(file, "/robot", "the URDF has no root link");
+
+  Walker w{file, {}};
+  w.fold(root, Pose{}, nullptr);  // everything fixed to the root is the base: it never moves
+  while (!w.movable.empty()) {
+    if (w.movable.size() > 1)
+      throw InputError(file, joint_ptr(w.movable[1].first->name),
+                       "branching tree: joints '" + w.movable[0].first->name + "' and '" + w.movable[1].first->name +
+                           "' move the same link; rcgain handles serial chains only");
+    auto [j, T] = w.movable.front();
+    w.movable.clear();
+    JointDesc jd;
+    jd.name = j->name;
+    jd.frame.R = T.R;
+    jd.frame.p = T.p;
+    double ax = j->axis.x, ay = j->axis.y, az = j->axis.z;
+    double norm = std::sqrt(ax * ax + ay * ay + az * az);
+    if (!(norm > 0) || !std::isfinite(norm)) throw InputError(file, joint_ptr(j->name) + "/axis", "axis must be a non-zero vector");
+    jd.frame.axis = {ax / norm, ay / norm, az / norm};
+    if (j->limits) {
+      if (j->limits->effort > 0) jd.torque_limit = j->limits->effort;
+      if (j->type == urdf::Joint::REVOLUTE) {
+        if (!(j->limits->lower < j->limits->upper))
+          throw InputError(file, joint_ptr(j->name) + "/limit", "lower must be below upper");
+        jd.position_limits = std::array<double, 2>{j->limits->lower, j->limits->upper};
+      }
+    }
+    if (j->dynamics) {
+      if (j->dynamics->damping < 0) throw InputError(file, joint_ptr(j->name) + "/dynamics/@damping", "must be >= 0");
+      if (j->dynamics->friction < 0) throw InputError(file, joint_ptr(j->name) + "/dynamics/@friction", "must be >= 0");
+      jd.viscous = j->dynamics->damping;
+      jd.coulomb = j->dynamics->friction;
+    }
+    urdf::LinkConstSharedPtr child = model->getLink(j->child_link_name);
+    w.fold(child, Pose{}, &jd.link);
+    validate_inertial(jd.link, file, link_ptr(child->name));
+    r.joints.push_back(jd);
+  }
+  if (r.joints.empty()) throw InputError(file, "/robot", "no revolute or continuous joint: a robot needs at least one joint");
+  return r;
+}
+
+}  // namespace rcgain

@@ -1,0 +1,47 @@
+#include <cmath>
+#include <sstream>
+
+#include <Eigen/Eigenvalues>
+
+#include "rcgain/error.hpp"
+#include "rcgain/io.hpp"
+#include "rcgain/robot.hpp"
+
+namespace rcgain {
+
+void validate_inertial(const LinkInertial& l, const std::string& file, const std::string& pointer) {
+  const Inertia& I = l.inertia;
+  const double vals[] = {l.mass, l.com.x, l.com.y, l.com.z, I.xx, I.yy, I.zz, I.xy, I.yz, I.xz};
+  for (double v : vals)
+    if (!std::isfinite(v)) throw InputError(file, pointer, "mass, com and inertia must be finite numbers");
+  if (l.mass < 0) throw InputError(file, pointer + "/mass", "mass must be >= 0");
+  Eigen::Matrix3d J;
+  J << I.xx, I.xy, I.xz, I.xy, I.yy, I.yz, I.xz, I.yz, I.zz;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(J, Eigen::EigenvaluesOnly);
+  Eigen::Vector3d p = es.eigenvalues();  // ascending principal moments
+  // Equality cases (thin rods: one principal moment 0 and the other two equal) are physical;
+  // allow for rounding in the eigen-decomposition, relative to the largest moment.
+  double tol = 1e-9 * std::max(std::fabs(p[2]), 1e-300);
+  std::ostringstream s;
+  s.precision(9);
+  if (p[0] < -tol) {
+    s << "inertia is not positive semidefinite (principal moments " << p[0] << ", " << p[1] << ", " << p[2] << ")";
+    throw InputError(file, pointer + "/inertia", s.str());
+  }
+  if (p[0] + p[1] < p[2] - tol) {
+    s << "principal moments " << p[0] << ", " << p[1] << ", " << p[2]
+      << " violate the triangle inequality (I1 + I2 >= I3): no mass distribution has them";
+    throw InputError(file, pointer + "/inertia", s.str());
+  }
+}
+
+Robot load_robot(const std::string& path) {
+  std::string text = read_file(path);
+  std::size_t k = text.find_first_not_of(" \t\r\n\xef\xbb\xbf");
+  if (k == std::string::npos) throw InputError(path, "", "file is empty");
+  if (text[k] == '{') return parse_robot_json(text, path);
+  if (text[k] == '<') return parse_robot_urdf(text, path);
+  throw InputError(path, "", "neither JSON (starts with '{') nor URDF (starts with '<')");
+}
+
+}  // namespace rcgain

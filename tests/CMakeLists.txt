@@ -1,0 +1,22 @@
+find_package(GTest REQUIRED)
+find_package(orocos_kdl REQUIRED)
+# kdl_parser's CMake config drags in ament/catkin machinery; the library and header suffice.
+find_library(KDL_PARSER_LIBRARY kdl_parser REQUIRED)
+find_path(KDL_PARSER_INCLUDE_DIR kdl_parser/kdl_parser.hpp REQUIRED)
+find_package(urdfdom REQUIRED)
+include(GoogleTest)
+
+add_executable(rcgain_tests
+  test_dynamics_properties.cpp
+  test_paper_closed_form.cpp
+  test_kdl.cpp
+  test_robot_loader.cpp
+)
+target_compile_options(rcgain_tests PRIVATE ${RCGAIN_WARNINGS})
+target_link_libraries(rcgain_tests PRIVATE rcgain GTest::gtest_main ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
+target_include_directories(rcgain_tests SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS} ${KDL_PARSER_INCLUDE_DIR})
+target_compile_definitions(rcgain_tests PRIVATE
+  RCGAIN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  RCGAIN_CLI="$<TARGET_FILE:rcgain_cli>")
+add_dependencies(rcgain_tests rcgain_cli)
+gtest_discover_tests(rcgain_tests DISCOVERY_TIMEOUT 60)

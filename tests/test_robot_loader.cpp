@@ -1,0 +1,232 @@
+// Robot loader: every invalid input is rejected with the file, the field (JSON pointer) and the
+// reason; through the command line it exits 2 and writes nothing (an existing output file stays).
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+
+#include "rcgain/error.hpp"
+#include "rcgain/io.hpp"
+#include "test_util.hpp"
+
+namespace fs = std::filesystem;
+
+namespace rcgain {
+namespace {
+
+struct CliResult {
+  int code;
+  std::string out, err;
+};
+
+CliResult run_cli(const std::string& args) {
+  fs::path dir = fs::temp_directory_path() / ("rcgain_cli_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::string out = (dir / "stdout").string(), err = (dir / "stderr").string();
+  int status = std::system((std::string(RCGAIN_CLI) + " " + args + " >" + out + " 2>" + err).c_str());
+  CliResult r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, read_file(out), read_file(err)};
+  return r;
+}
+
+class TempDir {
+ public:
+  TempDir() {
+    path_ = fs::temp_directory_path() / ("rcgain_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter_++));
+    fs::create_directories(path_);
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  fs::path path_;
+  static inline int counter_ = 0;
+};
+
+void write_text(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+
+struct BadCase {
+  const char* label;
+  const char* pointer;  // field to change ("" = replace the text, see raw)
+  nlohmann::json value;  // new value; null with remove=true deletes the field
+  bool remove;
+  const char* expect_pointer;
+  const char* expect_reason;
+};
+
+const BadCase kBad[] = {
+    {"missing mass", "/joints/1/link/mass", nullptr, true, "/joints/1/link/mass", "required field is missing"},
+    {"negative mass", "/joints/0/link/mass", -1.0, false, "/joints/0/link/mass", "must be >= 0"},
+    {"wrong type", "/joints/1/dh/a", "long", false, "/joints/1/dh/a", "must be a number, got a string"},
+    {"not PSD", "/joints/2/link/inertia/xx", -0.5, false, "/joints/2/link/inertia", "not positive semidefinite"},
+    {"triangle", "/joints/1/link/inertia", {{"xx", 0.1}, {"yy", 0.1}, {"zz", 0.5}}, false, "/joints/1/link/inertia",
+     "triangle inequality"},
+    {"unknown key", "/joints/0/stiffness", 3.0, false, "/joints/0/stiffness", "unknown field"},
+    {"unknown top key", "/colour", "red", false, "/colour", "unknown field"},
+    {"no joints", "/joints", nlohmann::json::array(), false, "/joints", "at least one joint"},
+    {"bad convention", "/convention", "dh", false, "/convention", "standard-dh"},
+    {"short gravity", "/gravity", {0.0, -9.81}, false, "/gravity", "array of 3 numbers"},
+    {"prismatic", "/joints/0/type", "prismatic", false, "/joints/0/type", "unsupported joint type"},
+    {"schema version", "/schema_version", 2, false, "/schema_version", "unsupported schema_version"},
+    {"payload range", "/payload/mass", {{"min", 2.0}, {"max", 1.0}}, false, "/payload/mass", "min must not exceed max"},
+    {"zero torque limit", "/joints/0/torque_limit", 0.0, false, "/joints/0/torque_limit", "must be > 0"},
+    {"position limits", "/joints/0/position_limits", {1.0, -1.0}, false, "/joints/0/position_limits", "lo < hi"},
+    {"duplicate name", "/joints/2/name", "shoulder_yaw", false, "/joints/2/name", "duplicate joint name"},
+};
+
+void PrintTo(const BadCase& c, std::ostream* os) { *os << c.label; }
+
+class BadRobotJson : public ::testing::TestWithParam<BadCase> {};
+
+TEST_P(BadRobotJson, RejectedWithFilePointerAndReason) {
+  const BadCase& c = GetParam();
+  nlohmann::json doc = nlohmann::json::parse(read_file(test::data_path("robots/paper-3dof.json")));
+  nlohmann::json::json_pointer ptr(c.pointer);
+  if (c.remove) doc[ptr.parent_pointer()].erase(ptr.back());
+  else doc[ptr] = c.value;
+  TempDir tmp;
+  std::string file = tmp.file("bad.json");
+  write_text(file, doc.dump(2));
+
+  try {
+    load_robot(file);
+    FAIL() << "accepted " << c.label;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), file);
+    EXPECT_EQ(e.pointer(), c.expect_pointer);
+    EXPECT_NE(e.reason().find(c.expect_reason), std::string::npos) << e.reason();
+  }
+
+  // Through the command line: exit 2, message with file and field, nothing written or overwritten.
+  std::string out = tmp.file("out.json");
+  CliResult r = run_cli("dynamics --robot " + file + " --q 0,0,0 --json " + out);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find(file), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(c.expect_pointer), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  write_text(out, "previous");
+  r = run_cli("dynamics --robot " + file + " --q 0,0,0 --json " + out);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(read_file(out), "previous");
+}
+
+INSTANTIATE_TEST_SUITE_P(Cases, BadRobotJson, ::testing::ValuesIn(kBad), [](const auto& pinfo) {
+  std::string s = pinfo.param.label;
+  for (char& ch : s)
+    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+  return s;
+});
+
+TEST(RobotJson, NanIsNotJson) {
+  std::string text = read_file(test::data_path("robots/paper-3dof.json"));
+  auto k = text.find("0.4318");
+  text.replace(k, 6, "NaN");
+  TempDir tmp;
+  write_text(tmp.file("nan.json"), text);
+  try {
+    load_robot(tmp.file("nan.json"));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(e.reason().find("not valid JSON"), std::string::npos);
+  }
+}
+
+TEST(RobotJson, MissingFileAndBadOptions) {
+  CliResult r = run_cli("dynamics --robot /nonexistent/robot.json --q 0,0,0");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("/nonexistent/robot.json"), std::string::npos);
+  r = run_cli("dynamics --robot " + test::data_path("robots/paper-3dof.json") + " --q 0,0");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--q"), std::string::npos);
+  EXPECT_NE(r.err.find("expected 3 values"), std::string::npos);
+  r = run_cli("dynamics --robot " + test::data_path("robots/paper-3dof.json") + " --q 0,nan,0");
+  EXPECT_EQ(r.code, 2);
+  r = run_cli("dynamics --robot " + test::data_path("robots/paper-3dof.json") + " --q 0,0,0 --bogus 1");
+  EXPECT_EQ(r.code, 2);
+}
+
+TEST(RobotJson, ParsesBundledValues) {
+  Robot r = load_robot(test::data_path("robots/puma560.json"));
+  ASSERT_EQ(r.dof(), 6);
+  EXPECT_EQ(r.name, "puma560");
+  EXPECT_DOUBLE_EQ(r.joints[1].link.mass, 17.4);
+  EXPECT_DOUBLE_EQ(*r.joints[5].torque_limit, 21.3);
+  EXPECT_NEAR(r.joints[0].armature(), 200e-6 * 62.6111 * 62.6111, 1e-15);
+  EXPECT_DOUBLE_EQ(r.gravity.z, -9.81);
+}
+
+TEST(DynamicsCli, JsonOutputMatchesLibrary) {
+  TempDir tmp;
+  std::string out = tmp.file("dyn.json");
+  CliResult r = run_cli("dynamics --robot " + test::data_path("robots/paper-3dof.json") +
+                        " --q 0.1,0.2,0.3 --qd 1,-1,0.5 --json " + out);
+  ASSERT_EQ(r.code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(read_file(out));
+  ASSERT_EQ(j["M"].size(), 3u);
+  // M33 = m3 l3²/3 + m l3² for the paper arm, independent of q
+  EXPECT_NEAR(j["M"][2][2].get<double>(), 4.8 * 0.4331 * 0.4331 / 3 + 0.5 * 0.4331 * 0.4331, 1e-13);
+  EXPECT_NEAR(j["g"][0].get<double>(), 0.0, 1e-13);
+  EXPECT_EQ(j["C_qd"].size(), 3u);
+}
+
+// URDF rejections name the joint or link.
+struct BadUrdf {
+  const char* label;
+  const char* from;
+  const char* to;
+  const char* expect_pointer;
+  const char* expect_reason;
+};
+
+const BadUrdf kBadUrdf[] = {
+    {"prismatic", "<joint name=\"elbow\" type=\"revolute\">", "<joint name=\"elbow\" type=\"prismatic\">",
+     "/robot/joint[@name='elbow']", "prismatic"},
+    {"floating", "<joint name=\"elbow\" type=\"revolute\">", "<joint name=\"elbow\" type=\"floating\">",
+     "/robot/joint[@name='elbow']", "floating"},
+    {"not PSD", "<inertia ixx=\"0.0\" iyy=\"0.0750", "<inertia ixx=\"-1.0\" iyy=\"0.0750", "/robot/link[@name='link3']/inertial",
+     "positive semidefinite"},
+    {"branching", "</robot>",
+     "  <link name=\"extra\"/>\n  <joint name=\"second_arm\" type=\"continuous\">\n    <parent link=\"link2\"/>\n"
+     "    <child link=\"extra\"/>\n    <axis xyz=\"0 0 1\"/>\n  </joint>\n</robot>",
+     "/robot/joint[@name=", "branching tree"},
+    {"gravity", "<rcgain gravity=\"0 0 -9.8\"/>", "<rcgain gravity=\"0 0\"/>", "/robot/rcgain/@gravity", "three finite numbers"},
+};
+
+void PrintTo(const BadUrdf& c, std::ostream* os) { *os << c.label; }
+
+class BadRobotUrdf : public ::testing::TestWithParam<BadUrdf> {};
+
+TEST_P(BadRobotUrdf, RejectedNamingTheElement) {
+  const BadUrdf& c = GetParam();
+  std::string text = read_file(test::data_path("robots/paper-3dof.urdf"));
+  auto k = text.find(c.from);
+  ASSERT_NE(k, std::string::npos) << c.from;
+  text.replace(k, std::string(c.from).size(), c.to);
+  TempDir tmp;
+  std::string file = tmp.file("bad.urdf");
+  write_text(file, text);
+  try {
+    load_robot(file);
+    FAIL() << "accepted " << c.label;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), file);
+    EXPECT_NE(e.pointer().find(c.expect_pointer), std::string::npos) << e.pointer();
+    EXPECT_NE(e.reason().find(c.expect_reason), std::string::npos) << e.reason();
+  }
+  CliResult r = run_cli("dynamics --robot " + file + " --q 0,0,0 --json " + tmp.file("o.json"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_FALSE(fs::exists(tmp.file("o.json")));
+}
+
+INSTANTIATE_TEST_SUITE_P(Cases, BadRobotUrdf, ::testing::ValuesIn(kBadUrdf), [](const auto& pinfo) {
+  std::string s = pinfo.param.label;
+  for (char& ch : s)
+    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+  return s;
+});
+
+}  // namespace
+}  // namespace rcgain

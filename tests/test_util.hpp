@@ -1,0 +1,33 @@
+// Helpers shared by the tests: bundled robots, random states, comparisons.
+#pragma once
+
+#include <random>
+#include <string>
+#include <vector>
+
+#include "rcgain/robot.hpp"
+
+namespace rcgain::test {
+
+inline std::string data_path(const std::string& rel) { return std::string(RCGAIN_DATA_DIR) + "/" + rel; }
+
+/// Every bundled robot file.
+inline std::vector<std::string> bundled_robots() {
+  return {"robots/paper-3dof.json", "robots/puma560.json", "robots/paper-3dof.urdf", "robots/ur5.urdf"};
+}
+
+inline std::vector<double> random_vector(std::mt19937& rng, int n, double lo, double hi) {
+  std::uniform_real_distribution<double> u(lo, hi);
+  std::vector<double> v(n);
+  for (double& x : v) x = u(rng);
+  return v;
+}
+
+/// max |a_i| over a vector.
+inline double max_abs(const std::vector<double>& a) {
+  double m = 0;
+  for (double x : a) m = std::max(m, std::abs(x));
+  return m;
+}
+
+}  // namespace rcgain::test
