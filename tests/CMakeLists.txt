@@ -11,9 +11,10 @@ add_executable(rcgain_tests
   test_paper_closed_form.cpp
   test_kdl.cpp
   test_robot_loader.cpp
+  test_interval.cpp
 )
 target_compile_options(rcgain_tests PRIVATE ${RCGAIN_WARNINGS})
-target_link_libraries(rcgain_tests PRIVATE rcgain GTest::gtest_main ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
+target_link_libraries(rcgain_tests PRIVATE rcgain GTest::gtest_main mpfr ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
 target_include_directories(rcgain_tests SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS} ${KDL_PARSER_INCLUDE_DIR})
 target_compile_definitions(rcgain_tests PRIVATE
   RCGAIN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"

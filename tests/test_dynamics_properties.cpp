@@ -140,6 +140,24 @@ TEST_P(BundledRobot, InverseAndForwardDynamicsAgree) {
   }
 }
 
+TEST_P(BundledRobot, CombinedTermsEqualSeparateOnes) {
+  std::mt19937 rng(6);
+  Data data(n), combined(n);
+  for (int trial = 0; trial < 50; ++trial) {
+    auto q = random_vector(rng, n, -M_PI, M_PI);
+    auto qd = random_vector(rng, n, -2, 2);
+    dynamics_terms(model, combined, q.data(), qd.data());
+    std::vector<double> M = mass_matrix(model, data, q.data());
+    std::vector<double> g = gravity_torque(model, data, q.data());
+    std::vector<double> c = coriolis_times_qd(model, data, q.data(), qd.data());
+    for (int i = 0; i < n * n; ++i) EXPECT_EQ(combined.M[i], M[i]);
+    for (int i = 0; i < n; ++i) {
+      EXPECT_NEAR(combined.g[i], g[i], 1e-12 * (1 + max_abs(g)));
+      EXPECT_NEAR(combined.tau[i], c[i], 1e-12 * (1 + max_abs(c)));
+    }
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(AllBundled, BundledRobot, ::testing::ValuesIn(test::bundled_robots()),
                          [](const auto& pinfo) {
                            std::string s = pinfo.param;

@@ -15,7 +15,7 @@ namespace rcgain {
 template <class T>
 struct DataTpl {
   explicit DataTpl(int n)
-      : E(n), w(n), wd(n), a(n), f(n), nt(n), mc(n), hc(n), Ic(n), M(static_cast<std::size_t>(n) * n), tau(n) {}
+      : E(n), w(n), wd(n), a(n), f(n), nt(n), mc(n), hc(n), Ic(n), M(static_cast<std::size_t>(n) * n), tau(n), g(n) {}
   std::vector<Mat3<T>> E;   ///< orientation of B_i in B_{i-1}: R_i Rz(q_i)
   std::vector<Vec3<T>> w;   ///< angular velocity of body i, B_i axes
   std::vector<Vec3<T>> wd;  ///< angular acceleration
@@ -27,6 +27,7 @@ struct DataTpl {
   std::vector<Mat3<T>> Ic;  ///< composite inertia about B_i's origin
   std::vector<T> M;         ///< M(q), row-major n×n (crba)
   std::vector<T> tau;       ///< joint torques (rnea)
+  std::vector<T> g;         ///< g(q) (dynamics_terms)
 };
 
 using Data = DataTpl<double>;
@@ -172,6 +173,22 @@ template <class T>
 const std::vector<T>& mass_matrix(const ModelTpl<T>& model, DataTpl<T>& data, const T* q) {
   update_orientations(model, data, q);
   return crba_oriented(model, data);
+}
+
+/// M(q), C(q, q̇)q̇ and g(q) together, sharing the orientations: data.M, data.tau = C q̇, data.g.
+/// After the CRBA the composite first moments give gravity without another pass: with a_i the
+/// gravity acceleration −gravity in B_i axes, g_i = e_z · (hc_i × a_i).
+template <class T>
+void dynamics_terms(const ModelTpl<T>& model, DataTpl<T>& data, const T* q, const T* qd) {
+  update_orientations(model, data, q);
+  crba_oriented(model, data);
+  Vec3<T> a = -model.gravity;
+  for (int i = 0; i < model.n; ++i) {
+    a = transpose_times(data.E[i], a);
+    const Vec3<T>& h = data.hc[i];
+    data.g[i] = h.x * a.y - h.y * a.x;
+  }
+  rnea_oriented(model, data, qd, static_cast<const T*>(nullptr), false);
 }
 
 /// World pose of every body frame (for energies and tests): R0[i], o0[i] of B_i in the base.
