@@ -21,6 +21,8 @@ find_package(OpenSSL REQUIRED)
 find_package(Threads REQUIRED)
 
 # Warnings for project code only.
+# -ffp-contract=off: the interval error-free transformations need every operation rounded as written.
+add_compile_options(-ffp-contract=off)
 set(RCGAIN_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
 
 add_library(rcgain
@@ -30,6 +32,8 @@ add_library(rcgain
   src/robot_urdf.cpp
   src/robot_validate.cpp
   src/forward_dynamics.cpp
+  src/branch_and_bound.cpp
+  src/bounds.cpp
 )
 add_library(rcgain::rcgain ALIAS rcgain)
 target_include_directories(rcgain PUBLIC
@@ -46,6 +50,7 @@ add_executable(rcgain_cli
   src/cli/main.cpp
   src/cli/cli_common.cpp
   src/cli/cmd_dynamics.cpp
+  src/cli/cmd_bounds.cpp
 )
 set_target_properties(rcgain_cli PROPERTIES OUTPUT_NAME rcgain)
 target_compile_options(rcgain_cli PRIVATE ${RCGAIN_WARNINGS})

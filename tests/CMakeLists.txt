@@ -12,6 +12,7 @@ add_executable(rcgain_tests
   test_kdl.cpp
   test_robot_loader.cpp
   test_interval.cpp
+  test_bounds.cpp
 )
 target_compile_options(rcgain_tests PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_tests PRIVATE rcgain GTest::gtest_main mpfr ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})

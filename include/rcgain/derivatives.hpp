@@ -25,33 +25,41 @@ class DynamicsDerivatives {
   using D2 = Dual<Dual<S>>;
 
   explicit DynamicsDerivatives(const ModelTpl<S>& model)
-      : n_(model.n), m1_(model.template cast<D1>()), m2_(model.template cast<D2>()), d1_(model.n), d2_(model.n),
-        q1_(model.n), q2_(model.n) {}
+      : n_(model.n), model_(model), m1_(model.template cast<D1>()), m2_(model.template cast<D2>()), data_(model.n),
+        d1_(model.n), d2_(model.n), q1_(model.n), q2_(model.n) {}
 
   int dof() const { return n_; }
 
-  /// M(q) and ∂M_ij/∂q_k (n evaluations of the CRBA in Dual<S>).
+  /// M(q) and ∂M_ij/∂q_k (n − 1 evaluations of the CRBA in Dual<S>). ∂M/∂q_0 = 0 exactly and is
+  /// not evaluated: the CRBA never reads the first joint's rotation (turning the whole chain about
+  /// a fixed axis leaves the joint-space inertia unchanged).
   void mass_matrix_jacobian(const S* q, std::vector<S>& M, std::vector<S>& dM) {
     const int n = n_;
     M.assign(static_cast<std::size_t>(n) * n, S(0.0));
     dM.assign(static_cast<std::size_t>(n) * n * n, S(0.0));
-    for (int k = 0; k < n; ++k) {
+    if (n == 1) {
+      std::vector<S> q0(q, q + 1);
+      M = mass_matrix(model_, data_, q0.data());
+      return;
+    }
+    for (int k = 1; k < n; ++k) {
       for (int i = 0; i < n; ++i) q1_[i] = D1(q[i], S(i == k ? 1.0 : 0.0));
       const auto& Md = mass_matrix(m1_, d1_, q1_.data());
       for (int ij = 0; ij < n * n; ++ij) {
-        if (k == 0) M[ij] = Md[ij].v;
+        if (k == 1) M[ij] = Md[ij].v;
         dM[k * n * n + ij] = Md[ij].d;
       }
     }
   }
 
-  /// ∂M_ij/∂q_k and ∂²M_ij/∂q_k∂q_l (n(n+1)/2 evaluations of the CRBA in Dual<Dual<S>>).
+  /// ∂M_ij/∂q_k and ∂²M_ij/∂q_k∂q_l (n(n−1)/2 evaluations of the CRBA in Dual<Dual<S>>; the
+  /// derivatives in q_0 are exactly 0, see mass_matrix_jacobian).
   void mass_matrix_hessian(const S* q, std::vector<S>& dM, std::vector<S>& d2M) {
     const int n = n_;
     const std::size_t nn = static_cast<std::size_t>(n) * n;
     dM.assign(nn * n, S(0.0));
     d2M.assign(nn * nn, S(0.0));
-    for (int k = 0; k < n; ++k)
+    for (int k = 1; k < n; ++k)
       for (int l = k; l < n; ++l) {
         for (int i = 0; i < n; ++i)
           q2_[i] = D2(Dual<S>(q[i], S(i == l ? 1.0 : 0.0)), Dual<S>(S(i == k ? 1.0 : 0.0), S(0.0)));
@@ -81,8 +89,10 @@ class DynamicsDerivatives {
 
  private:
   int n_;
+  ModelTpl<S> model_;
   ModelTpl<D1> m1_;
   ModelTpl<D2> m2_;
+  DataTpl<S> data_;
   DataTpl<D1> d1_;
   DataTpl<D2> d2_;
   std::vector<D1> q1_;

@@ -14,38 +14,48 @@ namespace rcgain {
 template <class T>
 struct Dual {
   T v{};  ///< value
-  T d{};  ///< derivative along the seeded direction
+  T d{};  ///< derivative along the seeded direction (read only when live)
+  bool live = false;  ///< false: the derivative is zero (constants, and bodies before the seed)
 
   Dual() = default;
   Dual(double x) : v(x), d(0.0) {}  // NOLINT: implicit lift of constants
   template <class U, class = std::enable_if_t<!std::is_same_v<U, double> && std::is_constructible_v<T, const U&>>>
   Dual(const U& x) : v(x), d(0.0) {}  // NOLINT: implicit lift of inner scalars
-  Dual(const T& v_, const T& d_) : v(v_), d(d_) {}
+  Dual(const T& v_, const T& d_) : v(v_), d(d_), live(true) {}
 
-  Dual& operator+=(const Dual& o) {
-    v += o.v; d += o.d;
-    return *this;
+  Dual& operator+=(const Dual& o) { return *this = *this + o; }
+  Dual& operator-=(const Dual& o) { return *this = *this - o; }
+
+  friend Dual operator+(const Dual& a, const Dual& b) {
+    if (a.live && b.live) return {a.v + b.v, a.d + b.d};
+    if (a.live) return {a.v + b.v, a.d};
+    if (b.live) return {a.v + b.v, b.d};
+    return Dual(a.v + b.v);
   }
-  Dual& operator-=(const Dual& o) {
-    v -= o.v; d -= o.d;
-    return *this;
+  friend Dual operator-(const Dual& a, const Dual& b) {
+    if (a.live && b.live) return {a.v - b.v, a.d - b.d};
+    if (a.live) return {a.v - b.v, a.d};
+    if (b.live) return {a.v - b.v, -b.d};
+    return Dual(a.v - b.v);
+  }
+  friend Dual operator-(const Dual& a) { return a.live ? Dual(-a.v, -a.d) : Dual(-a.v); }
+  friend Dual operator*(const Dual& a, const Dual& b) {
+    if (a.live && b.live) return {a.v * b.v, a.v * b.d + a.d * b.v};
+    if (a.live) return {a.v * b.v, a.d * b.v};
+    if (b.live) return {a.v * b.v, a.v * b.d};
+    return Dual(a.v * b.v);
+  }
+  friend Dual sin(const Dual& a) {
+    using std::cos;
+    using std::sin;
+    return a.live ? Dual(sin(a.v), a.d * cos(a.v)) : Dual(sin(a.v));
+  }
+  friend Dual cos(const Dual& a) {
+    using std::cos;
+    using std::sin;
+    return a.live ? Dual(cos(a.v), -(a.d * sin(a.v))) : Dual(cos(a.v));
   }
 };
-
-template <class T> inline Dual<T> operator+(const Dual<T>& a, const Dual<T>& b) { return {a.v + b.v, a.d + b.d}; }
-template <class T> inline Dual<T> operator-(const Dual<T>& a, const Dual<T>& b) { return {a.v - b.v, a.d - b.d}; }
-template <class T> inline Dual<T> operator-(const Dual<T>& a) { return {-a.v, -a.d}; }
-template <class T> inline Dual<T> operator*(const Dual<T>& a, const Dual<T>& b) { return {a.v * b.v, a.v * b.d + a.d * b.v}; }
-template <class T> inline Dual<T> sin(const Dual<T>& a) {
-  using std::cos;
-  using std::sin;
-  return {sin(a.v), a.d * cos(a.v)};
-}
-template <class T> inline Dual<T> cos(const Dual<T>& a) {
-  using std::cos;
-  using std::sin;
-  return {cos(a.v), -(a.d * sin(a.v))};
-}
 
 /// Value and derivative parts through any nesting depth, for reading results.
 template <class T> inline const T& value(const Dual<T>& a) { return a.v; }

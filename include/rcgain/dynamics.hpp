@@ -106,11 +106,27 @@ const std::vector<T>& nonlinear_effects(const ModelTpl<T>& model, DataTpl<T>& da
   return rnea_oriented(model, data, qd, static_cast<const T*>(nullptr), true);
 }
 
-/// g(q) = ∂U/∂q, the gravity torque.
+/// g(q) = ∂U/∂q, the gravity torque, from composite first moments (no velocity terms):
+/// hc_i = h_i + Σ_children (E_c hc_c + m_c p_c) (composite mass m_c), a_i = E_iᵀ a_{i−1} with
+/// a_{−1} = −gravity, and g_i = e_z · (hc_i × a_i). Result in data.g.
 template <class T>
 const std::vector<T>& gravity_torque(const ModelTpl<T>& model, DataTpl<T>& data, const T* q) {
   update_orientations(model, data, q);
-  return rnea_oriented(model, data, static_cast<const T*>(nullptr), static_cast<const T*>(nullptr), true);
+  const int n = model.n;
+  for (int i = n - 1; i >= 0; --i) {
+    data.mc[i] = model.mass[i];
+    data.hc[i] = model.h[i];
+    if (i + 1 < n) {
+      data.mc[i] = data.mc[i] + data.mc[i + 1];
+      data.hc[i] += data.E[i + 1] * data.hc[i + 1] + data.mc[i + 1] * model.p[i + 1];
+    }
+  }
+  Vec3<T> a = -model.gravity;
+  for (int i = 0; i < n; ++i) {
+    a = transpose_times(data.E[i], a);
+    data.g[i] = data.hc[i].x * a.y - data.hc[i].y * a.x;
+  }
+  return data.g;
 }
 
 /// C(q, q̇) q̇, the Coriolis and centrifugal torque.

@@ -65,12 +65,30 @@ struct NearestOutwardRounding {
   void init() {}
   template <class U> double conv_down(const U& v) { return static_cast<double>(v); }
   template <class U> double conv_up(const U& v) { return static_cast<double>(v); }
-  double add_down(double x, double y) { double s = x + y; return down_if(s, two_sum_error(x, y, s)); }
-  double add_up(double x, double y) { double s = x + y; return up_if(s, two_sum_error(x, y, s)); }
+  double add_down(double x, double y) {
+    if (x == 0) return y;
+    if (y == 0) return x;
+    double s = x + y;
+    return down_if(s, two_sum_error(x, y, s));
+  }
+  double add_up(double x, double y) {
+    if (x == 0) return y;
+    if (y == 0) return x;
+    double s = x + y;
+    return up_if(s, two_sum_error(x, y, s));
+  }
   double sub_down(double x, double y) { return add_down(x, -y); }
   double sub_up(double x, double y) { return add_up(x, -y); }
-  double mul_down(double x, double y) { double p = x * y; return down_if(p, two_product_error(x, y, p)); }
-  double mul_up(double x, double y) { double p = x * y; return up_if(p, two_product_error(x, y, p)); }
+  double mul_down(double x, double y) {
+    if (x == 0 || y == 0) return 0.0;
+    double p = x * y;
+    return down_if(p, two_product_error(x, y, p));
+  }
+  double mul_up(double x, double y) {
+    if (x == 0 || y == 0) return 0.0;
+    double p = x * y;
+    return up_if(p, two_product_error(x, y, p));
+  }
   double div_down(double x, double y) { return next_down(x / y); }
   double div_up(double x, double y) { return next_up(x / y); }
   double median(double x, double y) { return 0.5 * (x + y); }

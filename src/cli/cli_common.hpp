@@ -23,5 +23,6 @@ bool progress_enabled(bool quiet);
 
 /// Each subcommand adds itself to the app; its callback sets `exit_code`.
 void add_dynamics(CLI::App& app, int& exit_code);
+void add_bounds(CLI::App& app, int& exit_code);
 
 }  // namespace rcgain::cli

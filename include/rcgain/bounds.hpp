@@ -1,0 +1,57 @@
+// Certified bound constants of PAPER.md, Property 2 (expressions (8)–(9)):
+//   kg  = n  · max |∂g_i/∂q_j|,        kM  = n² · max |∂M_ij/∂q_k|,
+//   kc1 = n² · max |c_ijk|,             kc2 = n³ · max |∂c_ijk/∂q_l|,
+//   λM{M} = max λmax(M(q)),             λm{M} = min λmin(M(q)),
+// maxima over all indices and the whole torus q ∈ [−π, π]ⁿ (and over the payload-mass range).
+// Each is an interval branch and bound on the same templated dynamics code evaluated in
+// interval-gradient arithmetic (mean-value forms), giving a sound upper bound (a sound lower
+// bound for λm{M}), the best value attained and where, and the relative gap.
+#pragma once
+
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "rcgain/robot.hpp"
+
+namespace rcgain {
+
+struct BoundsOptions {
+  double tolerance = 1e-6;  ///< relative gap at which each search stops
+  double max_seconds = std::numeric_limits<double>::infinity();  ///< per constant
+  int threads = 0;          ///< 0: all hardware threads
+  /// Progress callback (constant name, current bound, attained, open boxes); may be empty.
+  std::function<void(const std::string&, double, double, std::size_t)> progress;
+};
+
+/// One certified constant.
+struct BoundConstant {
+  std::string name;      ///< "kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"
+  bool is_lower = false;  ///< true for lambda_min_M: `bound` is a certified lower bound
+  double bound = 0;       ///< certified upper bound (lower bound when is_lower)
+  double attained = 0;    ///< value attained at at_q (with the payload mass at_mass)
+  std::vector<double> at_q;
+  double at_mass = 0;     ///< payload mass where attained (0 without payload)
+  double gap = 0;         ///< |bound − attained| / |attained|
+  bool complete = true;   ///< false when the time limit stopped the search
+  long boxes = 0;
+  double seconds = 0;
+  std::vector<int> free_joints;  ///< joints the search branched on (others provably irrelevant)
+};
+
+struct BoundsReport {
+  std::vector<BoundConstant> constants;  ///< kg, kM, kc1, kc2, lambda_max_M, lambda_min_M
+  double tolerance = 0;
+  double seconds = 0;
+  bool complete() const;
+  const BoundConstant& get(const std::string& name) const;
+};
+
+/// Computes all six constants. Throws InputError when λm{M} is not provably positive.
+BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options);
+
+/// One constant by name (for tests and benchmarks).
+BoundConstant compute_bound(const Robot& robot, const std::string& name, const BoundsOptions& options);
+
+}  // namespace rcgain

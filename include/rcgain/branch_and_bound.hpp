@@ -1,0 +1,52 @@
+// Interval branch and bound for the global maximum of a function over a box.
+//
+// The caller's evaluator returns, for a box X, a sound upper bound of the function over X, a
+// value attained at a point of X (a lower bound of the maximum) and the direction to split. Boxes
+// are taken best-first; a box whose upper bound is within tolerance of the best attained value
+// is closed. The certified upper bound is the largest upper bound of any box not split further,
+// so it stays sound when the time limit stops the search early.
+#pragma once
+
+#include <functional>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "rcgain/interval.hpp"
+
+namespace rcgain {
+
+struct BoxBound {
+  double upper = -std::numeric_limits<double>::infinity();  ///< ≥ max of f over the box (sound)
+  double attained = -std::numeric_limits<double>::infinity();  ///< f(at), a value taken in the box
+  std::vector<double> at;  ///< where `attained` is taken
+  int split = 0;           ///< the coordinate to bisect
+};
+
+/// Evaluates one box; need not be thread-safe (each worker gets its own).
+using BoxEvaluator = std::function<BoxBound(const std::vector<Interval>& box)>;
+
+struct BranchAndBoundOptions {
+  double tolerance = 1e-6;           ///< stop when upper − attained ≤ tolerance·|attained| …
+  double absolute_tolerance = 1e-12;  ///< … or ≤ this
+  double max_seconds = std::numeric_limits<double>::infinity();
+  int threads = 1;                   ///< workers evaluating boxes
+  /// Called now and then with (current upper, attained, open boxes); may be empty.
+  std::function<void(double, double, std::size_t)> progress;
+};
+
+struct BranchAndBoundSummary {
+  double upper = 0;     ///< certified: max f ≤ upper
+  double attained = 0;  ///< max f ≥ attained, taken at `at`
+  std::vector<double> at;
+  double gap = 0;        ///< (upper − attained)/|attained|
+  bool complete = false;  ///< false: stopped by the time limit (upper still sound)
+  long boxes = 0;         ///< boxes evaluated
+  double seconds = 0;
+};
+
+/// Maximises over `domain`. `make_evaluator` is called once per worker thread.
+BranchAndBoundSummary maximize(const std::vector<Interval>& domain, const std::function<BoxEvaluator()>& make_evaluator,
+                               const BranchAndBoundOptions& options);
+
+}  // namespace rcgain

@@ -1,0 +1,290 @@
+// Certified bound constants: the paper arm against closed forms, random robots against dense
+// sampling refined by local search (the certified bound must never be below), and the identity
+// ∂M_ij/∂q_k = c_kij + c_kji (so kM ≤ 2·kc1).
+//
+// Closed forms for the paper arm (rods and a tip load; notation of test_paper_closed_form.cpp):
+//   M11 = I1 + a c2² + b c2 c23 + c c23²,  a = m2 l2²/3 + (m3 + m) l2², b = (m3 + 2m) l2 l3,
+//   c = m3 l3²/3 + m l3²;  M22 = const + d c3, M23 = const + (d/2) c3, d = (m3 + 2m) l2 l3.
+// * kg: ∂g2/∂q2 = −g0(A s2 + B s23) reaches g0(A + B) at q2 = π/2, q3 = 0 and every other
+//   entry is at most g0 B, so kg = 3 g0 (A + B).
+// * kM: ∂M11/∂q2 = −(a sin 2q2 + b sin(2q2 + q3) + c sin(2q2 + 2q3)), whose modulus is at most
+//   a + b + c, reached at q3 = 0, q2 = π/4; ∂M11/∂q3 ≤ b + c, ∂M22/∂q3 ≤ d < a + b + c, so
+//   kM = 9(a + b + c).
+// * kc1: c_121 = ½ ∂M11/∂q2 gives (a + b + c)/2; the planar symbols are at most d/2 and those
+//   with ∂M11/∂q3 at most (b + c)/2: kc1 = 9(a + b + c)/2.
+// * kc2: ∂c_121/∂q2 = ½ ∂²M11/∂q2² = −(a cos 2q2 + b cos(2q2 + q3) + c cos(2q2 + 2q3)), at most
+//   a + b + c; mixed and planar second derivatives are smaller (b + 2c, d/2): kc2 = 27(a + b + c).
+// * λM{M}: M is block diagonal, M11 ≤ I1 + a + b + c (q2 = q3 = 0) and the planar block is
+//   largest at c3 = 1: λM{M} = max(I1 + a + b + c, λmax(P(q3 = 0))).
+#include <cmath>
+#include <random>
+
+#include <Eigen/Eigenvalues>
+#include <gtest/gtest.h>
+
+#include "rcgain/bounds.hpp"
+#include "rcgain/derivatives.hpp"
+#include "test_util.hpp"
+
+namespace rcgain {
+namespace {
+
+constexpr double I1 = 0.35, m2 = 17.4, m3 = 4.8, m = 0.5, l2 = 0.4318, l3 = 0.4331, g0 = 9.8;
+constexpr double A = m2 * l2 / 2 + (m3 + m) * l2, B = m3 * l3 / 2 + m * l3;
+constexpr double a = m2 * l2 * l2 / 3 + (m3 + m) * l2 * l2, b = (m3 + 2 * m) * l2 * l3, c = m3 * l3 * l3 / 3 + m * l3 * l3;
+
+double planar_lambda_max_at_zero() {
+  double P22 = m2 * l2 * l2 / 3 + m3 * (l2 * l2 + l3 * l3 / 3 + l2 * l3) + m * std::pow(l2 + l3, 2);
+  double P23 = m3 * (l3 * l3 / 3 + l2 * l3 / 2) + m * (l3 * l3 + l2 * l3);
+  double P33 = m3 * l3 * l3 / 3 + m * l3 * l3;
+  double tr = P22 + P33, det = P22 * P33 - P23 * P23;
+  return 0.5 * (tr + std::sqrt(tr * tr - 4 * det));
+}
+
+class PaperBounds : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    BoundsOptions o;
+    o.tolerance = 1e-6;
+    report = new BoundsReport(compute_bounds(load_robot(test::data_path("robots/paper-3dof.json")), o));
+  }
+  static void TearDownTestSuite() { delete report; }
+  static void expect_closed_form(const std::string& name, double exact) {
+    const BoundConstant& k = report->get(name);
+    EXPECT_TRUE(k.complete) << name;
+    EXPECT_GE(k.bound, exact) << name << ": the certified bound is below the true maximum";
+    EXPECT_LE(k.bound, exact * (1 + 1e-6)) << name;
+    EXPECT_LE(k.attained, exact * (1 + 1e-12)) << name << ": attained more than the maximum";
+    EXPECT_GE(k.attained, exact * (1 - 1e-6)) << name;
+    EXPECT_LE(k.gap, 1e-6) << name;
+  }
+  static BoundsReport* report;
+};
+BoundsReport* PaperBounds::report = nullptr;
+
+TEST_F(PaperBounds, GravityConstant) {
+  expect_closed_form("kg", 3 * g0 * (A + B));
+  EXPECT_NEAR(report->get("kg").bound, 214.655, 5e-4);  // PAPER.md: the paper's 214.65
+}
+TEST_F(PaperBounds, InertiaDerivativeConstant) { expect_closed_form("kM", 9 * (a + b + c)); }
+TEST_F(PaperBounds, ChristoffelConstant) { expect_closed_form("kc1", 4.5 * (a + b + c)); }
+TEST_F(PaperBounds, ChristoffelDerivativeConstant) { expect_closed_form("kc2", 27 * (a + b + c)); }
+TEST_F(PaperBounds, LargestEigenvalue) { expect_closed_form("lambda_max_M", std::max(I1 + a + b + c, planar_lambda_max_at_zero())); }
+
+TEST_F(PaperBounds, PaperReportsFourTimesTheTrueChristoffelMaxima) {
+  // PAPER.md: the reported kc1 = 63.86 and kc2 = 383.20 are four times the true maxima.
+  EXPECT_NEAR(63.86 / report->get("kc1").bound, 4.0, 1e-3);
+  EXPECT_NEAR(383.20 / report->get("kc2").bound, 4.0, 1e-3);
+}
+
+TEST_F(PaperBounds, SmallestEigenvalueAgainstDenseSampling) {
+  // λm{M} = min over q3 of λmin of the planar block (M11 ≥ I1 is larger): dense sampling of q3
+  // gives an upper estimate of the minimum, the certified value must be below it and close.
+  Robot robot = load_robot(test::data_path("robots/paper-3dof.json"));
+  Model model = build_model(robot);
+  Data data(3);
+  double best = 1e300;
+  for (int k = 0; k <= 200000; ++k) {
+    double q[3] = {0, 0.3, -M_PI + 2 * M_PI * k / 200000.0};
+    const auto& M = mass_matrix(model, data, q);
+    Eigen::Matrix3d Mm = Eigen::Map<const Eigen::Matrix3d>(M.data());
+    best = std::min(best, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(Mm).eigenvalues()(0));
+  }
+  const BoundConstant& k = report->get("lambda_min_M");
+  EXPECT_TRUE(k.is_lower);
+  EXPECT_LE(k.bound, best);
+  EXPECT_GE(k.bound, best * (1 - 2e-6));
+  EXPECT_GT(k.bound, 0.0);
+}
+
+TEST_F(PaperBounds, KmAtMostTwiceKc1) {
+  EXPECT_LE(report->get("kM").attained, 2 * report->get("kc1").bound * (1 + 1e-12));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Random robots.
+
+Robot random_robot(std::mt19937& rng, int n) {
+  std::uniform_real_distribution<double> u(-1, 1), pos(0.05, 1);
+  Robot r;
+  r.name = "random" + std::to_string(n);
+  r.convention = rng() % 2 ? Convention::StandardDH : Convention::ModifiedDH;
+  Vec3<double> gdir{u(rng), u(rng), u(rng)};
+  double gn = std::sqrt(dot(gdir, gdir));
+  r.gravity = (9.81 / gn) * gdir;
+  if (rng() % 2) r.gravity = {0, 0, -9.81};
+  for (int i = 0; i < n; ++i) {
+    JointDesc j;
+    j.name = "j" + std::to_string(i);
+    j.dh = {0.3 * u(rng), 0.5 * u(rng), M_PI * u(rng), M_PI * u(rng)};
+    if (rng() % 3 == 0) j.dh.alpha = (rng() % 2 ? 1 : -1) * M_PI / 2;
+    j.link.mass = 5 * pos(rng);
+    j.link.com = {0.2 * u(rng), 0.2 * u(rng), 0.2 * u(rng)};
+    // principal moments of a body with second moments σ: Ixx = σy + σz, … (triangle holds)
+    double sx = 0.05 * pos(rng), sy = 0.05 * pos(rng), sz = 0.05 * pos(rng);
+    Eigen::Matrix3d R = Eigen::AngleAxisd(M_PI * u(rng), Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized()).toRotationMatrix();
+    Eigen::Matrix3d In = R * Eigen::Vector3d(sy + sz, sx + sz, sx + sy).asDiagonal() * R.transpose();
+    j.link.inertia = {In(0, 0), In(1, 1), In(2, 2), In(0, 1), In(1, 2), In(0, 2)};
+    if (rng() % 2) {
+      j.motor_inertia = 1e-4 * pos(rng);
+      j.gear_ratio = 50;
+    }
+    r.joints.push_back(j);
+  }
+  if (rng() % 2) {
+    r.payload.present = true;
+    r.payload.mass_min = 0.0;
+    r.payload.mass_max = 2.0;
+    r.payload.com = {0.1 * u(rng), 0.1 * u(rng), 0.1 * u(rng)};
+  }
+  return r;
+}
+
+/// max |entries| of the constant's quantity at q (double), times the scaling; λ for eigenvalues.
+double sample(const std::string& name, const Model& model, DynamicsDerivatives<double>& der, const std::vector<double>& q) {
+  const int n = model.n;
+  std::vector<double> M, dM, d2M, g, dg;
+  auto maxabs = [](const std::vector<double>& v) { return test::max_abs(v); };
+  if (name == "kg") {
+    der.gravity_jacobian(q.data(), g, dg);
+    return n * maxabs(dg);
+  }
+  if (name == "kM" || name == "kc1") {
+    der.mass_matrix_jacobian(q.data(), M, dM);
+    return name == "kM" ? n * n * maxabs(dM) : n * n * maxabs(christoffel(n, dM));
+  }
+  if (name == "kc2") {
+    der.mass_matrix_hessian(q.data(), dM, d2M);
+    return n * n * n * maxabs(christoffel_derivatives(n, d2M));
+  }
+  Data data(n);
+  const auto& Mq = mass_matrix(model, data, q.data());
+  Eigen::MatrixXd Mm = Eigen::Map<const Eigen::MatrixXd>(Mq.data(), n, n);
+  auto ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Mm).eigenvalues();
+  return name == "lambda_max_M" ? ev(n - 1) : -ev(0);  // maximise −λmin
+}
+
+/// Largest sampled value over `samples` random q (and both payload-mass ends), then compass
+/// search from the 10 best.
+double sampled_max(const Robot& robot, const std::string& name, int samples, std::mt19937& rng) {
+  double best = -1e300;
+  std::vector<double> masses{robot.payload.mass_min};
+  if (robot.payload.is_range()) masses.push_back(robot.payload.mass_max);
+  for (double mass : masses) {
+    Model model = build_model<double>(robot, mass);
+    DynamicsDerivatives<double> der(model);
+    std::vector<std::pair<double, std::vector<double>>> top;
+    for (int s = 0; s < samples; ++s) {
+      auto q = test::random_vector(rng, robot.dof(), -M_PI, M_PI);
+      double v = sample(name, model, der, q);
+      top.emplace_back(v, q);
+      if (top.size() > 50) {
+        std::nth_element(top.begin(), top.begin() + 10, top.end(), [](auto& x, auto& y) { return x.first > y.first; });
+        top.resize(10);
+      }
+    }
+    for (auto& [v, q] : top) {
+      double step = 0.1;
+      while (step > 1e-9) {
+        bool improved = false;
+        for (int i = 0; i < robot.dof(); ++i)
+          for (double dir : {step, -step}) {
+            auto qq = q;
+            qq[i] += dir;
+            double w = sample(name, model, der, qq);
+            if (w > v) {
+              v = w;
+              q = qq;
+              improved = true;
+            }
+          }
+        if (!improved) step *= 0.5;
+      }
+      best = std::max(best, v);
+    }
+  }
+  return best;
+}
+
+struct RandomCase {
+  int n;
+  unsigned seed;
+  double tol, max_seconds;
+  int samples;
+};
+
+class RandomRobotBounds : public ::testing::TestWithParam<RandomCase> {};
+
+TEST_P(RandomRobotBounds, CertifiedBoundIsNeverBelowSampledMaxima) {
+  const RandomCase& rc = GetParam();
+  std::mt19937 rng(rc.seed);
+  Robot robot = random_robot(rng, rc.n);
+  BoundsOptions o;
+  o.tolerance = rc.tol;
+  o.max_seconds = rc.max_seconds;
+  // Each constant on its own: with a time limit a 6-joint λm{M} may stay ≤ 0 (sound but weak),
+  // which compute_bounds rejects.
+  BoundsReport r;
+  for (const char* name : {"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"})
+    r.constants.push_back(compute_bound(robot, name, o));
+  for (const auto& k : r.constants) {
+    double s = sampled_max(robot, k.name, rc.samples, rng);
+    if (k.is_lower) {
+      EXPECT_LE(k.bound, -s) << k.name << " n=" << rc.n;
+      EXPECT_LE(k.bound, k.attained) << k.name;
+    } else {
+      EXPECT_GE(k.bound, s) << k.name << " n=" << rc.n << " attained " << k.attained;
+      EXPECT_GE(k.bound, k.attained) << k.name;
+    }
+    if (rc.n <= 3) {
+      EXPECT_TRUE(k.complete) << k.name;
+      EXPECT_LE(k.gap, rc.tol) << k.name;
+    }
+  }
+  EXPECT_LE(r.get("kM").attained, 2 * r.get("kc1").bound * (1 + 1e-12));
+}
+
+// n ≤ 3 to tolerance; larger n with a time limit (the bound stays sound when stopped early).
+INSTANTIATE_TEST_SUITE_P(Seeds, RandomRobotBounds,
+                         ::testing::Values(RandomCase{2, 1, 1e-6, 60, 100000}, RandomCase{2, 2, 1e-6, 60, 100000},
+                                           RandomCase{3, 3, 1e-5, 60, 100000}, RandomCase{3, 4, 1e-5, 60, 100000},
+                                           RandomCase{4, 5, 1e-3, 2, 100000}, RandomCase{5, 6, 1e-3, 2, 100000},
+                                           RandomCase{6, 7, 1e-3, 2, 100000}),
+                         [](const auto& pinfo) {
+                           return "n" + std::to_string(pinfo.param.n) + "_seed" + std::to_string(pinfo.param.seed);
+                         });
+
+TEST(Bounds, PayloadRangeCoversEveryMass) {
+  Robot robot = load_robot(test::data_path("robots/paper-3dof.json"));
+  robot.payload.mass_min = 0.0;
+  robot.payload.mass_max = 2.0;
+  BoundsOptions o;
+  o.tolerance = 1e-5;
+  BoundsReport range = compute_bounds(robot, o);
+  for (double mass : {0.0, 0.7, 2.0}) {
+    Robot fixed = robot;
+    fixed.payload.mass_min = fixed.payload.mass_max = mass;
+    for (const char* name : {"kg", "kM", "kc2", "lambda_max_M", "lambda_min_M"}) {
+      BoundConstant k = compute_bound(fixed, name, o);
+      if (k.is_lower) EXPECT_LE(range.get(name).bound, k.attained) << name << " mass " << mass;
+      else EXPECT_GE(range.get(name).bound, k.attained) << name << " mass " << mass;
+    }
+  }
+  // kg grows with the load: g0(A + B) with A, B affine in the mass; the range's worst is 2 kg
+  double A2 = m2 * l2 / 2 + (m3 + 2.0) * l2, B2 = m3 * l3 / 2 + 2.0 * l3;
+  EXPECT_GE(range.get("kg").bound, 3 * g0 * (A2 + B2));
+  EXPECT_LE(range.get("kg").bound, 3 * g0 * (A2 + B2) * (1 + 1e-5));
+}
+
+TEST(Bounds, TimeLimitKeepsTheBoundSound) {
+  Robot robot = load_robot(test::data_path("robots/paper-3dof.json"));
+  BoundsOptions o;
+  o.tolerance = 1e-12;
+  o.max_seconds = 0.05;
+  BoundConstant k = compute_bound(robot, "kc2", o);
+  EXPECT_FALSE(k.complete);
+  EXPECT_GE(k.bound, 27 * (a + b + c));
+}
+
+}  // namespace
+}  // namespace rcgain
