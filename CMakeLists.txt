@@ -34,6 +34,12 @@ add_library(rcgain
   src/forward_dynamics.cpp
   src/branch_and_bound.cpp
   src/bounds.cpp
+  src/reference.cpp
+  src/gains.cpp
+  src/case.cpp
+  src/l2_gain.cpp
+  src/certificate.cpp
+  src/contour.cpp
 )
 add_library(rcgain::rcgain ALIAS rcgain)
 target_include_directories(rcgain PUBLIC
@@ -51,6 +57,7 @@ add_executable(rcgain_cli
   src/cli/cli_common.cpp
   src/cli/cmd_dynamics.cpp
   src/cli/cmd_bounds.cpp
+  src/cli/cmd_certify.cpp
 )
 set_target_properties(rcgain_cli PROPERTIES OUTPUT_NAME rcgain)
 target_compile_options(rcgain_cli PRIVATE ${RCGAIN_WARNINGS})

@@ -24,5 +24,7 @@ bool progress_enabled(bool quiet);
 /// Each subcommand adds itself to the app; its callback sets `exit_code`.
 void add_dynamics(CLI::App& app, int& exit_code);
 void add_bounds(CLI::App& app, int& exit_code);
+void add_certify(CLI::App& app, int& exit_code);
+void add_contour(CLI::App& app, int& exit_code);
 
 }  // namespace rcgain::cli

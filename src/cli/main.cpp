@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
   int exit_code = kOk;
   add_dynamics(app, exit_code);
   add_bounds(app, exit_code);
+  add_certify(app, exit_code);
+  add_contour(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,0 +1,41 @@
+// A design case: robot, reference, gains, the paper's reported constants, simulation set-up,
+// computed-torque gains. Relative paths resolve against the case file.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "rcgain/gains.hpp"
+#include "rcgain/reference.hpp"
+#include "rcgain/robot.hpp"
+
+namespace rcgain {
+
+/// Constants a publication reports (any subset), used by --constants reported.
+struct ReportedConstants {
+  std::optional<double> kg, kM, kc1, kc2, lambda_max_M, c1, c2;
+  bool any() const { return kg || kM || kc1 || kc2 || lambda_max_M || c1 || c2; }
+};
+
+struct Case {
+  std::string file;                  ///< the case file
+  std::string robot_file;            ///< resolved robot path
+  Robot robot;
+  Reference reference;
+  Gains gains;
+  ReportedConstants reported;
+  std::optional<CtGains> ct_gains;
+  nlohmann::json simulation = nlohmann::json::object();  ///< the "simulation" object, read by simulate.hpp
+  std::map<std::string, std::string> sha256;              ///< of every input file, by role
+};
+
+/// Loads and validates a case file (data/schema/case.schema.json).
+Case load_case(const std::string& path);
+
+/// `rel` relative to the directory of `file` (absolute paths unchanged).
+std::string resolve_path(const std::string& file, const std::string& rel);
+
+}  // namespace rcgain

@@ -1,0 +1,80 @@
+// The stability certificate of a gain set (PAPER.md): c1, c2 from the bound constants and the
+// reference (18), conditions (38)–(40) and (34) with margins, and the L2 gain γ, δ of (52)–(53).
+// Every comparison is made in interval arithmetic: a condition holds only when it holds for the
+// rounded-outward values, and γ is an upper bound.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "rcgain/bounds.hpp"
+#include "rcgain/case.hpp"
+#include "rcgain/l2_gain.hpp"
+#include "rcgain/reference.hpp"
+
+namespace rcgain {
+
+enum class ConstantsSource { Certified, Reported };
+
+/// One constant as the certificate uses it.
+struct UsedConstant {
+  std::string name;
+  double value = 0;       ///< the value used (an upper bound)
+  std::string source;     ///< "certified" (branch and bound), "reported" (the case), "derived" (from others)
+  std::optional<BoundConstant> bound;  ///< the search result when certified
+};
+
+struct Condition {
+  std::string id;         ///< "38", "39", "40", "34"
+  std::string statement;  ///< the inequality in words
+  double lhs = 0, rhs = 0;
+  bool holds = false;
+  double margin() const { return lhs - rhs; }
+  double ratio() const { return lhs / rhs; }
+};
+
+struct Certificate {
+  ConstantsSource source = ConstantsSource::Certified;
+  std::vector<UsedConstant> constants;  ///< kg, kM, kc1, kc2, lambda_max_M, c1, c2
+  SupNorm qd_dot, qd_ddot;
+  GainScalars gains;
+  std::vector<Condition> conditions;    ///< 38, 39, 40, 34
+  bool certified = false;
+  std::string failing;                  ///< first failing condition, when not certified
+  std::optional<double> gamma, delta;
+  std::array<double, 3> gamma_gradient{0, 0, 0};
+
+  double value(const std::string& name) const;
+  const Condition& condition(const std::string& id) const;
+  DesignScalars design() const;
+};
+
+struct CertifyOptions {
+  ConstantsSource source = ConstantsSource::Certified;
+  BoundsOptions bounds;
+};
+
+/// The constants for a case: certified by branch and bound, or as the case reports them (with c1,
+/// c2 derived from reported kg, kM, kc1, kc2 and the certified reference norms when not reported).
+std::vector<UsedConstant> design_constants(const Case& c, const CertifyOptions& options, SupNorm* qd_dot = nullptr,
+                                           SupNorm* qd_ddot = nullptr);
+
+/// Checks the conditions and evaluates γ for gains against given constants.
+Certificate certify_gains(std::vector<UsedConstant> constants, const GainScalars& gains, ConstantsSource source);
+
+/// The whole certificate of a case's gains.
+Certificate certify(const Case& c, const CertifyOptions& options);
+
+/// Scalars λm{Kp}, λm{Kd}, α, kD1 of a gain set.
+GainScalars gain_scalars(const Gains& g);
+
+/// The certificate as JSON (data/schema/certificate.schema.json).
+nlohmann::json certificate_json(const Case& c, const Certificate& cert);
+
+/// A readable certificate.
+std::string certificate_text(const Case& c, const Certificate& cert);
+
+}  // namespace rcgain

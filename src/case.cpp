@@ -1,0 +1,61 @@
+#include "rcgain/case.hpp"
+
+#include <filesystem>
+
+#include "rcgain/error.hpp"
+#include "rcgain/io.hpp"
+
+namespace rcgain {
+
+std::string resolve_path(const std::string& file, const std::string& rel) {
+  std::filesystem::path p(rel);
+  if (p.is_absolute()) return rel;
+  return (std::filesystem::path(file).parent_path() / p).lexically_normal().string();
+}
+
+Case load_case(const std::string& path) {
+  Case c;
+  c.file = path;
+  std::string text = read_file(path);
+  c.sha256["case"] = sha256_hex(text);
+  nlohmann::json doc = parse_json(text, path);
+  Field root(doc, path);
+  root.allow_only({"schema_version", "description", "robot", "reference", "gains", "reported_constants", "simulation",
+                   "ct_gains"});
+  if (root.has("schema_version") && root.at("schema_version").integer() != 1)
+    root.at("schema_version").fail("unsupported schema_version (this rcgain reads 1)");
+
+  c.robot_file = resolve_path(path, root.at("robot").string());
+  std::string robot_text = read_file(c.robot_file);
+  c.sha256["robot"] = sha256_hex(robot_text);
+  c.robot = load_robot(c.robot_file);
+  const int n = c.robot.dof();
+
+  Field ref = root.at("reference");
+  if (ref.is_string()) {
+    std::string rf = resolve_path(path, ref.string());
+    std::string rt = read_file(rf);
+    c.sha256["reference"] = sha256_hex(rt);
+    nlohmann::json rj = parse_json(rt, rf);
+    c.reference = parse_reference(Field(rj, rf), n);
+  } else {
+    c.reference = parse_reference(ref, n);
+  }
+  c.gains = parse_gains(root.at("gains"), n);
+  if (auto rc = root.find("reported_constants")) {
+    rc->allow_only({"kg", "kM", "kc1", "kc2", "lambda_max_M", "c1", "c2", "source"});
+    auto get = [&](const char* k) -> std::optional<double> {
+      if (!rc->has(k)) return std::nullopt;
+      return rc->at(k).positive();
+    };
+    c.reported = {get("kg"), get("kM"), get("kc1"), get("kc2"), get("lambda_max_M"), get("c1"), get("c2")};
+  }
+  if (auto ct = root.find("ct_gains")) c.ct_gains = parse_ct_gains(*ct, n);
+  if (auto sim = root.find("simulation")) {
+    if (!sim->is_object()) sim->fail("must be an object");
+    c.simulation = sim->json();
+  }
+  return c;
+}
+
+}  // namespace rcgain

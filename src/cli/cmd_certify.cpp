@@ -1,0 +1,120 @@
+// rcgain certify CASE [--constants certified|reported] [--json OUT] [--quiet]
+// rcgain contour CASE --alpha LO:HI:N --kd LO:HI:N [--kp V] [--constants ...] [--csv OUT] [--json OUT]
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include "cli_common.hpp"
+#include "rcgain/case.hpp"
+#include "rcgain/certificate.hpp"
+#include "rcgain/contour.hpp"
+#include "rcgain/error.hpp"
+#include "rcgain/io.hpp"
+
+namespace rcgain::cli {
+
+namespace {
+
+struct CertifyCliOptions {
+  std::string case_file, constants = "certified", json;
+  bool quiet = false;
+};
+
+struct ContourCliOptions {
+  std::string case_file, constants = "certified", alpha, kd, csv, json;
+  double kp = 0;
+  bool quiet = false;
+};
+
+ConstantsSource parse_source(const std::string& s) {
+  if (s == "certified") return ConstantsSource::Certified;
+  if (s == "reported") return ConstantsSource::Reported;
+  throw InputError("", "--constants", "must be \"certified\" or \"reported\", got \"" + s + "\"");
+}
+
+GridAxis parse_axis(const std::string& text, const std::string& option) {
+  std::vector<double> v;
+  std::stringstream s(text);
+  std::string item;
+  while (std::getline(s, item, ':')) {
+    char* end = nullptr;
+    double x = std::strtod(item.c_str(), &end);
+    if (item.empty() || *end != '\0' || !std::isfinite(x))
+      throw InputError("", option, "expected LO:HI:N, got \"" + text + "\"");
+    v.push_back(x);
+  }
+  if (v.size() != 3 || !(v[0] < v[1]) || v[2] < 2 || v[2] != std::floor(v[2]) || v[2] > 1e5)
+    throw InputError("", option, "expected LO:HI:N with LO < HI and 2 <= N <= 100000, got \"" + text + "\"");
+  return {v[0], v[1], static_cast<int>(v[2])};
+}
+
+BoundsOptions bounds_options(bool quiet) {
+  BoundsOptions bo;
+  if (progress_enabled(quiet))
+    bo.progress = [](const std::string& name, double u, double a, std::size_t open) {
+      std::fprintf(stderr, "\rbounds: %-13s %.9g (attained %.9g, %zu open)   ", name.c_str(), u, a, open);
+    };
+  return bo;
+}
+
+}  // namespace
+
+void add_certify(CLI::App& app, int& exit_code) {
+  auto o = std::make_shared<CertifyCliOptions>();
+  CLI::App* sub = app.add_subcommand("certify", "stability certificate and L2 gain of a case's gains");
+  sub->add_option("case", o->case_file, "case file (JSON)")->required();
+  sub->add_option("--constants", o->constants, "certified (interval bounds, default) or reported (the case's values)");
+  sub->add_option("--json", o->json, "write the certificate JSON here ('-' for stdout)");
+  sub->add_flag("--quiet", o->quiet, "no progress on stderr");
+  sub->callback([o, &exit_code] {
+    CertifyOptions co;
+    co.source = parse_source(o->constants);
+    Case c = load_case(o->case_file);
+    co.bounds = bounds_options(o->quiet);
+    Certificate cert = certify(c, co);
+    if (co.bounds.progress) std::fprintf(stderr, "\r%90s\r", "");
+    if (!o->json.empty()) write_json(o->json, certificate_json(c, cert));
+    if (o->json != "-") std::cout << certificate_text(c, cert);
+    exit_code = cert.certified ? kOk : kNegative;
+  });
+}
+
+void add_contour(CLI::App& app, int& exit_code) {
+  auto o = std::make_shared<ContourCliOptions>();
+  CLI::App* sub = app.add_subcommand("contour", "gamma(alpha, lambda_min(Kd)) on a grid (the paper's Fig. 1)");
+  sub->add_option("case", o->case_file, "case file (JSON)")->required();
+  sub->add_option("--alpha", o->alpha, "alpha grid LO:HI:N")->required();
+  sub->add_option("--kd", o->kd, "lambda_min(Kd) grid LO:HI:N")->required();
+  sub->add_option("--kp", o->kp, "lambda_min(Kp) (default: the case's)")->check(CLI::PositiveNumber);
+  sub->add_option("--constants", o->constants, "certified (default) or reported");
+  sub->add_option("--csv", o->csv, "write alpha,kd,gamma rows here");
+  sub->add_option("--json", o->json, "write the grid as JSON here ('-' for stdout)");
+  sub->add_flag("--quiet", o->quiet, "no progress on stderr");
+  sub->callback([o, &exit_code] {
+    CertifyOptions co;
+    co.source = parse_source(o->constants);
+    GridAxis ax = parse_axis(o->alpha, "--alpha"), kx = parse_axis(o->kd, "--kd");
+    Case c = load_case(o->case_file);
+    co.bounds = bounds_options(o->quiet);
+    Certificate design = certify(c, co);
+    if (co.bounds.progress) std::fprintf(stderr, "\r%90s\r", "");
+    GainScalars g = design.gains;
+    if (o->kp > 0) g.kp = o->kp;
+    ContourGrid grid = gamma_grid(design.design(), g, ax, kx);
+    nlohmann::json j = contour_json(c, design, grid);
+    if (!o->csv.empty()) write_file_atomic(o->csv, contour_csv(grid));
+    if (!o->json.empty()) write_json(o->json, j);
+    if (o->json != "-" && o->csv != "-") {
+      std::printf("gamma on %d x %d grid, alpha in [%g, %g], lambda_min(Kd) in [%g, %g], lambda_min(Kp) = %g\n", ax.n, kx.n,
+                  ax.lo, ax.hi, kx.lo, kx.hi, g.kp);
+      std::printf("certified points: %ld of %ld; smallest gamma %.6g at alpha %.6g, Kd %.6g\n", grid.certified_points,
+                  static_cast<long>(ax.n) * kx.n, grid.min_gamma, grid.min_alpha, grid.min_kd);
+      std::printf("design point alpha %g, Kd %g: gamma %s\n", design.gains.alpha, design.gains.kd,
+                  design.gamma ? std::to_string(*design.gamma).c_str() : "not certified");
+    }
+    exit_code = kOk;
+  });
+}
+
+}  // namespace rcgain::cli
