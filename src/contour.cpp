@@ -29,12 +29,13 @@ ContourGrid gamma_grid(const DesignScalars& c, const GainScalars& g, const GridA
       }
     }
   }
-  // Levels: 1-2-5 steps from the smallest certified γ up to 50× it.
+  // Levels: round values (1, 1.5, 2, 3, 4, 5, 7 per decade) from the smallest certified γ up
+  // to 20× it.
   if (std::isfinite(r.min_gamma)) {
     double base = std::pow(10.0, std::floor(std::log10(r.min_gamma)));
     for (double dec = base; dec < 100 * r.min_gamma; dec *= 10)
-      for (double m : {1.0, 2.0, 5.0})
-        if (m * dec >= r.min_gamma && m * dec <= 50 * r.min_gamma) r.levels.push_back(m * dec);
+      for (double m : {1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 7.0})
+        if (m * dec > r.min_gamma && m * dec <= 20 * r.min_gamma) r.levels.push_back(m * dec);
   }
   return r;
 }

@@ -13,6 +13,7 @@ add_executable(rcgain_tests
   test_robot_loader.cpp
   test_interval.cpp
   test_bounds.cpp
+  test_certificate.cpp
 )
 target_compile_options(rcgain_tests PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_tests PRIVATE rcgain GTest::gtest_main mpfr ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
@@ -22,3 +23,5 @@ target_compile_definitions(rcgain_tests PRIVATE
   RCGAIN_CLI="$<TARGET_FILE:rcgain_cli>")
 add_dependencies(rcgain_tests rcgain_cli)
 gtest_discover_tests(rcgain_tests DISCOVERY_TIMEOUT 60)
+
+add_test(NAME schemas COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/schema_check.sh $<TARGET_FILE:rcgain_cli> ${PROJECT_SOURCE_DIR})
