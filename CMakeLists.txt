@@ -40,6 +40,11 @@ add_library(rcgain
   src/l2_gain.cpp
   src/certificate.cpp
   src/contour.cpp
+  src/ode.cpp
+  src/simulate.cpp
+  src/simulate_case.cpp
+  src/verify.cpp
+  src/gainset.cpp
 )
 add_library(rcgain::rcgain ALIAS rcgain)
 target_include_directories(rcgain PUBLIC
@@ -58,6 +63,7 @@ add_executable(rcgain_cli
   src/cli/cmd_dynamics.cpp
   src/cli/cmd_bounds.cpp
   src/cli/cmd_certify.cpp
+  src/cli/cmd_simulate.cpp
 )
 set_target_properties(rcgain_cli PROPERTIES OUTPUT_NAME rcgain)
 target_compile_options(rcgain_cli PRIVATE ${RCGAIN_WARNINGS})

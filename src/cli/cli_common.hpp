@@ -26,5 +26,7 @@ void add_dynamics(CLI::App& app, int& exit_code);
 void add_bounds(CLI::App& app, int& exit_code);
 void add_certify(CLI::App& app, int& exit_code);
 void add_contour(CLI::App& app, int& exit_code);
+void add_simulate(CLI::App& app, int& exit_code);
+void add_verify(CLI::App& app, int& exit_code);
 
 }  // namespace rcgain::cli

@@ -16,6 +16,8 @@ int main(int argc, char** argv) {
   add_bounds(app, exit_code);
   add_certify(app, exit_code);
   add_contour(app, exit_code);
+  add_simulate(app, exit_code);
+  add_verify(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,0 +1,48 @@
+// Explicit integrators for x' = f(t, x): fixed-step classical Runge–Kutta 4 and adaptive
+// Dormand–Prince 5(4) with error control and dense output (Hairer, Nørsett, Wanner, "Solving
+// Ordinary Differential Equations I", II.5 and the DOPRI5 code).
+//
+// Why not Boost.Odeint: the simulator steps one step at a time and must cut a step at a velocity
+// reversal (friction event), redo it and resume with a new right-hand side; that needs direct
+// access to the step, its error estimate and its interpolant, which a hand-held stepper makes
+// simple. The tableau is checked in tests/test_simulate.cpp against closed-form solutions.
+#pragma once
+
+#include <functional>
+#include <vector>
+
+namespace rcgain {
+
+using OdeRhs = std::function<void(double t, const double* x, double* dxdt)>;
+
+/// One classical RK4 step of size h from (t, x) into x_out; `k` is scratch (4 × dim).
+void rk4_step(const OdeRhs& f, double t, const std::vector<double>& x, double h, std::vector<double>& x_out,
+              std::vector<double>& k1, std::vector<double>& scratch);
+
+/// Adaptive Dormand–Prince 5(4) stepper.
+class DormandPrince {
+ public:
+  DormandPrince(OdeRhs f, int dim, double rtol, double atol);
+
+  /// Attempts a step of size h from (t, x) with derivative dx (= f(t, x)). On success fills
+  /// x_new, dx_new (FSAL), the dense-output coefficients, and returns true; returns false when the
+  /// error estimate rejects it. Either way proposes the next step size in *h_next.
+  bool try_step(double t, const std::vector<double>& x, const std::vector<double>& dx, double h,
+                std::vector<double>& x_new, std::vector<double>& dx_new, double* h_next);
+
+  /// The accepted step's interpolant at t0 + θh, θ ∈ [0, 1] (4th order).
+  void dense(double theta, double* out) const;
+  /// One component of it.
+  double dense(double theta, int i) const;
+
+  double initial_step(double t, const std::vector<double>& x, const std::vector<double>& dx, double h_max);
+  double rtol, atol;
+
+ private:
+  OdeRhs f_;
+  int n_;
+  std::vector<double> k2_, k3_, k4_, k5_, k6_, y_, err_;
+  std::vector<double> r1_, r2_, r3_, r4_, r5_;  // dense output
+};
+
+}  // namespace rcgain

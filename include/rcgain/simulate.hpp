@@ -1,0 +1,125 @@
+// Closed-loop simulation of the robot (1) under the repetitive controller (11)–(13), PID or
+// computed torque, with friction, actuator limits and model mismatch; metrics of the tracking.
+//
+// Coulomb friction with the exact sign is a discontinuous right-hand side. rcgain integrates it
+// as an event-driven switched system: each joint has a friction mode s_i ∈ {−1, 0, +1} held
+// constant within a step (so the right-hand side is smooth there and the adaptive step size
+// never fights the discontinuity); a step in which some q̇_i changes sign is cut at the zero
+// crossing (located on the step's interpolant) and redone up to it; there the joint either slips
+// through (mode −s_i) or sticks (mode 0: the friction torque, within [−Fc, Fc], is the one that
+// keeps q̈_i = 0), and a stuck joint breaks away when holding it would need more than Fc. No
+// sign chattering, no step-size collapse. A smooth tanh(q̇/ε) law is available instead.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "rcgain/case.hpp"
+#include "rcgain/gains.hpp"
+#include "rcgain/model.hpp"
+#include "rcgain/reference.hpp"
+
+namespace rcgain {
+
+enum class ControllerKind { RC, PID, CT, None };
+enum class FrictionMode { On, Off, Compensated };
+enum class Integrator { RK4, Dopri5 };
+
+/// A periodic disturbance term A·sin(kωt + φ) on one joint (added to d).
+struct DisturbanceTerm {
+  int joint = 0;  ///< 0-based
+  int k = 1;
+  double amplitude = 0, phase = 0;
+};
+
+/// An initial state: q(0), q̇(0); integrator and oscillators start at rest.
+struct Scenario {
+  std::string name = "rest";
+  std::vector<double> q0, qd0;
+  double t_end = 0;  ///< 0: the simulation's t_end
+};
+
+struct SimulationOptions {
+  ControllerKind controller = ControllerKind::RC;
+  FrictionMode friction = FrictionMode::On;
+  std::vector<double> Fv, Fc;     ///< joint-side viscous and Coulomb friction, per joint
+  double friction_smoothing = 0;  ///< ε > 0: tanh(q̇/ε) instead of sign(q̇)
+  bool saturate = false;          ///< clip u at the torque limits
+  bool gravity = true;            ///< plant gravity (false for energy checks)
+  std::vector<DisturbanceTerm> disturbance;
+  Integrator integrator = Integrator::Dopri5;
+  double dt = 1e-4;               ///< RK4 step
+  double rtol = 1e-6, atol = 1e-8;
+  double t_end = 50;
+  int samples_per_period = 1000;  ///< metric grid (dense output)
+  long max_steps = 20'000'000;
+  double divergence_limit = 1e6;  ///< |state| beyond this: diverged
+};
+
+/// Everything a simulation needs beyond the options.
+struct ClosedLoop {
+  Model controller_model;   ///< the model computed torque uses (the certified robot)
+  Model plant_model;        ///< the simulated robot (may differ: model mismatch)
+  Reference reference;
+  Gains gains;
+  std::optional<CtGains> ct_gains;
+  std::vector<double> torque_limits;  ///< per joint, +∞ where none
+};
+
+struct PeriodMetrics {
+  double max_error = 0, rms_error = 0;              ///< of ‖q̃‖
+  std::vector<double> max_per_joint, rms_per_joint;  ///< of |q̃_i|
+};
+
+struct SimulationResult {
+  std::string status = "completed";  ///< completed | diverged | step_size_underflow | max_steps
+  std::string message;
+  double t_final = 0;
+  long steps = 0, rejected = 0, events = 0;
+  double wall_seconds = 0;
+  // samples on the metric grid
+  std::vector<double> t;
+  std::vector<std::vector<double>> q, q_ref, error, u;  ///< [sample][joint]
+  // metrics
+  std::vector<PeriodMetrics> periods;
+  double final_period_max_error = 0;
+  std::vector<double> final_period_max_error_per_joint;
+  std::vector<double> peak_torque;          ///< max |u_i| commanded
+  std::vector<double> peak_torque_time;     ///< when
+  std::vector<double> saturation_fraction;  ///< fraction of time |u_i| ≥ τmax_i
+  double convergence_rate = 0;              ///< fitted λ in ‖q̃‖_period ≈ C e^{−λ t}, 1/s
+  std::vector<double> final_state;
+
+  bool ok() const { return status == "completed"; }
+};
+
+/// Runs one scenario.
+SimulationResult simulate(const ClosedLoop& loop, const Scenario& scenario, const SimulationOptions& options);
+
+/// The closed loop, options and scenarios of a case's "simulation" object (validated; JSON
+/// pointers under /simulation in errors). Friction defaults to the robot file's.
+struct CaseSimulation {
+  ClosedLoop loop;
+  SimulationOptions options;
+  std::vector<Scenario> scenarios;
+  double error_tolerance = 1e-2;     ///< verify: final-period max error must fall below, rad
+  double agreement_tolerance = 1e-6;  ///< verify: RK4 vs Dormand–Prince, rad
+  double rk4_dt = 1e-4;
+  double torque_margin = 0.0;        ///< tune: peak |u_i| ≤ (1 − margin) τmax_i
+};
+CaseSimulation case_simulation(const Case& c);
+
+/// The resolved initial state of a scenario on a reference (rest: q_d(0), 0; moving: q_d(0), q̇_d(0)).
+Scenario scenario_state(const std::string& name, const std::string& kind, const Reference& r);
+
+nlohmann::json simulation_json(const SimulationResult& r, const SimulationOptions& o);
+std::string simulation_csv(const SimulationResult& r, int max_rows);
+
+const char* controller_name(ControllerKind k);
+const char* integrator_name(Integrator k);
+const char* friction_name(FrictionMode k);
+
+}  // namespace rcgain

@@ -1,0 +1,53 @@
+// Verification of a gain set in simulation: on every scenario of the case, the repetitive
+// controller as it will run (Dormand–Prince at the case's tolerances) must keep every joint torque
+// within its limit, its per-period tracking error must fall to the stated tolerance, and a fixed-
+// step RK4 run must agree with a tight Dormand–Prince run (the numbers are not an integrator
+// artefact).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "rcgain/case.hpp"
+#include "rcgain/simulate.hpp"
+
+namespace rcgain {
+
+struct TorqueViolation {
+  int joint = 0;  ///< 0-based
+  double time = 0, peak = 0, limit = 0;
+  double excess() const { return peak - limit; }
+};
+
+struct ScenarioVerdict {
+  std::string name, status;
+  std::vector<double> peak_torque, torque_limits;
+  std::vector<TorqueViolation> violations;
+  bool torque_ok = false;
+  double final_period_max_error = 0, first_period_max_error = 0, error_tolerance = 0;
+  bool error_ok = false;
+  double integrator_difference = 0, agreement_tolerance = 0;  ///< max |q_RK4 − q_DP| over the run
+  bool agreement_ok = false;
+  double convergence_rate = 0;
+  bool pass() const { return status == "completed" && torque_ok && error_ok && agreement_ok; }
+};
+
+struct VerifyOptions {
+  bool check_agreement = true;  ///< the RK4 run (the slow part)
+  double torque_margin = -1;    ///< < 0: the case's
+};
+
+struct VerifyReport {
+  std::vector<ScenarioVerdict> scenarios;
+  bool pass() const;
+};
+
+/// Verifies `gains` (the case's when null) on the case's scenarios.
+VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& options = {});
+
+nlohmann::json verify_json(const VerifyReport& r);
+std::string verify_text(const VerifyReport& r);
+
+}  // namespace rcgain

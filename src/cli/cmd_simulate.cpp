@@ -1,0 +1,116 @@
+// rcgain simulate CASE [--controller rc|pid|ct] [--friction on|off|compensated] [--N k] [--t-end s]
+//   [--integrator rk4|dopri5] [--dt h | --rtol r --atol a] [--saturate] [--scenario NAME]
+//   [--samples K] [--csv OUT] [--json OUT]
+// rcgain verify CASE_OR_GAINSET [--json OUT] [--no-agreement]
+#include <cstdio>
+#include <iostream>
+
+#include "cli_common.hpp"
+#include "rcgain/case.hpp"
+#include "rcgain/error.hpp"
+#include "rcgain/gainset.hpp"
+#include "rcgain/io.hpp"
+#include "rcgain/simulate.hpp"
+#include "rcgain/verify.hpp"
+
+namespace rcgain::cli {
+
+namespace {
+
+struct SimulateCliOptions {
+  std::string case_file, controller = "rc", friction = "on", integrator, scenario, csv, json;
+  int N = -1, samples = 2000;
+  double t_end = 0, dt = 0, rtol = 0, atol = 0, smoothing = -1;
+  bool saturate = false;
+};
+
+}  // namespace
+
+void add_simulate(CLI::App& app, int& exit_code) {
+  auto o = std::make_shared<SimulateCliOptions>();
+  CLI::App* sub = app.add_subcommand("simulate", "closed-loop simulation of a case");
+  sub->add_option("case", o->case_file, "case file (JSON)")->required();
+  sub->add_option("--controller", o->controller, "rc (default), pid or ct")->check(CLI::IsMember({"rc", "pid", "ct"}));
+  sub->add_option("--friction", o->friction, "on (default), off, or compensated (ct)")
+      ->check(CLI::IsMember({"on", "off", "compensated"}));
+  sub->add_option("--friction-smoothing", o->smoothing, "eps > 0: tanh(qd/eps) instead of the exact sign");
+  sub->add_option("--N", o->N, "number of oscillators (overrides the case)")->check(CLI::Range(0, 1000));
+  sub->add_option("--t-end", o->t_end, "horizon, s")->check(CLI::PositiveNumber);
+  sub->add_option("--integrator", o->integrator, "dopri5 or rk4")->check(CLI::IsMember({"rk4", "dopri5"}));
+  sub->add_option("--dt", o->dt, "RK4 step, s")->check(CLI::PositiveNumber);
+  sub->add_option("--rtol", o->rtol, "Dormand-Prince relative tolerance")->check(CLI::PositiveNumber);
+  sub->add_option("--atol", o->atol, "Dormand-Prince absolute tolerance")->check(CLI::PositiveNumber);
+  sub->add_flag("--saturate", o->saturate, "clip the torques at the robot's limits");
+  sub->add_option("--scenario", o->scenario, "scenario name (default: the case's first)");
+  sub->add_option("--samples", o->samples, "CSV rows (decimated)")->check(CLI::PositiveNumber);
+  sub->add_option("--csv", o->csv, "write t, q, q_d, error, u per joint here");
+  sub->add_option("--json", o->json, "write the metrics JSON here ('-' for stdout)");
+  sub->callback([o, &exit_code] {
+    Case c = load_case(o->case_file);
+    CaseSimulation cs = case_simulation(c);
+    SimulationOptions& so = cs.options;
+    so.controller = o->controller == "pid" ? ControllerKind::PID : o->controller == "ct" ? ControllerKind::CT : ControllerKind::RC;
+    so.friction = o->friction == "off" ? FrictionMode::Off : o->friction == "compensated" ? FrictionMode::Compensated : FrictionMode::On;
+    if (o->smoothing >= 0) so.friction_smoothing = o->smoothing;
+    if (o->t_end > 0) so.t_end = o->t_end;
+    if (!o->integrator.empty()) so.integrator = o->integrator == "rk4" ? Integrator::RK4 : Integrator::Dopri5;
+    if (o->dt > 0) so.dt = o->dt;
+    if (o->rtol > 0) so.rtol = o->rtol;
+    if (o->atol > 0) so.atol = o->atol;
+    if (o->saturate) so.saturate = true;
+    if (o->N >= 0) {
+      Gains& g = cs.loop.gains;
+      if (o->N > g.N && !g.Q.empty() && g.Q.size() > 1 && g.Q.front() != g.Q.back())
+        throw InputError(c.file, "/gains/Q", "--N beyond the per-oscillator Q list");
+      std::vector<double> q = g.Q.empty() ? std::vector<double>(c.robot.dof(), 0.0) : g.Q.front();
+      g.Q.resize(o->N, q);
+      g.N = o->N;
+    }
+    const Scenario* sc = &cs.scenarios.front();
+    if (!o->scenario.empty()) {
+      sc = nullptr;
+      for (const auto& s : cs.scenarios)
+        if (s.name == o->scenario) sc = &s;
+      if (!sc) throw InputError(c.file, "/simulation/scenarios", "no scenario named \"" + o->scenario + "\"");
+    }
+    SimulationResult r = simulate(cs.loop, *sc, so);
+    nlohmann::json j = simulation_json(r, so);
+    j["scenario"] = sc->name;
+    j["case"] = c.file;
+    j["N"] = cs.loop.gains.N;
+    if (!o->csv.empty()) write_file_atomic(o->csv, simulation_csv(r, o->samples));
+    if (!o->json.empty()) write_json(o->json, j);
+    if (o->json != "-" && o->csv != "-") {
+      std::printf("%s, %s controller, friction %s, %s: %s at t = %.4g s\n", sc->name.c_str(), controller_name(so.controller),
+                  friction_name(so.friction), integrator_name(so.integrator), r.status.c_str(), r.t_final);
+      if (!r.message.empty()) std::printf("  %s\n", r.message.c_str());
+      std::printf("  final-period max error %.4e rad, convergence rate %.4g 1/s\n", r.final_period_max_error, r.convergence_rate);
+      for (std::size_t i = 0; i < r.peak_torque.size(); ++i)
+        std::printf("  joint %zu: peak |u| %.3f N m at t = %.3f s, at the limit %.1f%% of the time\n", i + 1, r.peak_torque[i],
+                    r.peak_torque_time[i], 100 * r.saturation_fraction[i]);
+      std::printf("  %ld steps, %ld rejected, %ld friction events, %.3f s wall\n", r.steps, r.rejected, r.events, r.wall_seconds);
+    }
+    exit_code = r.ok() ? kOk : kNegative;
+  });
+}
+
+void add_verify(CLI::App& app, int& exit_code) {
+  auto file = std::make_shared<std::string>();
+  auto json = std::make_shared<std::string>();
+  auto no_agreement = std::make_shared<bool>(false);
+  CLI::App* sub = app.add_subcommand("verify", "verify a case's gains (or a certified gain set) in simulation");
+  sub->add_option("input", *file, "case file, or a gain set written by rcgain tune")->required();
+  sub->add_option("--json", *json, "write the verification JSON here ('-' for stdout)");
+  sub->add_flag("--no-agreement", *no_agreement, "skip the RK4 / Dormand-Prince agreement run");
+  sub->callback([=, &exit_code] {
+    CaseAndGains cg = load_case_or_gainset(*file);
+    VerifyOptions vo;
+    vo.check_agreement = !*no_agreement;
+    VerifyReport r = verify(cg.c, cg.gains, vo);
+    if (!json->empty()) write_json(*json, verify_json(r));
+    if (*json != "-") std::cout << verify_text(r);
+    exit_code = r.pass() ? kOk : kNegative;
+  });
+}
+
+}  // namespace rcgain::cli

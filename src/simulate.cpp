@@ -1,0 +1,481 @@
+// Closed-loop simulator (simulate.hpp).
+#include "rcgain/simulate.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+#include "rcgain/dynamics.hpp"
+#include "rcgain/error.hpp"
+#include "rcgain/ode.hpp"
+
+namespace rcgain {
+
+const char* controller_name(ControllerKind k) {
+  switch (k) {
+    case ControllerKind::RC: return "rc";
+    case ControllerKind::PID: return "pid";
+    case ControllerKind::CT: return "ct";
+    default: return "none";
+  }
+}
+const char* integrator_name(Integrator k) { return k == Integrator::RK4 ? "rk4" : "dopri5"; }
+const char* friction_name(FrictionMode k) {
+  return k == FrictionMode::On ? "on" : k == FrictionMode::Off ? "off" : "compensated";
+}
+
+namespace {
+
+/// The closed-loop right-hand side. State x = [q, q̇, z0, z_1..z_N, ż_1..ż_N] (each n long).
+class ClosedLoopRhs {
+ public:
+  ClosedLoopRhs(const ClosedLoop& loop, const SimulationOptions& o)
+      : L_(loop), o_(o), n_(loop.plant_model.n), N_(o.controller == ControllerKind::RC ? loop.gains.N : 0),
+        plant_(n_), ctrl_(n_), M_(n_, n_), llt_(n_), tau_(n_), qref_(n_), vref_(n_), aref_(n_),
+        u_(n_), mode_(n_, 1) {
+    if (o.friction == FrictionMode::Compensated && o.controller != ControllerKind::CT)
+      throw InputError("", "--friction", "friction compensation is part of computed torque (--controller ct)");
+    compensated_ = o.friction == FrictionMode::Compensated;
+    Fv_ = o.friction == FrictionMode::Off ? std::vector<double>(n_, 0.0) : o.Fv;
+    Fc_ = o.friction == FrictionMode::Off ? std::vector<double>(n_, 0.0) : o.Fc;
+    plant_model_ = loop.plant_model;
+    if (!o.gravity) plant_model_.gravity = {0, 0, 0};
+  }
+
+  int dim() const { return 3 * n_ + 2 * n_ * N_; }
+  int n() const { return n_; }
+  std::vector<int>& modes() { return mode_; }
+  /// Event-driven Coulomb friction (modes, sticking) is in force: exact sign, and not cancelled
+  /// by a compensating controller.
+  bool exact_coulomb() const { return o_.friction_smoothing <= 0 && !compensated_; }
+  const std::vector<double>& Fc() const { return Fc_; }
+
+  /// The control torque u(t, x) (before saturation) into u_.
+  const std::vector<double>& control(double t, const double* x) {
+    const int n = n_;
+    const double* q = x;
+    const double* qd = x + n;
+    const double* z0 = x + 2 * n;
+    const double* zd = x + 3 * n + n * N_;
+    L_.reference.eval(t, qref_.data(), vref_.data(), aref_.data());
+    const Gains& g = L_.gains;
+    switch (o_.controller) {
+      case ControllerKind::None: std::fill(u_.begin(), u_.end(), 0.0); break;
+      case ControllerKind::RC:
+      case ControllerKind::PID: {
+        double ev2 = 0;
+        for (int i = 0; i < n; ++i) ev2 += (qd[i] - vref_[i]) * (qd[i] - vref_[i]);
+        const double kd1 = o_.controller == ControllerKind::RC ? g.kD1 : 0.0;
+        const double nrm = std::sqrt(ev2);
+        for (int i = 0; i < n; ++i) {
+          double e = q[i] - qref_[i], ed = qd[i] - vref_[i];
+          double u = -g.Kp[i] * e - g.Kd[i] * ed - kd1 * nrm * ed - g.KI[i] * z0[i];
+          for (int k = 0; k < N_; ++k) u -= g.Q[k][i] * zd[k * n + i];  // (11): Q_k ż_k
+          u_[i] = u;
+        }
+        break;
+      }
+      case ControllerKind::CT: {
+        // u = M(q)(q̈_d − Kd q̃̇ − Kp q̃) + C(q, q̇)q̇ + g(q) on the controller's model
+        const CtGains& c = *L_.ct_gains;
+        std::vector<double>& v = tau_;
+        for (int i = 0; i < n; ++i) v[i] = aref_[i] - c.Kd[i] * (qd[i] - vref_[i]) - c.Kp[i] * (q[i] - qref_[i]);
+        update_orientations(L_.controller_model, ctrl_, q);
+        const auto& Mc = crba_oriented(L_.controller_model, ctrl_);
+        const auto& h = rnea_oriented(L_.controller_model, ctrl_, qd, static_cast<const double*>(nullptr), true);
+        for (int i = 0; i < n; ++i) {
+          double s = h[i];
+          for (int j = 0; j < n; ++j) s += Mc[i * n + j] * v[j];
+          if (o_.friction == FrictionMode::Compensated) s += Fv_[i] * qd[i] + Fc_[i] * friction_sign(i, qd[i]);
+          u_[i] = s;
+        }
+        break;
+      }
+    }
+    return u_;
+  }
+
+  /// sign(q̇_i) as the friction law sees it: the frozen mode, or tanh(q̇/ε). Under computed
+  /// torque with compensation, the controller applies the plant's own friction law with the
+  /// opposite sign (the paper's Fig. 3a): the two cancel identically, static part included, so
+  /// no joint ever sticks and the plain sign is used on both sides.
+  double friction_sign(int i, double v) const {
+    if (o_.friction_smoothing > 0) return std::tanh(v / o_.friction_smoothing);
+    if (compensated_) return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0);
+    return static_cast<double>(mode_[i]);
+  }
+
+  /// Applied torque: u, clipped at the limits when saturating.
+  double applied(int i, double u) const {
+    if (!o_.saturate) return u;
+    const double lim = L_.torque_limits[i];
+    return std::max(-lim, std::min(lim, u));
+  }
+
+  void operator()(double t, const double* x, double* dx) {
+    const int n = n_;
+    const double* q = x;
+    const double* qd = x + n;
+    const double* z = x + 3 * n;
+    const double* zd = x + 3 * n + n * N_;
+    const std::vector<double>& u = control(t, x);
+    // generalised force u + d − (C q̇ + g), with the Coulomb part of slipping joints
+    update_orientations(plant_model_, plant_, q);
+    const auto& h = rnea_oriented(plant_model_, plant_, qd, static_cast<const double*>(nullptr), true);
+    const auto& M = crba_oriented(plant_model_, plant_);
+    for (int i = 0; i < n; ++i) {
+      double d = -Fv_[i] * qd[i];
+      if (!exact_coulomb() || mode_[i] != 0) d -= Fc_[i] * friction_sign(i, qd[i]);
+      for (const DisturbanceTerm& w : o_.disturbance)
+        if (w.joint == i) d += w.amplitude * std::sin(w.k * L_.reference.omega * t + w.phase);
+      tau_[i] = applied(i, u[i]) + d - h[i];
+      for (int j = 0; j < n; ++j) M_(i, j) = M[i * n + j];
+    }
+    llt_.compute(M_);
+    Eigen::Map<Eigen::VectorXd> tau(tau_.data(), n);
+    if (exact_coulomb()) hold_stuck_joints(tau);
+    Eigen::Map<Eigen::VectorXd>(dx + n, n) = llt_.solve(tau);
+    for (int i = 0; i < n; ++i) dx[i] = qd[i];
+    // (13) ż0 = q̃̇ + αq̃ and (12) z̈_k = −k²ω² z_k + Q_k(q̃̇ + αq̃)
+    const double a = L_.gains.alpha;
+    for (int i = 0; i < n; ++i) {
+      double w2 = (qd[i] - vref_[i]) + a * (q[i] - qref_[i]);
+      dx[2 * n + i] = o_.controller == ControllerKind::RC || o_.controller == ControllerKind::PID ? w2 : 0.0;
+      for (int k = 0; k < N_; ++k) {
+        double kw = (k + 1) * L_.reference.omega;
+        dx[3 * n + k * n + i] = zd[k * n + i];
+        dx[3 * n + n * N_ + k * n + i] = -kw * kw * z[k * n + i] + L_.gains.Q[k][i] * w2;
+      }
+    }
+  }
+
+  /// Stuck joints S (mode 0): friction f_S ∈ [−Fc, Fc] chosen so that (M⁻¹(τ + f))_S = 0.
+  void hold_stuck_joints(Eigen::Map<Eigen::VectorXd>& tau) {
+    stuck_.clear();
+    for (int i = 0; i < n_; ++i)
+      if (mode_[i] == 0) stuck_.push_back(i);
+    if (stuck_.empty()) return;
+    const int s = static_cast<int>(stuck_.size());
+    Eigen::VectorXd a = llt_.solve(tau);
+    Eigen::MatrixXd A(s, s);
+    Eigen::VectorXd b(s);
+    for (int r = 0; r < s; ++r) {
+      Eigen::VectorXd e = Eigen::VectorXd::Zero(n_);
+      e[stuck_[r]] = 1;
+      Eigen::VectorXd col = llt_.solve(e);
+      for (int c = 0; c < s; ++c) A(c, r) = col[stuck_[c]];
+      b[r] = a[stuck_[r]];
+    }
+    Eigen::VectorXd f = A.ldlt().solve(-b);
+    for (int r = 0; r < s; ++r) {
+      const int i = stuck_[r];
+      required_[i] = f[r];
+      tau[i] += std::max(-Fc_[i], std::min(Fc_[i], f[r]));
+    }
+  }
+
+  /// The friction torque a stuck joint i would need (last evaluation).
+  double required(int i) const { return required_[i]; }
+  void ensure_required_size() { required_.assign(n_, 0.0); }
+
+ private:
+  const ClosedLoop& L_;
+  const SimulationOptions& o_;
+  int n_, N_;
+  bool compensated_ = false;
+  Model plant_model_;
+  Data plant_, ctrl_;
+  Eigen::MatrixXd M_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
+  std::vector<double> Fv_, Fc_, tau_, qref_, vref_, aref_, u_;
+  std::vector<int> mode_, stuck_;
+  std::vector<double> required_;
+};
+
+/// A step of either integrator with an interpolant over it.
+class Stepper {
+ public:
+  Stepper(ClosedLoopRhs& f, const SimulationOptions& o)
+      : f_(f), o_(o), dp_([&f](double t, const double* x, double* dx) { f(t, x, dx); }, f.dim(), o.rtol, o.atol) {}
+
+  /// Attempts a step; on success x1, f1 hold the end state and derivative.
+  bool step(double t, const std::vector<double>& x0, const std::vector<double>& f0, double h, std::vector<double>& x1,
+            std::vector<double>& f1, double* h_next) {
+    t0_ = t;
+    h_ = h;
+    if (o_.integrator == Integrator::Dopri5) return dp_.try_step(t, x0, f0, h, x1, f1, h_next);
+    rk4_step([this](double tt, const double* x, double* dx) { f_(tt, x, dx); }, t, x0, h, x1, k1_, scratch_);
+    f1.resize(x1.size());
+    f_(t + h, x1.data(), f1.data());
+    x0_ = x0;
+    f0_ = f0;
+    x1_ = x1;
+    f1_ = f1;
+    *h_next = o_.dt;
+    bool finite = true;
+    for (double v : x1) finite = finite && std::isfinite(v);
+    return finite;
+  }
+
+  /// Component i of the state at t0 + θh on the accepted step.
+  double at(double theta, int i) const {
+    if (o_.integrator == Integrator::Dopri5) return dp_.dense(theta, i);
+    // cubic Hermite from the end values and derivatives
+    double t2 = theta * theta, t3 = t2 * theta;
+    double h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + theta, h01 = -2 * t3 + 3 * t2, h11 = t3 - t2;
+    return h00 * x0_[i] + h10 * h_ * f0_[i] + h01 * x1_[i] + h11 * h_ * f1_[i];
+  }
+  void at(double theta, double* out, int dim) const {
+    if (o_.integrator == Integrator::Dopri5) return dp_.dense(theta, out);
+    for (int i = 0; i < dim; ++i) out[i] = at(theta, i);
+  }
+  double initial_step(double t, const std::vector<double>& x, const std::vector<double>& dx, double h_max) {
+    return o_.integrator == Integrator::Dopri5 ? dp_.initial_step(t, x, dx, h_max) : o_.dt;
+  }
+
+ private:
+  ClosedLoopRhs& f_;
+  const SimulationOptions& o_;
+  DormandPrince dp_;
+  double t0_ = 0, h_ = 0;
+  std::vector<double> x0_, f0_, x1_, f1_, k1_, scratch_;
+};
+
+/// Least-squares slope of ln(max error per period) against time, over the converging periods.
+double fit_convergence_rate(const std::vector<PeriodMetrics>& p, double period) {
+  if (p.size() < 3) return 0;
+  const double final = p.back().max_error;
+  std::size_t end = p.size();
+  for (std::size_t k = 0; k < p.size(); ++k)
+    if (p[k].max_error <= 2 * final) {
+      end = std::max<std::size_t>(k + 1, 2);
+      break;
+    }
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  int m = 0;
+  for (std::size_t k = 0; k < end; ++k) {
+    if (!(p[k].max_error > 0)) continue;
+    double x = (k + 0.5) * period, y = std::log(p[k].max_error);
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    sxy += x * y;
+    ++m;
+  }
+  if (m < 2) return 0;
+  double slope = (m * sxy - sx * sy) / (m * sxx - sx * sx);
+  return -slope;
+}
+
+}  // namespace
+
+SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const SimulationOptions& o) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  SimulationResult r;
+  if (o.controller == ControllerKind::CT && !loop.ct_gains)
+    throw InputError("", "/ct_gains", "computed torque needs \"ct_gains\" in the case");
+  ClosedLoopRhs f(loop, o);
+  f.ensure_required_size();
+  const int n = f.n(), dim = f.dim();
+  const double t_end = sc.t_end > 0 ? sc.t_end : o.t_end;
+  const double period = loop.reference.period();
+  std::vector<double> x(dim, 0.0), dx(dim), x1(dim), f1(dim), tmp(dim);
+  for (int i = 0; i < n; ++i) {
+    x[i] = sc.q0[i];
+    x[n + i] = sc.qd0[i];
+  }
+  // initial friction modes: the sign of q̇, or stuck when at rest and friction can hold it
+  std::vector<int>& mode = f.modes();
+  // At q̇_i = 0: stuck if the friction torque that holds the joint (q̈_i = 0) is within ±Fc;
+  // otherwise it slips the way the rest of the torque pushes it, against the holding torque.
+  auto settle_mode = [&](int i, double t, const std::vector<double>& state) {
+    mode[i] = 0;
+    f(t, state.data(), tmp.data());
+    const double req = f.required(i);
+    if (std::fabs(req) > f.Fc()[i]) mode[i] = req > 0 ? -1 : 1;
+  };
+  for (int i = 0; i < n; ++i) {
+    if (!f.exact_coulomb() || f.Fc()[i] == 0) {
+      mode[i] = x[n + i] >= 0 ? 1 : -1;
+      continue;
+    }
+    if (x[n + i] > 0) mode[i] = 1;
+    else if (x[n + i] < 0) mode[i] = -1;
+    else settle_mode(i, 0.0, x);
+  }
+
+  // metric grid
+  const double ds = period / o.samples_per_period;
+  long next_sample = 0;
+  const long total_samples = static_cast<long>(std::floor(t_end / ds + 1e-9)) + 1;
+  r.peak_torque.assign(n, 0.0);
+  r.peak_torque_time.assign(n, 0.0);
+  std::vector<long> at_limit(n, 0);
+  std::vector<double> qref(n), vref(n);
+  auto record = [&](double t, const double* state) {
+    loop.reference.eval(t, qref.data(), vref.data(), static_cast<double*>(nullptr));
+    const std::vector<double>& u = f.control(t, state);
+    std::vector<double> qs(state, state + n), e(n), us(u.begin(), u.end());
+    for (int i = 0; i < n; ++i) {
+      e[i] = state[i] - qref[i];
+      if (std::fabs(u[i]) > r.peak_torque[i]) {
+        r.peak_torque[i] = std::fabs(u[i]);
+        r.peak_torque_time[i] = t;
+      }
+      if (std::fabs(u[i]) >= loop.torque_limits[i]) ++at_limit[i];
+    }
+    r.t.push_back(t);
+    r.q.push_back(qs);
+    r.q_ref.push_back(qref);
+    r.error.push_back(e);
+    r.u.push_back(us);
+  };
+
+  Stepper stepper(f, o);
+  double t = 0;
+  f(t, x.data(), dx.data());
+  record(0.0, x.data());
+  next_sample = 1;
+  double h = std::min(stepper.initial_step(t, x, dx, period / 20), t_end);
+  const double h_min = 1e-13 * std::max(1.0, t_end);
+  while (t < t_end) {
+    if (r.steps + r.rejected >= o.max_steps) {
+      r.status = "max_steps";
+      r.message = "step limit reached";
+      break;
+    }
+    h = std::min(h, t_end - t);
+    if (o.integrator == Integrator::RK4) h = std::min(o.dt, t_end - t);
+    double h_next = h;
+    if (!stepper.step(t, x, dx, h, x1, f1, &h_next)) {
+      ++r.rejected;
+      h = h_next;
+      if (h < h_min) {
+        bool finite = true;
+        for (double v : x1) finite = finite && std::isfinite(v);
+        r.status = finite ? "step_size_underflow" : "diverged";
+        r.message = finite ? "step size fell below " + std::to_string(h_min) + " s" : "the state became non-finite";
+        break;
+      }
+      if (o.integrator == Integrator::RK4) {
+        r.status = "diverged";
+        r.message = "the state became non-finite";
+        break;
+      }
+      continue;
+    }
+    double h_interp = h;  // the span of the step's interpolant
+    // velocity reversals within the step: cut at the first one
+    if (f.exact_coulomb()) {
+      double theta_cut = 2;
+      int joint = -1;
+      for (int i = 0; i < n; ++i) {
+        if (mode[i] == 0 || f.Fc()[i] == 0) continue;
+        if (x1[n + i] * mode[i] >= 0) continue;
+        double lo = 0, hi = 1;  // q̇_i·s_i > 0 at lo, < 0 at hi
+        for (int it = 0; it < 60; ++it) {
+          double mid = 0.5 * (lo + hi);
+          if (stepper.at(mid, n + i) * mode[i] > 0) lo = mid;
+          else hi = mid;
+        }
+        if (hi < theta_cut) {
+          theta_cut = hi;
+          joint = i;
+        }
+      }
+      if (joint >= 0) {
+        // redo the step up to the crossing; if that shorter step is rejected, take the state
+        // from the accepted step's interpolant instead
+        const double hc = std::max(theta_cut * h, 1e-14);
+        std::vector<double> xc(dim), fc(dim);
+        double unused;
+        if (stepper.step(t, x, dx, hc, xc, fc, &unused)) {
+          x1 = xc;
+          h_interp = hc;
+        } else {
+          stepper.at(theta_cut, x1.data(), dim);
+        }
+        h = hc;
+        x1[n + joint] = 0.0;
+        ++r.events;
+        settle_mode(joint, t + h, x1);
+        f(t + h, x1.data(), f1.data());
+      }
+    }
+    // samples in (t, t + h]
+    while (next_sample < total_samples && next_sample * ds <= t + h * (1 + 1e-12)) {
+      double ts = next_sample * ds;
+      double theta = std::min(1.0, std::max(0.0, (ts - t) / h_interp));
+      stepper.at(theta, tmp.data(), dim);
+      if (ts >= t + h) tmp = x1;
+      record(ts, tmp.data());
+      ++next_sample;
+    }
+    t += h;
+    x.swap(x1);
+    dx.swap(f1);
+    ++r.steps;
+    // stuck joints break away when holding them needs more than Fc
+    if (f.exact_coulomb())
+      for (int i = 0; i < n; ++i)
+        if (mode[i] == 0 && std::fabs(f.required(i)) > f.Fc()[i]) {
+          mode[i] = f.required(i) > 0 ? -1 : 1;
+          f(t, x.data(), dx.data());
+        }
+    double big = 0;
+    bool finite = true;
+    for (double v : x) {
+      finite = finite && std::isfinite(v);
+      big = std::max(big, std::fabs(v));
+    }
+    if (!finite || big > o.divergence_limit) {
+      r.status = "diverged";
+      std::ostringstream m;
+      m << "the state left |x| <= " << o.divergence_limit << " at t = " << t << " s";
+      r.message = m.str();
+      break;
+    }
+    h = h_next;
+  }
+  r.t_final = t;
+  r.final_state.assign(x.begin(), x.begin() + 2 * n);
+
+  // metrics per full period
+  const long per = o.samples_per_period;
+  const long full = static_cast<long>(r.t.size() - 1) / per;
+  for (long p = 0; p < full; ++p) {
+    PeriodMetrics m;
+    m.max_per_joint.assign(n, 0.0);
+    m.rms_per_joint.assign(n, 0.0);
+    double sum = 0;
+    for (long s = p * per; s < (p + 1) * per; ++s) {
+      double e2 = 0;
+      for (int i = 0; i < n; ++i) {
+        double e = r.error[s][i];
+        e2 += e * e;
+        m.max_per_joint[i] = std::max(m.max_per_joint[i], std::fabs(e));
+        m.rms_per_joint[i] += e * e;
+      }
+      m.max_error = std::max(m.max_error, std::sqrt(e2));
+      sum += e2;
+    }
+    m.rms_error = std::sqrt(sum / per);
+    for (double& v : m.rms_per_joint) v = std::sqrt(v / per);
+    r.periods.push_back(m);
+  }
+  if (!r.periods.empty()) {
+    r.final_period_max_error = r.periods.back().max_error;
+    r.final_period_max_error_per_joint = r.periods.back().max_per_joint;
+  }
+  r.saturation_fraction.resize(n);
+  for (int i = 0; i < n; ++i) r.saturation_fraction[i] = r.t.empty() ? 0.0 : double(at_limit[i]) / r.t.size();
+  r.convergence_rate = fit_convergence_rate(r.periods, period);
+  r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  return r;
+}
+
+}  // namespace rcgain
