@@ -1,0 +1,201 @@
+// The simulator: the integrators against closed forms, energy conservation of the free robot,
+// RK4 against Dormand–Prince on the paper case, the paper's claims as checks of the model, and
+// divergence handling.
+#include <cmath>
+#include <map>
+
+#include <gtest/gtest.h>
+
+#include "rcgain/dynamics.hpp"
+#include "rcgain/ode.hpp"
+#include "rcgain/simulate.hpp"
+#include "test_util.hpp"
+
+namespace rcgain {
+namespace {
+
+TEST(Ode, DormandPrinceAndDenseOutputOnTheHarmonicOscillator) {
+  OdeRhs f = [](double, const double* x, double* d) {
+    d[0] = x[1];
+    d[1] = -x[0];
+  };
+  DormandPrince dp(f, 2, 1e-10, 1e-12);
+  std::vector<double> x{1, 0}, dx(2), x1, f1;
+  f(0, x.data(), dx.data());
+  double t = 0, h = 1e-3, worst = 0, worst_dense = 0;
+  while (t < 10) {
+    double hn;
+    h = std::min(h, 10 - t);
+    if (!dp.try_step(t, x, dx, h, x1, f1, &hn)) {
+      h = hn;
+      continue;
+    }
+    for (double th : {0.25, 0.5, 0.75}) worst_dense = std::max(worst_dense, std::fabs(dp.dense(th, 0) - std::cos(t + th * h)));
+    t += h;
+    x = x1;
+    dx = f1;
+    h = hn;
+    worst = std::max(worst, std::fabs(x[0] - std::cos(t)));
+  }
+  EXPECT_LT(worst, 1e-8);
+  EXPECT_LT(worst_dense, 1e-8);
+}
+
+TEST(Ode, Rk4IsFourthOrder) {
+  OdeRhs f = [](double, const double* x, double* d) {
+    d[0] = x[1];
+    d[1] = -x[0];
+  };
+  auto run = [&](double h) {
+    std::vector<double> x{1, 0}, x1, k1, s;
+    for (int k = 0; k < std::lround(2.0 / h); ++k) {
+      rk4_step(f, k * h, x, h, x1, k1, s);
+      x = x1;
+    }
+    return std::fabs(x[0] - std::cos(2.0));
+  };
+  double e1 = run(0.02), e2 = run(0.01);
+  EXPECT_NEAR(e1 / e2, 16.0, 1.0);
+}
+
+/// A closed loop whose controller does nothing: the free robot.
+ClosedLoop free_robot(const Robot& robot) {
+  ClosedLoop L;
+  L.controller_model = L.plant_model = build_model(robot);
+  const int n = robot.dof();
+  L.reference.omega = 1;
+  L.reference.a0.assign(n, 0.0);
+  L.gains.Kp.assign(n, 0.0);
+  L.gains.Kd.assign(n, 0.0);
+  L.gains.KI.assign(n, 0.0);
+  L.torque_limits.assign(n, 1e300);
+  return L;
+}
+
+class EnergyConservation : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(EnergyConservation, FreeMotionKeepsKineticEnergy) {
+  Robot robot = load_robot(test::data_path(GetParam()));
+  ClosedLoop L = free_robot(robot);
+  const int n = robot.dof();
+  SimulationOptions o;
+  o.controller = ControllerKind::None;
+  o.friction = FrictionMode::Off;
+  o.gravity = false;
+  o.rtol = 1e-12;
+  o.atol = 1e-14;
+  o.t_end = 10;
+  o.samples_per_period = 100;
+  Scenario s;
+  std::mt19937 rng(9);
+  s.q0 = test::random_vector(rng, n, -1, 1);
+  s.qd0 = test::random_vector(rng, n, -1, 1);
+  SimulationResult r = simulate(L, s, o);
+  ASSERT_TRUE(r.ok()) << r.message;
+  Data data(n);
+  double K0 = kinetic_energy(L.plant_model, data, s.q0.data(), s.qd0.data());
+  std::vector<double> q(r.final_state.begin(), r.final_state.begin() + n), qd(r.final_state.begin() + n, r.final_state.end());
+  double K1 = kinetic_energy(L.plant_model, data, q.data(), qd.data());
+  EXPECT_NEAR(K1 / K0, 1.0, 1e-8);
+  EXPECT_GT(std::fabs(q[n - 1] - s.q0[n - 1]), 0.1);  // it did move
+}
+
+INSTANTIATE_TEST_SUITE_P(Robots, EnergyConservation, ::testing::Values("robots/puma560.json", "robots/paper-3dof.json"),
+                         [](const auto& pinfo) { return pinfo.index == 0 ? std::string("puma560") : std::string("paper"); });
+
+struct Paper {
+  Case c = load_case(test::data_path("cases/paper.json"));
+  CaseSimulation cs = case_simulation(c);
+  SimulationResult run(ControllerKind k, FrictionMode f, int N = -1, Integrator ig = Integrator::Dopri5, double dt = 1e-4) {
+    SimulationOptions o = cs.options;
+    o.controller = k;
+    o.friction = f;
+    o.integrator = ig;
+    o.dt = dt;
+    ClosedLoop L = cs.loop;
+    if (N >= 0) {
+      L.gains.Q.assign(N, L.gains.Q.front());
+      L.gains.N = N;
+    }
+    return simulate(L, cs.scenarios.front(), o);
+  }
+};
+
+TEST(PaperCase, Rk4AndDormandPrinceAgree) {
+  Paper p;
+  SimulationOptions o = p.cs.options;
+  o.rtol = 1e-10;
+  o.atol = 1e-12;
+  SimulationResult a = simulate(p.cs.loop, p.cs.scenarios.front(), o);
+  o.integrator = Integrator::RK4;
+  o.dt = 5e-5;
+  SimulationResult b = simulate(p.cs.loop, p.cs.scenarios.front(), o);
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_EQ(a.t.size(), b.t.size());
+  double d = 0;
+  for (std::size_t s = 0; s < a.t.size(); ++s)
+    for (int i = 0; i < 3; ++i) d = std::max(d, std::fabs(a.q[s][i] - b.q[s][i]));
+  EXPECT_LT(d, 1e-6);
+  EXPECT_NEAR(a.t_final, 50.0, 1e-9);
+}
+
+TEST(PaperCase, ClaimsOfThePaperWithUncompensatedFriction) {
+  Paper p;
+  SimulationResult rc = p.run(ControllerKind::RC, FrictionMode::On);
+  SimulationResult pid = p.run(ControllerKind::PID, FrictionMode::On);
+  SimulationResult ct = p.run(ControllerKind::CT, FrictionMode::On);
+  SimulationResult ctc = p.run(ControllerKind::CT, FrictionMode::Compensated);
+  for (auto* r : {&rc, &pid, &ct, &ctc}) ASSERT_TRUE(r->ok()) << r->message;
+  // RC's final-period error at least 10× below PID's
+  EXPECT_LT(10 * rc.final_period_max_error, pid.final_period_max_error)
+      << rc.final_period_max_error << " vs " << pid.final_period_max_error;
+  // PID does not converge to zero: its error levels off
+  EXPECT_GT(pid.final_period_max_error, 0.5 * pid.periods[pid.periods.size() - 2].max_error);
+  // RC beats computed torque when friction is not compensated
+  EXPECT_LT(rc.final_period_max_error, ct.final_period_max_error);
+  // computed torque with compensated friction converges fastest
+  for (auto* r : {&rc, &pid, &ct}) EXPECT_GT(ctc.convergence_rate, r->convergence_rate);
+  EXPECT_LT(ctc.final_period_max_error, 1e-6);
+}
+
+TEST(PaperCase, ErrorFallsWithNAndTheRateHardlyChanges) {
+  Paper p;
+  std::map<int, SimulationResult> r;
+  for (int N : {1, 2, 4, 8, 12}) r[N] = p.run(ControllerKind::RC, FrictionMode::On, N);
+  double prev = 1e9, rmin = 1e9, rmax = 0;
+  for (auto& [N, s] : r) {
+    ASSERT_TRUE(s.ok());
+    EXPECT_LT(s.final_period_max_error, prev) << "N = " << N;
+    prev = s.final_period_max_error;
+    rmin = std::min(rmin, s.convergence_rate);
+    rmax = std::max(rmax, s.convergence_rate);
+  }
+  EXPECT_LT(r[12].final_period_max_error, r[1].final_period_max_error / 5);
+  EXPECT_GT(rmin, 0.0);
+  EXPECT_LT(rmax / rmin, 1.5);  // measured: 0.160 … 0.222 1/s
+}
+
+TEST(PaperCase, FrictionEventsNeitherStallNorChatter) {
+  Paper p;
+  SimulationResult on = p.run(ControllerKind::RC, FrictionMode::On);
+  SimulationResult off = p.run(ControllerKind::RC, FrictionMode::Off);
+  EXPECT_GT(on.events, 50);                        // velocity reversals were crossed…
+  EXPECT_LT(on.events, 400);                       // …once each, not chattered
+  EXPECT_LT(on.steps + on.rejected, 1.5 * (off.steps + off.rejected));  // and cost no step-size collapse
+}
+
+TEST(PaperCase, DivergentGainsEndWithAStatusNotNaN) {
+  Paper p;
+  p.cs.loop.gains.Kd.assign(3, -50.0);
+  p.cs.loop.gains.kD1 = 0;
+  SimulationResult r = simulate(p.cs.loop, p.cs.scenarios.front(), p.cs.options);
+  EXPECT_EQ(r.status, "diverged") << r.message;
+  EXPECT_LT(r.t_final, 50.0);
+  for (const auto& row : r.q)
+    for (double v : row) ASSERT_TRUE(std::isfinite(v));
+  for (const auto& row : r.u)
+    for (double v : row) ASSERT_TRUE(std::isfinite(v));
+}
+
+}  // namespace
+}  // namespace rcgain
