@@ -19,6 +19,9 @@ find_package(urdfdom REQUIRED)
 find_package(tinyxml2 REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(Threads REQUIRED)
+find_package(NLopt REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 
 # Warnings for project code only.
 # -ffp-contract=off: the interval error-free transformations need every operation rounded as written.
@@ -45,6 +48,8 @@ add_library(rcgain
   src/simulate_case.cpp
   src/verify.cpp
   src/gainset.cpp
+  src/optimize.cpp
+  src/tune.cpp
 )
 add_library(rcgain::rcgain ALIAS rcgain)
 target_include_directories(rcgain PUBLIC
@@ -54,7 +59,7 @@ target_compile_options(rcgain PRIVATE ${RCGAIN_WARNINGS})
 target_compile_definitions(rcgain PUBLIC RCGAIN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(rcgain
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE ${urdfdom_LIBRARIES} tinyxml2::tinyxml2 OpenSSL::Crypto)
+  PRIVATE ${urdfdom_LIBRARIES} tinyxml2::tinyxml2 OpenSSL::Crypto NLopt::nlopt PkgConfig::IPOPT)
 target_include_directories(rcgain SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})
 
 add_executable(rcgain_cli
@@ -64,10 +69,12 @@ add_executable(rcgain_cli
   src/cli/cmd_bounds.cpp
   src/cli/cmd_certify.cpp
   src/cli/cmd_simulate.cpp
+  src/cli/cmd_tune.cpp
 )
 set_target_properties(rcgain_cli PROPERTIES OUTPUT_NAME rcgain)
 target_compile_options(rcgain_cli PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_cli PRIVATE rcgain CLI11::CLI11)
+target_compile_definitions(rcgain_cli PRIVATE RCGAIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 if(RCGAIN_BUILD_TESTS)
   enable_testing()

@@ -319,9 +319,15 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   auto record = [&](double t, const double* state) {
     loop.reference.eval(t, qref.data(), vref.data(), static_cast<double*>(nullptr));
     const std::vector<double>& u = f.control(t, state);
-    std::vector<double> qs(state, state + n), e(n), us(u.begin(), u.end());
+    std::vector<double> qs(state, state + n), e(n), us(u.begin(), u.end()), ed(n), mem(n, 0.0);
+    const int N = o.controller == ControllerKind::RC ? loop.gains.N : 0;
     for (int i = 0; i < n; ++i) {
       e[i] = state[i] - qref[i];
+      ed[i] = state[n + i] - vref[i];
+      if (o.controller == ControllerKind::RC || o.controller == ControllerKind::PID) {
+        mem[i] = loop.gains.KI[i] * state[2 * n + i];
+        for (int k = 0; k < N; ++k) mem[i] += loop.gains.Q[k][i] * state[3 * n + n * N + k * n + i];
+      }
       if (std::fabs(u[i]) > r.peak_torque[i]) {
         r.peak_torque[i] = std::fabs(u[i]);
         r.peak_torque_time[i] = t;
@@ -333,6 +339,8 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
     r.q_ref.push_back(qref);
     r.error.push_back(e);
     r.u.push_back(us);
+    r.error_rate.push_back(ed);
+    r.u_memory.push_back(mem);
   };
 
   Stepper stepper(f, o);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <thread>
 
 namespace rcgain {
 
@@ -49,7 +50,11 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
       tight.atol = 1e-12;
       fixed.integrator = Integrator::RK4;
       fixed.dt = cs.rk4_dt;
-      SimulationResult a = simulate(cs.loop, sc, tight), b = simulate(cs.loop, sc, fixed);
+      // the two reference runs are independent: run them side by side
+      SimulationResult a, b;
+      std::thread other([&] { b = simulate(cs.loop, sc, fixed); });
+      a = simulate(cs.loop, sc, tight);
+      other.join();
       double d = 0;
       const std::size_t m = std::min(a.t.size(), b.t.size());
       for (std::size_t s = 0; s < m; ++s)

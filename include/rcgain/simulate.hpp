@@ -83,6 +83,8 @@ struct SimulationResult {
   // samples on the metric grid
   std::vector<double> t;
   std::vector<std::vector<double>> q, q_ref, error, u;  ///< [sample][joint]
+  std::vector<std::vector<double>> error_rate;          ///< q̃̇ [sample][joint]
+  std::vector<std::vector<double>> u_memory;            ///< KI z0 + Σ Qk ż_k, the controller's memory part of −u
   // metrics
   std::vector<PeriodMetrics> periods;
   double final_period_max_error = 0;

@@ -1,0 +1,86 @@
+// Gain tuning: the smallest certified L2 gain γ(α, λm{Kp}, λm{Kd}) (52)–(53) subject to the
+// stability conditions (38)–(40) with a relative margin, box bounds on every gain, and the
+// actuator limits peak |u_i(t)| ≤ (1 − margin)·τmax_i over the case's simulation scenarios.
+//
+// Solvers. Ipopt (default): an outer loop on a smooth surrogate of the torque constraint. Each
+// pass simulates the current gains and, at the instants of the largest torques, freezes the
+// closed-loop state: there u_i = −Kp_i q̃_i − Kd_i q̃̇_i − kD1‖q̃̇‖q̃̇_i − (KI z0 + Σ Qk ż_k)_i is
+// linear in the gains, so each instant gives a linear cut |u_i| ≤ (1 − margin)τmax_i; Ipopt
+// solves the smooth problem (exact gradients) with all cuts so far; the loop stops when the
+// simulated torques meet the limits and γ has settled. Only gains that met the limits in
+// simulation are ever returned. NLopt: COBYLA (derivative-free) on the problem with the
+// simulated torques themselves as constraints (slower: one simulation per evaluation). The smooth
+// problems (no torque constraint, or the paper's form) are solved by Ipopt or NLopt SLSQP.
+// kD1 enters only (38) and the torques, so it is set to its smallest admissible value
+// (1 + margin)·α·kc1; KI, Qk and N come from the case.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "rcgain/case.hpp"
+#include "rcgain/certificate.hpp"
+#include "rcgain/optimize.hpp"
+#include "rcgain/verify.hpp"
+
+namespace rcgain {
+
+struct GainBox {
+  double alpha_lo = 0.05, alpha_hi = 20;
+  double kp_lo = 0, kp_hi = 2e4;
+  double kd_lo = 1, kd_hi = 2e4;
+  double kD1_lo = 0, kD1_hi = 1e5;
+};
+
+/// A linearised torque instant: u = −Kp e − Kd ė − kD1 ν ė − m on `joint`, |u| ≤ limit.
+struct TorqueCut {
+  int joint = 0;
+  double e = 0, ed = 0, nu = 0, memory = 0, limit = 0;
+};
+
+struct TuneOptions {
+  std::string solver = "ipopt";  ///< "ipopt" or "nlopt"
+  bool diagonal = false;         ///< per-joint Kp, Kd
+  double margin = 0.01;          ///< relative margin on (38)–(40)
+  double torque_margin = -1;     ///< < 0: the case's (default 0.01)
+  ConstantsSource constants = ConstantsSource::Certified;
+  std::optional<double> target_gamma, kp;  ///< the paper's form: fix Kp and γ, minimise λm{Kd}
+  GainBox box;
+  int max_outer = 20;
+  BoundsOptions bounds;
+  bool verify_agreement = true;
+  std::function<void(const std::string&)> progress;
+};
+
+struct TuneResult {
+  bool success = false;
+  std::string message;
+  Gains gains;
+  Certificate certificate;
+  SolverSummary solver;
+  std::optional<VerifyReport> verification;
+  std::vector<double> peak_torque, torque_limits;  ///< of the result, or of the closest attempt
+  int outer_iterations = 0;
+  double seconds = 0;
+};
+
+/// The smooth problem: maximise δ (minimise γ) over (α, λm{Kp}, λm{Kd}) under (39), (40) with
+/// margin, the box, and linear torque cuts. Returns the solver summary; x = (α, kp, kd[, Kp_i, Kd_i]).
+SolverSummary minimize_gamma(const DesignScalars& c, const GainBox& box, double margin, const std::vector<TorqueCut>& cuts,
+                             const std::string& solver, bool diagonal, int n, const std::vector<double>& x0 = {});
+
+/// The paper's form: λm{Kp} = kp fixed, γ ≤ gamma_target; minimise λm{Kd} over (α, λm{Kd}).
+SolverSummary minimize_kd(const DesignScalars& c, double kp, double gamma_target, double margin, const GainBox& box,
+                          const std::string& solver);
+
+/// Tunes the case's gains (see above). Never returns unverified gains as a success.
+TuneResult tune(const Case& c, const TuneOptions& options);
+
+/// The gain set JSON (data/schema/gainset.schema.json).
+nlohmann::json gainset_json(const Case& c, const TuneResult& r);
+
+}  // namespace rcgain

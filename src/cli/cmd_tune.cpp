@@ -1,0 +1,111 @@
+// rcgain tune [CASE] [--solver ipopt|nlopt] [--diagonal] [--margin M] [--torque-margin M]
+//   [--constants certified|reported] [--target-gamma G [--kp V]] [--out DIR] [--no-plots] [--quiet]
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+
+#include "cli_common.hpp"
+#include "rcgain/contour.hpp"
+#include "rcgain/error.hpp"
+#include "rcgain/io.hpp"
+#include "rcgain/gainset.hpp"
+#include "rcgain/tune.hpp"
+
+namespace rcgain::cli {
+
+namespace {
+
+struct TuneCliOptions {
+  std::string case_file, solver = "ipopt", constants = "certified", out = "out";
+  double margin = 0.01, torque_margin = -1, target_gamma = 0, kp = 0;
+  bool diagonal = false, no_plots = false, quiet = false;
+};
+
+bool have_matplotlib() { return std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") == 0; }
+
+/// Contour map and simulation figures of the tuned gains (PNG, SVG) in `dir`.
+void write_plots(const std::string& dir, const Case& c, const TuneResult& r, bool quiet) {
+  const std::string tools = std::string(RCGAIN_SOURCE_DIR) + "/tools";
+  if (!std::filesystem::exists(tools + "/plot_contour.py") || !have_matplotlib()) {
+    if (!quiet) std::fprintf(stderr, "tune: plots skipped (needs /usr/bin/python3 with matplotlib)\n");
+    return;
+  }
+  const DesignScalars d = r.certificate.design();
+  const GainScalars g = r.certificate.gains;
+  GridAxis a{std::max(0.01, 0.2 * g.alpha), 3 * g.alpha, 300}, k{std::max(1.0, 0.3 * g.kd), 3 * g.kd, 300};
+  ContourGrid grid = gamma_grid(d, g, a, k);
+  write_json(dir + "/contour.json", contour_json(c, r.certificate, grid));
+  std::string cmd = "/usr/bin/python3 " + tools + "/plot_contour.py " + dir + "/contour.json " + dir + "/fig1-contour";
+  if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "tune: plot_contour.py failed\n");
+  // simulation figures of the tuned gains: a case with them
+  nlohmann::json tuned = nlohmann::json::parse(read_file(c.file));
+  tuned["robot"] = std::filesystem::absolute(c.robot_file).string();
+  if (tuned["reference"].is_string()) tuned["reference"] = std::filesystem::absolute(resolve_path(c.file, tuned["reference"])).string();
+  if (tuned.contains("simulation") && tuned["simulation"].contains("plant"))
+    tuned["simulation"]["plant"] = std::filesystem::absolute(resolve_path(c.file, tuned["simulation"]["plant"])).string();
+  tuned["gains"] = gains_json(r.gains);
+  tuned["gains"]["N"] = r.gains.N;
+  write_json(dir + "/tuned_case.json", tuned);
+  const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
+  cmd = tools + "/make_sim_figures.sh " + dir + "/tuned_case.json " + dir + " " + self;
+  if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "tune: make_sim_figures.sh failed\n");
+}
+
+}  // namespace
+
+std::string default_case() { return std::string(RCGAIN_SOURCE_DIR) + "/data/cases/paper.json"; }
+
+void add_tune(CLI::App& app, int& exit_code) {
+  auto o = std::make_shared<TuneCliOptions>();
+  CLI::App* sub = app.add_subcommand("tune", "tune, certify and verify gains (the main job; default: the paper case)");
+  sub->add_option("case", o->case_file, "case file (default: data/cases/paper.json)");
+  sub->add_option("--solver", o->solver, "ipopt (default: outer loop on a smooth torque surrogate) or nlopt (COBYLA on the simulated torques)")
+      ->check(CLI::IsMember({"ipopt", "nlopt"}));
+  sub->add_flag("--diagonal", o->diagonal, "per-joint diagonal Kp, Kd");
+  sub->add_option("--margin", o->margin, "relative margin on (38)-(40) (default 0.01)")->check(CLI::Range(0.0, 1.0));
+  sub->add_option("--torque-margin", o->torque_margin, "peak |u| <= (1 - margin) tau_max (default: the case's, else 0.01)")
+      ->check(CLI::Range(0.0, 0.99));
+  sub->add_option("--constants", o->constants, "certified (default) or reported")->check(CLI::IsMember({"certified", "reported"}));
+  sub->add_option("--target-gamma", o->target_gamma, "the paper's form: reach this gamma with the smallest lambda_min(Kd)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--kp", o->kp, "with --target-gamma: lambda_min(Kp) (default: the case's)")->check(CLI::PositiveNumber);
+  sub->add_option("--out", o->out, "output directory (default out/)");
+  sub->add_flag("--no-plots", o->no_plots, "skip the contour and simulation figures");
+  sub->add_flag("--quiet", o->quiet, "no progress on stderr");
+  sub->callback([o, &exit_code] {
+    const std::string file = o->case_file.empty() ? default_case() : o->case_file;
+    Case c = load_case(file);
+    TuneOptions to;
+    to.solver = o->solver;
+    to.diagonal = o->diagonal;
+    to.margin = o->margin;
+    to.torque_margin = o->torque_margin;
+    to.constants = o->constants == "reported" ? ConstantsSource::Reported : ConstantsSource::Certified;
+    if (o->target_gamma > 0) to.target_gamma = o->target_gamma;
+    if (o->kp > 0) to.kp = o->kp;
+    const bool show = progress_enabled(o->quiet);
+    if (show) to.progress = [](const std::string& s) { std::fprintf(stderr, "tune: %s\n", s.c_str()); };
+    TuneResult r = tune(c, to);
+    if (!r.success) {
+      std::cout << "rcgain tune: FAILED: " << r.message << "\n";
+      if (r.verification) std::cout << verify_text(*r.verification);
+      std::cout << "nothing written to " << o->out << "/\n";
+      exit_code = kNegative;
+      return;
+    }
+    std::filesystem::create_directories(o->out);
+    write_json(o->out + "/certified_gains.json", gainset_json(c, r));
+    std::cout << certificate_text(c, r.certificate);
+    std::printf("solver %s: %s, %d iterations (%d outer), %.3f s\n", r.solver.solver.c_str(), r.solver.status.c_str(),
+                r.solver.iterations, r.outer_iterations, r.solver.seconds);
+    std::cout << verify_text(*r.verification);
+    std::printf("gains: alpha %.6g, Kp %.6g, Kd %.6g, kD1 %.6g; gamma <= %.6g\n", r.gains.alpha, r.gains.lambda_min_Kp(),
+                r.gains.lambda_min_Kd(), r.gains.kD1, *r.certificate.gamma);
+    std::printf("wrote %s/certified_gains.json (%.2f s)\n", o->out.c_str(), r.seconds);
+    if (!o->no_plots) write_plots(o->out, c, r, o->quiet);
+    exit_code = kOk;
+  });
+}
+
+}  // namespace rcgain::cli

@@ -1,0 +1,431 @@
+// Gain tuning (tune.hpp).
+#include "rcgain/tune.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include "rcgain/error.hpp"
+#include "rcgain/gainset.hpp"
+#include "rcgain/simulate.hpp"
+
+namespace rcgain {
+
+namespace {
+
+/// R40(α, kp) = (c1 + 2αc2)²/(4α(kp − c1)) + αλM + c2, with ∂/∂α and ∂/∂kp.
+double r40(const DesignScalars& c, double a, double kp, double* da, double* dkp) {
+  const double a3 = c.c1 + 2 * a * c.c2, D = 4 * a * (kp - c.c1);
+  if (da) *da = (4 * c.c2 * a3 * D - a3 * a3 * 4 * (kp - c.c1)) / (D * D) + c.lambda_max_M;
+  if (dkp) *dkp = -a3 * a3 * 4 * a / (D * D);
+  return a3 * a3 / D + a * c.lambda_max_M + c.c2;
+}
+
+/// δ = num/den of (52)–(53) and its gradient in (α, kp, kd); −∞ where den ≤ 0.
+double delta_of(const DesignScalars& c, double a, double kp, double kd, double* g) {
+  auto t = l2_gain_terms<double>(c.c1, c.c2, c.lambda_max_M, a, kp, kd);
+  if (!(t.den > 0)) {
+    if (g) g[0] = g[1] = g[2] = 0;
+    return -1e6;
+  }
+  if (g) {
+    const double da[3][3] = {{-c.lambda_max_M, kp - c.c1, 2 * c.c2}, {0, a, 0}, {1, 0, 0}};
+    for (int v = 0; v < 3; ++v) {
+      double dnum = da[v][0] * t.a2 + t.a1 * da[v][1] - 0.5 * t.a3 * da[v][2];
+      double dal = v == 0 ? 1.0 : 0.0;
+      double dden = da[v][1] + 2 * a * dal * t.a1 + a * a * da[v][0] + dal * t.a3 + a * da[v][2];
+      g[v] = (dnum * t.den - t.num * dden) / (t.den * t.den);
+    }
+  }
+  return t.num / t.den;
+}
+
+SolverSummary run(const SmoothProblem& p, const std::string& solver) {
+  if (solver == "ipopt") return solve_ipopt(p, 1e-10, 3000);
+  return solve_nlopt(p, "slsqp", 1e-10, 5000);
+}
+
+}  // namespace
+
+SolverSummary minimize_gamma(const DesignScalars& c, const GainBox& box, double margin, const std::vector<TorqueCut>& cuts,
+                             const std::string& solver, bool diagonal, int n, const std::vector<double>& x0) {
+  // x = (α, p, d) with p = λm{Kp}, d = λm{Kd}; diagonal: then Kp_1..n, Kd_1..n with Kp_i ≥ p, Kd_i ≥ d.
+  SmoothProblem P;
+  P.n = diagonal ? 3 + 2 * n : 3;
+  const double m1 = 1 + margin;
+  const double alpha_hi = std::min(box.alpha_hi, box.kD1_hi / (m1 * c.kc1));  // (38) with kD1 ≤ its bound
+  const double kp_lo = std::max(box.kp_lo, m1 * c.c1);                          // (39)
+  P.lo = {box.alpha_lo, kp_lo, box.kd_lo};
+  P.hi = {alpha_hi, box.kp_hi, box.kd_hi};
+  P.scale = {1.0, box.kp_hi, box.kd_hi};
+  for (int k = 0; diagonal && k < 2 * n; ++k) {
+    P.lo.push_back(k < n ? kp_lo : box.kd_lo);
+    P.hi.push_back(k < n ? box.kp_hi : box.kd_hi);
+    P.scale.push_back(k < n ? box.kp_hi : box.kd_hi);
+  }
+  if (x0.size() == static_cast<std::size_t>(P.n)) {
+    P.x0 = x0;
+  } else {
+    double a0 = std::min(1.0, 0.5 * (P.lo[0] + P.hi[0])), kp0 = std::min(P.hi[1], 2 * kp_lo + 1);
+    double kd0 = std::min(P.hi[2], std::max(P.lo[2], 2 * m1 * r40(c, a0, kp0, nullptr, nullptr)));
+    P.x0 = {a0, kp0, kd0};
+    for (int k = 0; diagonal && k < 2 * n; ++k) P.x0.push_back(k < n ? kp0 : kd0);
+  }
+  for (int i = 0; i < P.n; ++i) P.x0[i] = std::min(P.hi[i], std::max(P.lo[i], P.x0[i]));
+  const double d0 = std::max(1e-12, std::fabs(delta_of(c, P.x0[0], P.x0[1], P.x0[2], nullptr)));
+  const int N = P.n;
+  P.f = [c, d0, N](const double* x, double* g) {
+    double gd[3];
+    double v = delta_of(c, x[0], x[1], x[2], g ? gd : nullptr);
+    if (g) {
+      for (int i = 0; i < N; ++i) g[i] = 0;
+      for (int i = 0; i < 3; ++i) g[i] = -gd[i] / d0;
+    }
+    return -v / d0;  // minimise −δ, i.e. γ = 1/δ
+  };
+  // (40) with margin: d − (1 + m) R40(α, p) ≥ 0, scaled by the starting Kd
+  const double s40 = 1.0 / std::max(1.0, P.x0[2]);
+  P.constraints.push_back({"40", [c, m1, s40, N](const double* x, double* g) {
+                             double da, dkp;
+                             double v = x[2] - m1 * r40(c, x[0], x[1], &da, &dkp);
+                             if (g) {
+                               for (int i = 0; i < N; ++i) g[i] = 0;
+                               g[0] = -m1 * da * s40;
+                               g[1] = -m1 * dkp * s40;
+                               g[2] = s40;
+                             }
+                             return v * s40;
+                           },
+                           0.0, std::numeric_limits<double>::infinity()});
+  for (int k = 0; diagonal && k < 2 * n; ++k) {
+    const int var = 3 + k, base = k < n ? 1 : 2;
+    const double s = 1.0 / (k < n ? box.kp_hi : box.kd_hi);
+    P.constraints.push_back({"epigraph", [var, base, s, N](const double* x, double* g) {
+                               if (g) {
+                                 for (int i = 0; i < N; ++i) g[i] = 0;
+                                 g[var] = s;
+                                 g[base] = -s;
+                               }
+                               return (x[var] - x[base]) * s;
+                             },
+                             0.0, std::numeric_limits<double>::infinity()});
+  }
+  // torque cuts: u = −Kp e − Kd ė − (1 + m) kc1 α ν ė − memory, |u| ≤ limit
+  for (const TorqueCut& t : cuts) {
+    const int ip = diagonal ? 3 + t.joint : 1, id = diagonal ? 3 + n + t.joint : 2;
+    const double kc = m1 * c.kc1, s = 1.0 / t.limit;
+    P.constraints.push_back({"torque", [t, ip, id, kc, s, N](const double* x, double* g) {
+                               if (g) {
+                                 for (int i = 0; i < N; ++i) g[i] = 0;
+                                 g[0] = -kc * t.nu * t.ed * s;
+                                 g[ip] = -t.e * s;
+                                 g[id] = -t.ed * s;
+                               }
+                               return (-x[ip] * t.e - x[id] * t.ed - kc * x[0] * t.nu * t.ed - t.memory) * s;
+                             },
+                             -1.0, 1.0});
+  }
+  return run(P, solver);
+}
+
+SolverSummary minimize_kd(const DesignScalars& c, double kp, double gamma_target, double margin, const GainBox& box,
+                          const std::string& solver) {
+  SmoothProblem P;
+  P.n = 2;  // (α, d)
+  const double m1 = 1 + margin;
+  P.lo = {box.alpha_lo, box.kd_lo};
+  P.hi = {std::min(box.alpha_hi, box.kD1_hi / (m1 * c.kc1)), box.kd_hi};
+  P.scale = {1.0, box.kd_hi};
+  P.x0 = {std::min(P.hi[0], 1.0), std::min(P.hi[1], 0.75 * box.kd_hi)};
+  P.f = [s = 1.0 / box.kd_hi](const double* x, double* g) {
+    if (g) {
+      g[0] = 0;
+      g[1] = s;
+    }
+    return x[1] * s;
+  };
+  // γ ≤ γ*  ⇔  den − γ* num ≤ 0 (with num > 0, implied when den > 0)
+  auto t0 = l2_gain_terms<double>(c.c1, c.c2, c.lambda_max_M, P.x0[0], kp, P.x0[1]);
+  const double sg = 1.0 / std::max(1.0, std::fabs(t0.num));
+  P.constraints.push_back({"gamma", [c, kp, gamma_target, sg](const double* x, double* g) {
+                             const double a = x[0], kd = x[1];
+                             auto t = l2_gain_terms<double>(c.c1, c.c2, c.lambda_max_M, a, kp, kd);
+                             if (g) {
+                               // ∂/∂α and ∂/∂kd of den − γ* num
+                               const double da1 = -c.lambda_max_M, da2 = kp - c.c1, da3 = 2 * c.c2;
+                               double dnum_a = da1 * t.a2 + t.a1 * da2 - 0.5 * t.a3 * da3;
+                               double dden_a = da2 + 2 * a * t.a1 + a * a * da1 + t.a3 + a * da3;
+                               double dnum_k = t.a2, dden_k = a * a;
+                               g[0] = (dden_a - gamma_target * dnum_a) * sg;
+                               g[1] = (dden_k - gamma_target * dnum_k) * sg;
+                             }
+                             return (t.den - gamma_target * t.num) * sg;
+                           },
+                           -std::numeric_limits<double>::infinity(), 0.0});
+  const double s40 = 1.0 / box.kd_hi;
+  P.constraints.push_back({"40", [c, kp, m1, s40](const double* x, double* g) {
+                             double da, dkp;
+                             double v = x[1] - m1 * r40(c, x[0], kp, &da, &dkp);
+                             if (g) {
+                               g[0] = -m1 * da * s40;
+                               g[1] = s40;
+                             }
+                             return v * s40;
+                           },
+                           0.0, std::numeric_limits<double>::infinity()});
+  return run(P, solver);
+}
+
+namespace {
+
+Gains gains_from(const Gains& base, const std::vector<double>& x, double kc1, double margin, bool diagonal, int n) {
+  Gains g = base;
+  g.alpha = x[0];
+  g.Kp.assign(n, x[1]);
+  g.Kd.assign(n, x[2]);
+  if (diagonal)
+    for (int i = 0; i < n; ++i) {
+      g.Kp[i] = std::max(x[1], x[3 + i]);
+      g.Kd[i] = std::max(x[2], x[3 + n + i]);
+    }
+  g.kD1 = (1 + margin) * x[0] * kc1;
+  return g;
+}
+
+struct TorqueCheck {
+  bool ok = true;
+  std::vector<double> peak;
+  std::vector<SimulationResult> runs;
+};
+
+TorqueCheck check_torques(const CaseSimulation& cs, const Gains& g, double tm) {
+  TorqueCheck t;
+  ClosedLoop L = cs.loop;
+  L.gains = g;
+  const int n = static_cast<int>(L.torque_limits.size());
+  t.peak.assign(n, 0.0);
+  for (const Scenario& sc : cs.scenarios) {
+    SimulationOptions o = cs.options;
+    o.controller = ControllerKind::RC;
+    SimulationResult r = simulate(L, sc, o);
+    if (!r.ok()) t.ok = false;
+    for (int i = 0; i < n; ++i) {
+      t.peak[i] = std::max(t.peak[i], r.peak_torque[i]);
+      if (r.peak_torque[i] > (1 - tm) * L.torque_limits[i]) t.ok = false;
+    }
+    t.runs.push_back(std::move(r));
+  }
+  return t;
+}
+
+/// Cuts at the largest torques of each joint that comes near its limit (up to 4 instants each,
+/// at least a tenth of a period apart).
+void add_cuts(const TorqueCheck& t, const std::vector<double>& limits, double tm, double period, std::vector<TorqueCut>& cuts) {
+  const int n = static_cast<int>(limits.size());
+  for (const SimulationResult& r : t.runs)
+    for (int i = 0; i < n; ++i) {
+      const double lim = (1 - tm) * limits[i];
+      if (!std::isfinite(lim) || r.peak_torque[i] < 0.8 * lim) continue;
+      std::vector<std::size_t> order(r.t.size());
+      for (std::size_t s = 0; s < order.size(); ++s) order[s] = s;
+      std::sort(order.begin(), order.end(), [&](auto a, auto b) { return std::fabs(r.u[a][i]) > std::fabs(r.u[b][i]); });
+      std::vector<double> taken;
+      for (std::size_t s : order) {
+        if (taken.size() >= 4 || std::fabs(r.u[s][i]) < 0.8 * lim) break;
+        bool far = true;
+        for (double tt : taken) far = far && std::fabs(tt - r.t[s]) > 0.1 * period;
+        if (!far) continue;
+        taken.push_back(r.t[s]);
+        double nu = 0;
+        for (int k = 0; k < n; ++k) nu += r.error_rate[s][k] * r.error_rate[s][k];
+        // aim half a percent inside the limit: the frozen-state cut misses how the trajectory
+        // itself moves with the gains, and undershooting the limit ends the loop sooner
+        cuts.push_back({i, r.error[s][i], r.error_rate[s][i], std::sqrt(nu), r.u_memory[s][i], 0.995 * lim});
+      }
+    }
+}
+
+}  // namespace
+
+TuneResult tune(const Case& c, const TuneOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto say = [&](const std::string& s) {
+    if (o.progress) o.progress(s);
+  };
+  TuneResult res;
+  const int n = c.robot.dof();
+  CertifyOptions co;
+  co.source = o.constants;
+  co.bounds = o.bounds;
+  say("certifying the bound constants");
+  SupNorm qd, qdd;
+  std::vector<UsedConstant> constants = design_constants(c, co, &qd, &qdd);
+  Certificate probe = certify_gains(constants, gain_scalars(c.gains), o.constants);
+  const DesignScalars dc = probe.design();
+  CaseSimulation cs = case_simulation(c);
+  const double tm = o.torque_margin >= 0 ? o.torque_margin : (cs.torque_margin > 0 ? cs.torque_margin : 0.01);
+  res.torque_limits = cs.loop.torque_limits;
+
+  std::vector<double> x;
+  if (o.target_gamma) {
+    // the paper's form
+    const double kp = o.kp ? *o.kp : c.gains.lambda_min_Kp();
+    res.solver = minimize_kd(dc, kp, *o.target_gamma, o.margin, o.box, o.solver == "nlopt" ? "nlopt" : "ipopt");
+    x = {res.solver.x[0], kp, res.solver.x[1]};
+    res.outer_iterations = 1;
+  } else if (o.solver == "nlopt") {
+    // COBYLA with the simulated peak torques as constraints
+    SmoothProblem P;
+    SolverSummary start = minimize_gamma(dc, o.box, o.margin, {}, "nlopt", false, n);
+    const double m1 = 1 + o.margin;
+    P.n = 3;
+    P.lo = {o.box.alpha_lo, std::max(o.box.kp_lo, m1 * dc.c1), o.box.kd_lo};
+    P.hi = {std::min(o.box.alpha_hi, o.box.kD1_hi / (m1 * dc.kc1)), o.box.kp_hi, o.box.kd_hi};
+    P.scale = {1.0, o.box.kp_hi, o.box.kd_hi};
+    P.x0 = {std::min(1.0, P.hi[0]), std::min(P.hi[1], 1.5 * P.lo[1]), 0};
+    P.x0[2] = std::min(P.hi[2], 1.5 * m1 * r40(dc, P.x0[0], P.x0[1], nullptr, nullptr));
+    std::map<std::vector<double>, TorqueCheck> cache;
+    auto torques = [&](const double* xx) -> const TorqueCheck& {
+      std::vector<double> key(xx, xx + 3);
+      auto it = cache.find(key);
+      if (it == cache.end()) {
+        it = cache.emplace(key, check_torques(cs, gains_from(c.gains, key, dc.kc1, o.margin, false, n), tm)).first;
+        std::ostringstream m;
+        m << "nlopt evaluation " << cache.size() << ": alpha " << key[0] << ", Kp " << key[1] << ", Kd " << key[2]
+          << ", peak torques";
+        for (double p : it->second.peak) m << " " << p;
+        say(m.str());
+      }
+      return it->second;
+    };
+    P.f = [dc](const double* xx, double*) { return -delta_of(dc, xx[0], xx[1], xx[2], nullptr); };
+    P.constraints.push_back({"40", [dc, m1](const double* xx, double*) { return xx[2] - m1 * r40(dc, xx[0], xx[1], nullptr, nullptr); },
+                             0.0, std::numeric_limits<double>::infinity()});
+    for (int i = 0; i < n; ++i) {
+      if (!std::isfinite(cs.loop.torque_limits[i])) continue;
+      const double lim = (1 - tm) * cs.loop.torque_limits[i];
+      P.constraints.push_back({"torque", [&, i, lim](const double* xx, double*) { return torques(xx).peak[i] / lim; },
+                               -std::numeric_limits<double>::infinity(), 1.0});
+    }
+    res.solver = solve_nlopt(P, "cobyla", 1e-4, 120);
+    (void)start;
+    x = res.solver.x;
+    res.outer_iterations = res.solver.iterations;
+  } else {
+    // Ipopt on the smooth surrogate, cuts refined by simulation
+    std::vector<TorqueCut> cuts;
+    std::vector<double> best_x, last;
+    SolverSummary best_solver;
+    double best_gamma = std::numeric_limits<double>::infinity();
+    std::vector<double> closest_peak;
+    double closest_excess = std::numeric_limits<double>::infinity();
+    for (int it = 1; it <= o.max_outer; ++it) {
+      SolverSummary s = minimize_gamma(dc, o.box, o.margin, cuts, "ipopt", o.diagonal, n, last);
+      res.solver = s;
+      res.outer_iterations = it;
+      if (s.x.empty()) break;
+      last = s.x;
+      Gains g = gains_from(c.gains, s.x, dc.kc1, o.margin, o.diagonal, n);
+      // a candidate counts only when it keeps the margins on (38)–(40) and δ > 0
+      Certificate cand = certify_gains(constants, gain_scalars(g), o.constants);
+      bool conditions_ok = cand.certified && s.success;
+      for (const auto& cd : cand.conditions)
+        if (cd.id != "34" && !(cd.lhs >= (1 + o.margin) * cd.rhs * (1 - 1e-9))) conditions_ok = false;
+      TorqueCheck tc = check_torques(cs, g, tm);
+      tc.ok = tc.ok && conditions_ok;
+      double gamma = cand.gamma ? *cand.gamma : std::numeric_limits<double>::infinity();
+      double excess = 0;
+      for (int i = 0; i < n; ++i) excess = std::max(excess, tc.peak[i] / ((1 - tm) * cs.loop.torque_limits[i]));
+      std::ostringstream m;
+      m << "iteration " << it << ": gamma " << gamma << (tc.ok ? " feasible" : " infeasible") << ", peak torques";
+      for (double p : tc.peak) m << " " << p;
+      m << " (" << cuts.size() << " cuts; " << s.solver << ": " << s.status << ")";
+      say(m.str());
+      if (excess < closest_excess) {
+        closest_excess = excess;
+        closest_peak = tc.peak;
+      }
+      // The first iterate that meets the limits in simulation solves the surrogate with every cut
+      // so far: stop there (Kelley's cutting planes; a cut taken on the iterate's own trajectory
+      // is exact at that iterate, so an infeasible iterate is always cut off).
+      bool settled = false;
+      if (tc.ok) {
+        settled = true;
+        if (gamma < best_gamma) {
+          best_gamma = gamma;
+          best_x = s.x;
+          best_solver = s;
+        }
+      }
+      if (settled) break;
+      std::size_t before = cuts.size();
+      add_cuts(tc, cs.loop.torque_limits, tm, c.reference.period(), cuts);
+      if (tc.ok && cuts.size() == before) break;  // nothing binds: the smooth optimum is feasible
+      if (!tc.ok && cuts.size() == before) break;  // no cut to add: give up
+    }
+    if (best_x.empty()) {
+      res.success = false;
+      res.peak_torque = closest_peak;
+      std::ostringstream m;
+      m << "no gain set meets the torque limits (margin " << tm << "): the closest attempt had peak torques";
+      for (int i = 0; i < n; ++i) m << " " << (closest_peak.empty() ? 0.0 : closest_peak[i]) << "/" << cs.loop.torque_limits[i];
+      m << " N m";
+      res.message = m.str();
+      res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return res;
+    }
+    x = best_x;
+    res.solver = best_solver;
+  }
+  res.gains = gains_from(c.gains, x, dc.kc1, o.margin, o.diagonal && !o.target_gamma && o.solver != "nlopt", n);
+  res.certificate = certify_gains(constants, gain_scalars(res.gains), o.constants);
+  res.certificate.qd_dot = qd;
+  res.certificate.qd_ddot = qdd;
+  say("verifying in simulation");
+  VerifyOptions vo;
+  vo.check_agreement = o.verify_agreement;
+  vo.torque_margin = tm;
+  res.verification = verify(c, res.gains, vo);
+  res.peak_torque = res.verification->scenarios.front().peak_torque;
+  bool margins_ok = res.certificate.certified;
+  for (const auto& cd : res.certificate.conditions)
+    if (cd.id != "34" && !(cd.lhs >= (1 + o.margin) * cd.rhs * (1 - 1e-9))) margins_ok = false;
+  res.success = margins_ok && res.verification->pass() && res.solver.success;
+  if (!res.success) {
+    std::ostringstream m;
+    if (!res.solver.success) m << "the solver did not converge (" << res.solver.status << "); ";
+    if (!margins_ok) {
+      m << "the result does not keep the requested " << o.margin << " margin on (38)-(40):";
+      for (const auto& cd : res.certificate.conditions) m << " (" << cd.id << ") ratio " << cd.ratio();
+      m << "; ";
+    }
+    if (!res.verification->pass()) m << "the result failed verification in simulation";
+    res.message = m.str();
+  }
+  res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return res;
+}
+
+nlohmann::json gainset_json(const Case& c, const TuneResult& r) {
+  nlohmann::json j;
+  j["schema_version"] = 1;
+  j["case"] = c.file;
+  j["gains"] = gains_json(r.gains);
+  j["certificate"] = certificate_json(c, r.certificate);
+  j["solver"] = {{"name", r.solver.solver},
+                 {"status", r.solver.status},
+                 {"iterations", r.solver.iterations},
+                 {"outer_iterations", r.outer_iterations},
+                 {"seconds", r.solver.seconds}};
+  nlohmann::json v = r.verification ? verify_json(*r.verification) : nlohmann::json::object();
+  nlohmann::json lim = nlohmann::json::array();
+  for (double l : r.torque_limits) lim.push_back(std::isfinite(l) ? nlohmann::json(l) : nlohmann::json(nullptr));
+  v["torque_limits"] = lim;
+  j["verification"] = v;
+  j["seconds"] = r.seconds;
+  return j;
+}
+
+}  // namespace rcgain
