@@ -12,6 +12,8 @@ v() { /usr/bin/python3 "$root/tools/validate_schemas.py" "$@"; }
 v certificate "$tmp/reported.json" "$tmp/certified.json"
 v robot "$root"/data/robots/*.json
 v case "$root"/data/cases/*.json
+"$cli" tune "$root/data/cases/paper.json" --no-plots --quiet --out "$tmp/out" >/dev/null
+v gainset "$tmp/out/certified_gains.json"
 /usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); del d['gamma']; json.dump(d, open(sys.argv[2],'w'))" \
   "$tmp/reported.json" "$tmp/broken.json"
 if v certificate "$tmp/broken.json" >/dev/null; then

@@ -5,4 +5,4 @@ cd "$(dirname "$0")/.."
 tools/setup.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc)" --target rcgain_cli >/dev/null
-exec build/rcgain demo "$@"
+exec build/rcgain tune "$@"
