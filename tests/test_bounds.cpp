@@ -213,6 +213,8 @@ struct RandomCase {
   int samples;
 };
 
+void PrintTo(const RandomCase& c, std::ostream* os) { *os << "n=" << c.n << " seed=" << c.seed; }
+
 class RandomRobotBounds : public ::testing::TestWithParam<RandomCase> {};
 
 TEST_P(RandomRobotBounds, CertifiedBoundIsNeverBelowSampledMaxima) {

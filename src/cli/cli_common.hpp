@@ -29,5 +29,6 @@ void add_contour(CLI::App& app, int& exit_code);
 void add_simulate(CLI::App& app, int& exit_code);
 void add_verify(CLI::App& app, int& exit_code);
 void add_tune(CLI::App& app, int& exit_code);
+void add_design(CLI::App& app, int& exit_code);
 
 }  // namespace rcgain::cli

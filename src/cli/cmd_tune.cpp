@@ -109,3 +109,46 @@ void add_tune(CLI::App& app, int& exit_code) {
 }
 
 }  // namespace rcgain::cli
+
+namespace rcgain::cli {
+
+// rcgain design CASE --kp V --target-gamma G [--constants certified|reported] [--solver ipopt|nlopt]
+//   [--margin M] [--json OUT]: the paper's design step alone (no simulation): the smallest λm{Kd}
+//   and its α that reach γ ≤ G at λm{Kp} = V.
+void add_design(CLI::App& app, int& exit_code) {
+  struct Opts {
+    std::string case_file, constants = "certified", solver = "ipopt", json;
+    double kp = 0, gamma = 0, margin = 0;
+    bool quiet = false;
+  };
+  auto o = std::make_shared<Opts>();
+  CLI::App* sub = app.add_subcommand("design", "the paper's design step: smallest lambda_min(Kd) reaching a target gamma at fixed Kp");
+  sub->add_option("case", o->case_file, "case file (JSON)")->required();
+  sub->add_option("--kp", o->kp, "lambda_min(Kp) (default: the case's)")->check(CLI::PositiveNumber);
+  sub->add_option("--target-gamma", o->gamma, "the L2 gain to reach")->required()->check(CLI::PositiveNumber);
+  sub->add_option("--constants", o->constants, "certified (default) or reported")->check(CLI::IsMember({"certified", "reported"}));
+  sub->add_option("--solver", o->solver, "ipopt (default) or nlopt (SLSQP)")->check(CLI::IsMember({"ipopt", "nlopt"}));
+  sub->add_option("--margin", o->margin, "relative margin on (40) (default 0, as in the paper)")->check(CLI::Range(0.0, 1.0));
+  sub->add_option("--json", o->json, "write the result here ('-' for stdout)");
+  sub->add_flag("--quiet", o->quiet, "no progress on stderr");
+  sub->callback([o, &exit_code] {
+    Case c = load_case(o->case_file);
+    CertifyOptions co;
+    co.source = o->constants == "reported" ? ConstantsSource::Reported : ConstantsSource::Certified;
+    Certificate base = certify(c, co);
+    const double kp = o->kp > 0 ? o->kp : c.gains.lambda_min_Kp();
+    SolverSummary s = minimize_kd(base.design(), kp, o->gamma, o->margin, GainBox{}, o->solver);
+    Certificate at = certify_gains(base.constants, {s.x[0], kp, s.x[1], c.gains.kD1}, co.source);
+    nlohmann::json j = {{"constants_source", o->constants}, {"lambda_min_Kp", kp}, {"target_gamma", o->gamma},
+                        {"alpha", s.x[0]}, {"lambda_min_Kd", s.x[1]}, {"gamma", at.gamma ? nlohmann::json(*at.gamma) : nlohmann::json(nullptr)},
+                        {"c1", base.value("c1")}, {"c2", base.value("c2")},
+                        {"solver", {{"name", s.solver}, {"status", s.status}, {"iterations", s.iterations}, {"seconds", s.seconds}}}};
+    if (!o->json.empty()) write_json(o->json, j);
+    if (o->json != "-")
+      std::printf("Kp = %g, gamma <= %g: alpha = %.6g, lambda_min(Kd) = %.6g (%s, %s, %d iterations)\n", kp, o->gamma, s.x[0],
+                  s.x[1], s.solver.c_str(), s.status.c_str(), s.iterations);
+    exit_code = s.success ? kOk : kNegative;
+  });
+}
+
+}  // namespace rcgain::cli

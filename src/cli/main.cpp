@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   add_simulate(app, exit_code);
   add_verify(app, exit_code);
   add_tune(app, exit_code);
+  add_design(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
