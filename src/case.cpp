@@ -21,7 +21,7 @@ Case load_case(const std::string& path) {
   nlohmann::json doc = parse_json(text, path);
   Field root(doc, path);
   root.allow_only({"schema_version", "description", "robot", "reference", "gains", "reported_constants", "simulation",
-                   "ct_gains"});
+                   "ct_gains", "tuning"});
   if (root.has("schema_version") && root.at("schema_version").integer() != 1)
     root.at("schema_version").fail("unsupported schema_version (this rcgain reads 1)");
 
@@ -51,6 +51,23 @@ Case load_case(const std::string& path) {
     c.reported = {get("kg"), get("kM"), get("kc1"), get("kc2"), get("lambda_max_M"), get("c1"), get("c2")};
   }
   if (auto ct = root.find("ct_gains")) c.ct_gains = parse_ct_gains(*ct, n);
+  if (auto tu = root.find("tuning")) {
+    tu->allow_only({"bounds", "description"});
+    if (auto b = tu->find("bounds")) {
+      b->allow_only({"alpha", "Kp", "Kd", "kD1"});
+      auto range = [&](const char* key, std::optional<std::array<double, 2>>& out) {
+        if (!b->has(key)) return;
+        Field f = b->at(key);
+        auto v = f.numbers<2>();
+        if (!(v[0] >= 0 && v[0] < v[1])) f.fail("must be [lo, hi] with 0 <= lo < hi");
+        out = v;
+      };
+      range("alpha", c.tuning_bounds.alpha);
+      range("Kp", c.tuning_bounds.Kp);
+      range("Kd", c.tuning_bounds.Kd);
+      range("kD1", c.tuning_bounds.kD1);
+    }
+  }
   if (auto sim = root.find("simulation")) {
     if (!sim->is_object()) sim->fail("must be an object");
     c.simulation = sim->json();

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <map>
 #include <sstream>
+#include <tuple>
 
 #include "rcgain/error.hpp"
 #include "rcgain/gainset.hpp"
@@ -249,8 +250,15 @@ void add_cuts(const TorqueCheck& t, const std::vector<double>& limits, double tm
 
 }  // namespace
 
-TuneResult tune(const Case& c, const TuneOptions& o) {
+TuneResult tune(const Case& c, const TuneOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
+  TuneOptions o = options;  // the case's gain bounds replace the defaults
+  const GainBounds& cb = c.tuning_bounds;
+  if (cb.alpha) std::tie(o.box.alpha_lo, o.box.alpha_hi) = std::pair((*cb.alpha)[0], (*cb.alpha)[1]);
+  if (cb.Kp) std::tie(o.box.kp_lo, o.box.kp_hi) = std::pair((*cb.Kp)[0], (*cb.Kp)[1]);
+  if (cb.Kd) std::tie(o.box.kd_lo, o.box.kd_hi) = std::pair((*cb.Kd)[0], (*cb.Kd)[1]);
+  if (cb.kD1) std::tie(o.box.kD1_lo, o.box.kD1_hi) = std::pair((*cb.kD1)[0], (*cb.kD1)[1]);
+  if (o.box.alpha_lo <= 0) o.box.alpha_lo = 1e-3;
   auto say = [&](const std::string& s) {
     if (o.progress) o.progress(s);
   };

@@ -213,7 +213,7 @@ struct RandomCase {
   int samples;
 };
 
-void PrintTo(const RandomCase& c, std::ostream* os) { *os << "n=" << c.n << " seed=" << c.seed; }
+void PrintTo(const RandomCase& rc, std::ostream* os) { *os << "n=" << rc.n << " seed=" << rc.seed; }
 
 class RandomRobotBounds : public ::testing::TestWithParam<RandomCase> {};
 

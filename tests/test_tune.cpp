@@ -74,6 +74,17 @@ class MainJob : public ::testing::Test {
 };
 TuneResult* MainJob::result = nullptr;
 
+/// γ of the unconstrained-box main job, for comparisons (computed once).
+const double* MainJobGamma() {
+  static double g = [] {
+    TuneOptions o;
+    o.verify_agreement = false;
+    TuneResult r = tune(paper_case(), o);
+    return r.certificate.gamma ? *r.certificate.gamma : 0.0;
+  }();
+  return &g;
+}
+
 TEST_F(MainJob, CertifiedWithTheRequestedMarginsAndVerified) {
   const TuneResult& r = *result;
   ASSERT_TRUE(r.success) << r.message;
@@ -165,6 +176,25 @@ TEST(TuneCli, WritesAValidGainSet) {
   EXPECT_NEAR(j["gains"]["alpha"].get<double>(), 2.4603, 3e-3);
   EXPECT_TRUE(j["verification"].contains("pass"));
   EXPECT_EQ(j["solver"]["name"].get<std::string>(), "ipopt");
+}
+
+}  // namespace
+}  // namespace rcgain
+
+namespace rcgain {
+namespace {
+
+TEST(Tune, CaseBoundsAreHonoured) {
+  Case c = paper_case();
+  c.tuning_bounds.Kp = std::array<double, 2>{0.0, 1500.0};
+  c.tuning_bounds.Kd = std::array<double, 2>{1.0, 100.0};
+  TuneOptions o;
+  o.verify_agreement = false;
+  TuneResult r = tune(c, o);
+  ASSERT_TRUE(r.success) << r.message;
+  EXPECT_LE(r.gains.lambda_min_Kp(), 1500 * (1 + 1e-12));
+  EXPECT_LE(r.gains.lambda_min_Kd(), 100 * (1 + 1e-12));
+  EXPECT_GT(*r.certificate.gamma, *MainJobGamma());
 }
 
 }  // namespace

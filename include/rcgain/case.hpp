@@ -2,6 +2,7 @@
 // computed-torque gains. Relative paths resolve against the case file.
 #pragma once
 
+#include <array>
 #include <map>
 #include <optional>
 #include <string>
@@ -20,6 +21,11 @@ struct ReportedConstants {
   bool any() const { return kg || kM || kc1 || kc2 || lambda_max_M || c1 || c2; }
 };
 
+/// Box bounds on the tuned gains from the case's "tuning": {"bounds": {...}} (each [lo, hi]).
+struct GainBounds {
+  std::optional<std::array<double, 2>> alpha, Kp, Kd, kD1;
+};
+
 struct Case {
   std::string file;                  ///< the case file
   std::string robot_file;            ///< resolved robot path
@@ -28,6 +34,7 @@ struct Case {
   Gains gains;
   ReportedConstants reported;
   std::optional<CtGains> ct_gains;
+  GainBounds tuning_bounds;
   nlohmann::json simulation = nlohmann::json::object();  ///< the "simulation" object, read by simulate.hpp
   std::map<std::string, std::string> sha256;              ///< of every input file, by role
 };
