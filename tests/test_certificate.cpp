@@ -13,18 +13,13 @@
 #include "rcgain/certificate.hpp"
 #include "rcgain/contour.hpp"
 #include "rcgain/io.hpp"
-#include "test_util.hpp"
+#include "test_paper_case.hpp"
 
 namespace rcgain {
 namespace {
 
-Case paper_case() { return load_case(test::data_path("cases/paper.json")); }
-
-CertifyOptions reported() {
-  CertifyOptions o;
-  o.source = ConstantsSource::Reported;
-  return o;
-}
+using test::paper_case;
+using test::reported;
 
 TEST(Certificate, ReferenceNormsOfTheStandIn) {
   Case c = paper_case();

@@ -12,18 +12,14 @@
 #include "rcgain/io.hpp"
 #include "rcgain/simulate.hpp"
 #include "rcgain/tune.hpp"
-#include "test_util.hpp"
+#include "test_paper_case.hpp"
 
 namespace rcgain {
 namespace {
 
-Case paper_case() { return load_case(test::data_path("cases/paper.json")); }
+using test::paper_case;
 
-DesignScalars reported_design() {
-  CertifyOptions o;
-  o.source = ConstantsSource::Reported;
-  return certify(paper_case(), o).design();
-}
+DesignScalars reported_design() { return certify(paper_case(), test::reported()).design(); }
 
 TEST(Tune, PaperDesignProblemByBothSolvers) {
   // Kp = 1200, γ ≤ 0.04, minimise λm{Kd} with the reported constants (margin 0 as in the paper)
@@ -177,12 +173,6 @@ TEST(TuneCli, WritesAValidGainSet) {
   EXPECT_TRUE(j["verification"].contains("pass"));
   EXPECT_EQ(j["solver"]["name"].get<std::string>(), "ipopt");
 }
-
-}  // namespace
-}  // namespace rcgain
-
-namespace rcgain {
-namespace {
 
 TEST(Tune, CaseBoundsAreHonoured) {
   Case c = paper_case();
