@@ -323,7 +323,18 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
     res.outer_iterations = res.solver.iterations;
   } else {
     // Ipopt on the smooth surrogate, cuts refined by simulation
+    // The initial instant of every scenario gives exact cuts before any simulation: there the
+    // integrator and oscillators are at rest, so u(0) = −Kp q̃(0) − Kd q̃̇(0) − kD1‖q̃̇(0)‖q̃̇(0).
     std::vector<TorqueCut> cuts;
+    for (const Scenario& sc : cs.scenarios) {
+      std::vector<double> qr(n), vr(n);
+      c.reference.eval(0.0, qr.data(), vr.data(), static_cast<double*>(nullptr));
+      double nu = 0;
+      for (int i = 0; i < n; ++i) nu += (sc.qd0[i] - vr[i]) * (sc.qd0[i] - vr[i]);
+      for (int i = 0; i < n; ++i)
+        if (std::isfinite(cs.loop.torque_limits[i]))
+          cuts.push_back({i, sc.q0[i] - qr[i], sc.qd0[i] - vr[i], std::sqrt(nu), 0.0, 0.995 * (1 - tm) * cs.loop.torque_limits[i]});
+    }
     std::vector<double> best_x, last;
     SolverSummary best_solver;
     double best_gamma = std::numeric_limits<double>::infinity();
