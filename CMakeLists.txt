@@ -11,6 +11,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(RCGAIN_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(RCGAIN_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
+option(RCGAIN_BUILD_PYTHON "Build the Python module (for /usr/bin/python3)" ON)
+# The library also goes into the Python module, a shared object.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
@@ -76,8 +79,21 @@ target_compile_options(rcgain_cli PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_cli PRIVATE rcgain CLI11::CLI11)
 target_compile_definitions(rcgain_cli PRIVATE RCGAIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+if(RCGAIN_BUILD_PYTHON)
+  # Debian's numpy/matplotlib live with /usr/bin/python3, not the pyenv python3 on PATH.
+  set(PYTHON_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python for the module")
+  find_package(pybind11 CONFIG REQUIRED)
+  pybind11_add_module(rcgain_python python/rcgain_module.cpp)
+  set_target_properties(rcgain_python PROPERTIES OUTPUT_NAME rcgain LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
+  target_link_libraries(rcgain_python PRIVATE rcgain)
+endif()
+
 if(RCGAIN_BUILD_TESTS)
   enable_testing()
+  if(RCGAIN_BUILD_PYTHON)
+    add_test(NAME python_module COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/python/test_rcgain.py ${PROJECT_SOURCE_DIR}/data)
+    set_tests_properties(python_module PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python")
+  endif()
   add_subdirectory(tests)
 endif()
 if(RCGAIN_BUILD_BENCHMARKS)

@@ -7,7 +7,7 @@ PACKAGES=(
   build-essential cmake pkg-config
   libeigen3-dev nlohmann-json3-dev libcli11-dev libboost-dev
   liburdfdom-dev liborocos-kdl-dev libkdl-parser-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev pybind11-dev python3-dev
   libnlopt-cxx-dev coinor-libipopt-dev
   libmpfr-dev libssl-dev libtinyxml2-dev
   python3-numpy python3-matplotlib python3-jsonschema

@@ -1,0 +1,139 @@
+// Python module `rcgain` (for /usr/bin/python3): the library's main entry points, with results as
+// plain Python objects (lists, dicts parsed from the tool's JSON), so it embeds in design
+// scripts without any further dependency.
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "rcgain/bounds.hpp"
+#include "rcgain/certificate.hpp"
+#include "rcgain/dynamics.hpp"
+#include "rcgain/error.hpp"
+#include "rcgain/simulate.hpp"
+#include "rcgain/tune.hpp"
+
+namespace py = pybind11;
+
+namespace {
+
+py::object to_python(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
+
+std::vector<std::vector<double>> square(const std::vector<double>& v, int n) {
+  std::vector<std::vector<double>> m(n, std::vector<double>(n));
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < n; ++k) m[i][k] = v[i * n + k];
+  return m;
+}
+
+void check_size(const std::vector<double>& v, int n, const char* what) {
+  if (static_cast<int>(v.size()) != n) throw py::value_error(std::string(what) + ": expected " + std::to_string(n) + " values");
+}
+
+}  // namespace
+
+PYBIND11_MODULE(rcgain, m) {
+  m.doc() = "rcgain: certified gain tuning for passive finite-dimensional repetitive control (Kasac et al. 2008)";
+  py::register_exception<rcgain::InputError>(m, "InputError", PyExc_ValueError);
+
+  py::class_<rcgain::Robot>(m, "Robot")
+      .def_readonly("name", &rcgain::Robot::name)
+      .def_property_readonly("dof", &rcgain::Robot::dof)
+      .def_property_readonly("torque_limits", [](const rcgain::Robot& r) {
+        std::vector<double> t;
+        for (const auto& j : r.joints) t.push_back(j.torque_limit ? *j.torque_limit : INFINITY);
+        return t;
+      });
+  m.def("load_robot", &rcgain::load_robot, py::arg("path"), "Reads a robot (DH JSON or URDF).");
+  m.def(
+      "dynamics",
+      [](const rcgain::Robot& r, std::vector<double> q, std::vector<double> qd) {
+        const int n = r.dof();
+        if (qd.empty()) qd.assign(n, 0.0);
+        check_size(q, n, "q");
+        check_size(qd, n, "qd");
+        rcgain::Model model = rcgain::build_model(r);
+        rcgain::Data data(n);
+        rcgain::dynamics_terms(model, data, q.data(), qd.data());
+        py::dict d;
+        d["M"] = square(data.M, n);
+        d["C_qd"] = data.tau;
+        d["g"] = data.g;
+        return d;
+      },
+      py::arg("robot"), py::arg("q"), py::arg("qd") = std::vector<double>{},
+      "M(q), C(q, qd) qd and g(q) as {'M', 'C_qd', 'g'}.");
+  m.def(
+      "bounds",
+      [](const rcgain::Robot& r, double tol, double max_seconds) {
+        rcgain::BoundsOptions o;
+        o.tolerance = tol;
+        if (max_seconds > 0) o.max_seconds = max_seconds;
+        rcgain::BoundsReport rep = [&] {
+          py::gil_scoped_release release;
+          return rcgain::compute_bounds(r, o);
+        }();
+        py::dict d;
+        for (const auto& c : rep.constants) {
+          py::dict e;
+          e[c.is_lower ? "lower" : "upper"] = c.bound;
+          e["attained"] = c.attained;
+          e["at_q"] = c.at_q;
+          e["gap"] = c.gap;
+          e["complete"] = c.complete;
+          d[py::str(c.name)] = e;
+        }
+        return d;
+      },
+      py::arg("robot"), py::arg("tol") = 1e-6, py::arg("max_seconds") = 0.0,
+      "Certified kg, kM, kc1, kc2, lambda_max_M (upper bounds) and lambda_min_M (lower bound).");
+  m.def(
+      "certify",
+      [](const std::string& case_file, const std::string& constants) {
+        rcgain::Case c = rcgain::load_case(case_file);
+        rcgain::CertifyOptions o;
+        if (constants == "reported") o.source = rcgain::ConstantsSource::Reported;
+        else if (constants != "certified") throw py::value_error("constants must be 'certified' or 'reported'");
+        rcgain::Certificate cert = [&] {
+          py::gil_scoped_release release;
+          return rcgain::certify(c, o);
+        }();
+        return to_python(rcgain::certificate_json(c, cert));
+      },
+      py::arg("case"), py::arg("constants") = "certified", "The certificate of a case's gains, as rcgain certify --json writes it.");
+  m.def(
+      "simulate",
+      [](const std::string& case_file, const std::string& controller, const std::string& friction) {
+        rcgain::Case c = rcgain::load_case(case_file);
+        rcgain::CaseSimulation cs = rcgain::case_simulation(c);
+        cs.options.controller = controller == "pid"  ? rcgain::ControllerKind::PID
+                                : controller == "ct" ? rcgain::ControllerKind::CT
+                                                     : rcgain::ControllerKind::RC;
+        cs.options.friction = friction == "off"           ? rcgain::FrictionMode::Off
+                              : friction == "compensated" ? rcgain::FrictionMode::Compensated
+                                                          : rcgain::FrictionMode::On;
+        rcgain::SimulationResult r = [&] {
+          py::gil_scoped_release release;
+          return rcgain::simulate(cs.loop, cs.scenarios.front(), cs.options);
+        }();
+        py::object d = to_python(rcgain::simulation_json(r, cs.options));
+        d["t"] = r.t;
+        d["error"] = r.error;
+        d["u"] = r.u;
+        return d;
+      },
+      py::arg("case"), py::arg("controller") = "rc", py::arg("friction") = "on",
+      "Simulates the case's first scenario: metrics as rcgain simulate --json writes them, plus t, error, u samples.");
+  m.def(
+      "tune",
+      [](const std::string& case_file, const std::string& solver) {
+        rcgain::Case c = rcgain::load_case(case_file);
+        rcgain::TuneOptions o;
+        o.solver = solver;
+        rcgain::TuneResult r = [&] {
+          py::gil_scoped_release release;
+          return rcgain::tune(c, o);
+        }();
+        if (!r.success) throw std::runtime_error("tuning failed: " + r.message);
+        return to_python(rcgain::gainset_json(c, r));
+      },
+      py::arg("case"), py::arg("solver") = "ipopt", "Tunes, certifies and verifies; returns the gain set as rcgain tune writes it.");
+}

@@ -1,0 +1,30 @@
+"""Tests of the Python module against known values (run by ctest with /usr/bin/python3)."""
+import math
+import os
+import sys
+
+import rcgain
+
+DATA = sys.argv[1]
+robot = rcgain.load_robot(os.path.join(DATA, "robots/paper-3dof.json"))
+assert robot.dof == 3 and robot.name == "paper-3dof"
+d = rcgain.dynamics(robot, [0.1, 0.2, 0.3], [1.0, -1.0, 0.5])
+m3, l3, m = 4.8, 0.4331, 0.5
+assert abs(d["M"][2][2] - (m3 * l3 * l3 / 3 + m * l3 * l3)) < 1e-13, d["M"]
+assert abs(d["g"][0]) < 1e-13
+b = rcgain.bounds(robot, 1e-5)
+kg = 3 * 9.8 * (17.4 * 0.4318 / 2 + 5.3 * 0.4318 + 4.8 * 0.4331 / 2 + 0.5 * 0.4331)  # closed form, test_bounds.cpp
+assert kg <= b["kg"]["upper"] <= kg * (1 + 1e-5), (kg, b["kg"])
+assert b["kg"]["upper"] >= b["kg"]["attained"]
+assert b["lambda_min_M"]["lower"] > 0
+case = os.path.join(DATA, "cases/paper.json")
+c = rcgain.certify(case, "reported")
+assert c["certified"] and abs(c["gamma"] - 0.040033) < 1e-6, c["gamma"]
+s = rcgain.simulate(case, "pid")
+assert s["status"] == "completed" and s["final_period_max_error"] > 1e-3
+try:
+    rcgain.load_robot("/nonexistent.json")
+    raise SystemExit("no error for a missing file")
+except ValueError as e:
+    assert "/nonexistent.json" in str(e)
+print("python module: all checks passed")
