@@ -83,7 +83,7 @@ if(RCGAIN_BUILD_PYTHON)
   # Debian's numpy/matplotlib live with /usr/bin/python3, not the pyenv python3 on PATH.
   set(PYTHON_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python for the module")
   find_package(pybind11 CONFIG REQUIRED)
-  pybind11_add_module(rcgain_python python/rcgain_module.cpp)
+  pybind11_add_module(rcgain_python NO_EXTRAS python/rcgain_module.cpp)
   set_target_properties(rcgain_python PROPERTIES OUTPUT_NAME rcgain LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
   target_link_libraries(rcgain_python PRIVATE rcgain)
 endif()
@@ -106,3 +106,14 @@ install(TARGETS rcgain rcgain_cli EXPORT rcgainTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY include/rcgain DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+include(CMakePackageConfigHelpers)
+set(RCGAIN_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/rcgain)
+install(EXPORT rcgainTargets NAMESPACE rcgain:: DESTINATION ${RCGAIN_CMAKE_DIR})
+configure_package_config_file(cmake/rcgainConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/rcgainConfig.cmake
+  INSTALL_DESTINATION ${RCGAIN_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/rcgainConfigVersion.cmake COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/rcgainConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/rcgainConfigVersion.cmake
+  DESTINATION ${RCGAIN_CMAKE_DIR})
+if(RCGAIN_BUILD_TESTS)
+  add_test(NAME cmake_package COMMAND bash ${PROJECT_SOURCE_DIR}/tests/package_check.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+endif()
