@@ -40,6 +40,7 @@ add_library(rcgain
   src/forward_dynamics.cpp
   src/branch_and_bound.cpp
   src/bounds.cpp
+  src/bounds_json.cpp
   src/reference.cpp
   src/gains.cpp
   src/case.cpp

@@ -5,6 +5,8 @@
 #include <pybind11/stl.h>
 
 #include "rcgain/bounds.hpp"
+#include "rcgain/bounds_json.hpp"
+#include "rcgain/io.hpp"
 #include "rcgain/certificate.hpp"
 #include "rcgain/dynamics.hpp"
 #include "rcgain/error.hpp"
@@ -71,17 +73,7 @@ PYBIND11_MODULE(rcgain, m) {
           py::gil_scoped_release release;
           return rcgain::compute_bounds(r, o);
         }();
-        py::dict d;
-        for (const auto& c : rep.constants) {
-          py::dict e;
-          e[c.is_lower ? "lower" : "upper"] = c.bound;
-          e["attained"] = c.attained;
-          e["at_q"] = c.at_q;
-          e["gap"] = c.gap;
-          e["complete"] = c.complete;
-          d[py::str(c.name)] = e;
-        }
-        return d;
+        return to_python(rcgain::bounds_json(r, rcgain::read_file(r.source), rep)["constants"]);
       },
       py::arg("robot"), py::arg("tol") = 1e-6, py::arg("max_seconds") = 0.0,
       "Certified kg, kM, kc1, kc2, lambda_max_M (upper bounds) and lambda_min_M (lower bound).");

@@ -1,5 +1,7 @@
 #include "rcgain/certificate.hpp"
 
+#include "rcgain/bounds_json.hpp"
+
 #include <cstdio>
 #include <sstream>
 #include <stdexcept>
@@ -135,12 +137,8 @@ nlohmann::json certificate_json(const Case& c, const Certificate& cert) {
   for (const auto& u : cert.constants) {
     json e = {{"value", u.value}, {"source", u.source}};
     if (u.bound) {
+      e.update(bound_constant_json(*u.bound));
       e["method"] = "interval branch and bound over the joint torus, mean-value forms";
-      e[u.bound->is_lower ? "lower" : "upper"] = u.bound->bound;
-      e["attained"] = u.bound->attained;
-      e["at_q"] = u.bound->at_q;
-      e["gap"] = u.bound->gap;
-      e["complete"] = u.bound->complete;
     } else if (u.source == "derived") {
       e["method"] = u.name == "c1" ? "c1 = kg + kM*|qdd_d|_M + kc2*|qd_d|_M^2 (18)" : "c2 = kc1*|qd_d|_M (18)";
     }

@@ -1,6 +1,7 @@
 #include "cli_common.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include <unistd.h>
@@ -34,5 +35,18 @@ std::vector<double> parse_list(const std::string& text, const std::string& optio
 void write_json(const std::string& path, const nlohmann::json& j) { write_file_atomic(path, j.dump(2) + "\n"); }
 
 bool progress_enabled(bool quiet) { return !quiet && ::isatty(STDERR_FILENO); }
+
+BoundsOptions bounds_progress(bool quiet) {
+  BoundsOptions bo;
+  if (progress_enabled(quiet))
+    bo.progress = [](const std::string& name, double u, double a, std::size_t open) {
+      std::fprintf(stderr, "\rbounds: %-13s %.9g (attained %.9g, %zu open boxes)   ", name.c_str(), u, a, open);
+    };
+  return bo;
+}
+
+void end_progress(const BoundsOptions& o) {
+  if (o.progress) std::fprintf(stderr, "\r%90s\r", "");
+}
 
 }  // namespace rcgain::cli

@@ -7,6 +7,8 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "rcgain/bounds.hpp"
+
 namespace rcgain::cli {
 
 /// Exit codes: 0 success, 1 a negative verdict (not certified, verification failed), 2 bad input.
@@ -20,6 +22,11 @@ void write_json(const std::string& path, const nlohmann::json& j);
 
 /// True when stderr is a terminal and progress should be shown.
 bool progress_enabled(bool quiet);
+
+/// Bound-search options that report progress on one stderr line when enabled.
+BoundsOptions bounds_progress(bool quiet);
+/// Clears that line.
+void end_progress(const BoundsOptions& o);
 
 /// Each subcommand adds itself to the app; its callback sets `exit_code`.
 void add_dynamics(CLI::App& app, int& exit_code);

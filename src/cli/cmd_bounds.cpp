@@ -5,6 +5,7 @@
 
 #include "cli_common.hpp"
 #include "rcgain/bounds.hpp"
+#include "rcgain/bounds_json.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/io.hpp"
 #include "rcgain/robot.hpp"
@@ -21,36 +22,7 @@ struct BoundsCliOptions {
   bool quiet = false;
 };
 
-nlohmann::json constant_json(const BoundConstant& c) {
-  nlohmann::json j;
-  j[c.is_lower ? "lower" : "upper"] = c.bound;
-  j["attained"] = c.attained;
-  j["at_q"] = c.at_q;
-  j["gap"] = c.gap;
-  j["complete"] = c.complete;
-  j["boxes"] = c.boxes;
-  j["seconds"] = c.seconds;
-  j["free_joints"] = c.free_joints;
-  if (c.at_mass != 0) j["at_payload_mass"] = c.at_mass;
-  return j;
-}
-
 }  // namespace
-
-nlohmann::json bounds_json(const Robot& robot, const std::string& robot_text, const BoundsReport& r) {
-  nlohmann::json j;
-  j["schema_version"] = 1;
-  j["tool"] = {{"name", "rcgain"}, {"version", RCGAIN_VERSION}};
-  j["robot"] = {{"name", robot.name}, {"file", robot.source}, {"sha256", sha256_hex(robot_text)}};
-  j["method"] = "interval branch and bound over [-pi, pi]^n, mean-value forms in interval-gradient arithmetic";
-  nlohmann::json cs = nlohmann::json::object();
-  for (const auto& c : r.constants) cs[c.name] = constant_json(c);
-  j["constants"] = cs;
-  j["tolerance"] = r.tolerance;
-  j["complete"] = r.complete();
-  j["seconds"] = r.seconds;
-  return j;
-}
 
 void print_bounds_table(const BoundsReport& r) {
   std::printf("%-14s %18s %18s %10s %9s %8s  %s\n", "constant", "certified", "attained", "gap", "boxes", "seconds", "at q");
@@ -75,16 +47,12 @@ void add_bounds(CLI::App& app, int& exit_code) {
   sub->callback([o, &exit_code] {
     std::string text = read_file(o->robot);
     Robot robot = load_robot(o->robot);
-    BoundsOptions bo;
+    BoundsOptions bo = bounds_progress(o->quiet);
     bo.tolerance = o->tol;
     bo.max_seconds = o->max_seconds;
     bo.threads = o->threads;
-    if (progress_enabled(o->quiet))
-      bo.progress = [](const std::string& name, double u, double a, std::size_t open) {
-        std::fprintf(stderr, "\r%-13s bound %.9g attained %.9g open boxes %zu   ", name.c_str(), u, a, open);
-      };
     BoundsReport r = compute_bounds(robot, bo);
-    if (bo.progress) std::fprintf(stderr, "\r%80s\r", "");
+    end_progress(bo);
     if (!o->json.empty()) write_json(o->json, bounds_json(robot, text, r));
     if (o->json != "-") print_bounds_table(r);
     exit_code = kOk;

@@ -49,13 +49,19 @@ GridAxis parse_axis(const std::string& text, const std::string& option) {
   return {v[0], v[1], static_cast<int>(v[2])};
 }
 
-BoundsOptions bounds_options(bool quiet) {
-  BoundsOptions bo;
-  if (progress_enabled(quiet))
-    bo.progress = [](const std::string& name, double u, double a, std::size_t open) {
-      std::fprintf(stderr, "\rbounds: %-13s %.9g (attained %.9g, %zu open)   ", name.c_str(), u, a, open);
-    };
-  return bo;
+/// Loads a case and certifies its gains, with bounds progress on stderr when wanted.
+struct CertifiedCase {
+  Case c;
+  Certificate cert;
+};
+CertifiedCase certify_case(const std::string& file, const std::string& constants, bool quiet) {
+  CertifyOptions co;
+  co.source = parse_source(constants);
+  Case c = load_case(file);
+  co.bounds = bounds_progress(quiet);
+  Certificate cert = certify(c, co);
+  end_progress(co.bounds);
+  return {std::move(c), std::move(cert)};
 }
 
 }  // namespace
@@ -68,12 +74,7 @@ void add_certify(CLI::App& app, int& exit_code) {
   sub->add_option("--json", o->json, "write the certificate JSON here ('-' for stdout)");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
   sub->callback([o, &exit_code] {
-    CertifyOptions co;
-    co.source = parse_source(o->constants);
-    Case c = load_case(o->case_file);
-    co.bounds = bounds_options(o->quiet);
-    Certificate cert = certify(c, co);
-    if (co.bounds.progress) std::fprintf(stderr, "\r%90s\r", "");
+    auto [c, cert] = certify_case(o->case_file, o->constants, o->quiet);
     if (!o->json.empty()) write_json(o->json, certificate_json(c, cert));
     if (o->json != "-") std::cout << certificate_text(c, cert);
     exit_code = cert.certified ? kOk : kNegative;
@@ -92,13 +93,9 @@ void add_contour(CLI::App& app, int& exit_code) {
   sub->add_option("--json", o->json, "write the grid as JSON here ('-' for stdout)");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
   sub->callback([o, &exit_code] {
-    CertifyOptions co;
-    co.source = parse_source(o->constants);
+    parse_source(o->constants);
     GridAxis ax = parse_axis(o->alpha, "--alpha"), kx = parse_axis(o->kd, "--kd");
-    Case c = load_case(o->case_file);
-    co.bounds = bounds_options(o->quiet);
-    Certificate design = certify(c, co);
-    if (co.bounds.progress) std::fprintf(stderr, "\r%90s\r", "");
+    auto [c, design] = certify_case(o->case_file, o->constants, o->quiet);
     GainScalars g = design.gains;
     if (o->kp > 0) g.kp = o->kp;
     ContourGrid grid = gamma_grid(design.design(), g, ax, kx);

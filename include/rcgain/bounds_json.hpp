@@ -1,0 +1,19 @@
+// The bound constants as JSON (the `rcgain bounds --json` document and its per-constant entries,
+// which the certificate and the Python module reuse).
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "rcgain/bounds.hpp"
+
+namespace rcgain {
+
+/// {"upper" | "lower", "attained", "at_q", "gap", "complete", "boxes", "seconds", "free_joints"[, "at_payload_mass"]}
+nlohmann::json bound_constant_json(const BoundConstant& c);
+
+/// The whole report: schema_version, tool, robot (name, file, sha256 of robot_text), constants, tolerance, complete, seconds.
+nlohmann::json bounds_json(const Robot& robot, const std::string& robot_text, const BoundsReport& r);
+
+}  // namespace rcgain
