@@ -361,6 +361,7 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
       m << "iteration " << it << ": gamma " << gamma << (tc.ok ? " feasible" : " infeasible") << ", peak torques";
       for (double p : tc.peak) m << " " << p;
       m << " (" << cuts.size() << " cuts; " << s.solver << ": " << s.status << ")";
+      if (std::isfinite(best_gamma) || tc.ok) m << "; best feasible gamma " << std::min(best_gamma, tc.ok ? gamma : best_gamma);
       say(m.str());
       if (excess < closest_excess) {
         closest_excess = excess;

@@ -189,3 +189,21 @@ TEST(Tune, CaseBoundsAreHonoured) {
 
 }  // namespace
 }  // namespace rcgain
+
+namespace rcgain {
+namespace {
+
+TEST(Tune, DerivativeFreeNloptOnTheSimulatedProblem) {
+  TuneOptions o;
+  o.solver = "nlopt";
+  o.verify_agreement = false;
+  TuneResult r = tune(test::paper_case(), o);
+  ASSERT_TRUE(r.success) << r.message;
+  EXPECT_EQ(r.solver.solver, "nlopt-cobyla");
+  for (std::size_t i = 0; i < r.peak_torque.size(); ++i) EXPECT_LE(r.peak_torque[i], 0.99 * r.torque_limits[i] * (1 + 1e-9));
+  // COBYLA on the simulated constraint lands within 2 % of the cutting-plane result
+  EXPECT_NEAR(*r.certificate.gamma, *MainJobGamma(), 0.02 * *MainJobGamma());
+}
+
+}  // namespace
+}  // namespace rcgain

@@ -108,7 +108,9 @@ struct CaseSimulation {
   SimulationOptions options;
   std::vector<Scenario> scenarios;
   double error_tolerance = 1e-2;     ///< verify: final-period max error must fall below, rad
-  double agreement_tolerance = 1e-6;  ///< verify: RK4 vs Dormand–Prince, rad
+  /// verify: RK4 vs Dormand–Prince, rad. Not tighter: at a grazing velocity reversal (q̇_i touching 0)
+  /// the exact-sign friction model decides stick or slip on a hair, which moves q by ~1e-6 rad.
+  double agreement_tolerance = 1e-5;
   double rk4_dt = 1e-4;
   double torque_margin = 0.0;        ///< tune: peak |u_i| ≤ (1 − margin) τmax_i
 };
