@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <sstream>
 #include <tuple>
@@ -431,7 +432,7 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
 nlohmann::json gainset_json(const Case& c, const TuneResult& r) {
   nlohmann::json j;
   j["schema_version"] = 1;
-  j["case"] = c.file;
+  j["case"] = std::filesystem::absolute(c.file).lexically_normal().string();  // verify reads it from anywhere
   j["gains"] = gains_json(r.gains);
   j["certificate"] = certificate_json(c, r.certificate);
   j["solver"] = {{"name", r.solver.solver},
