@@ -61,6 +61,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
         for (std::size_t i = 0; i < a.q[s].size(); ++i) d = std::max(d, std::fabs(a.q[s][i] - b.q[s][i]));
       v.integrator_difference = (a.ok() && b.ok() && m == a.t.size()) ? d : std::numeric_limits<double>::infinity();
       v.agreement_ok = v.integrator_difference <= cs.agreement_tolerance;
+      v.agreement_checked = true;
     } else {
       v.agreement_ok = !vo.check_agreement && r.ok();
     }
@@ -90,7 +91,9 @@ nlohmann::json verify_json(const VerifyReport& r) {
                   {"error_tolerance", s.error_tolerance},
                   {"error_ok", s.error_ok},
                   {"convergence_rate", s.convergence_rate},
-                  {"rk4_dopri5_max_difference", std::isfinite(s.integrator_difference) ? json(s.integrator_difference) : json(nullptr)},
+                  {"rk4_dopri5_max_difference",
+                   s.agreement_checked && std::isfinite(s.integrator_difference) ? json(s.integrator_difference) : json(nullptr)},
+                  {"agreement_checked", s.agreement_checked},
                   {"agreement_tolerance", s.agreement_tolerance},
                   {"agreement_ok", s.agreement_ok}});
   }
@@ -119,9 +122,13 @@ std::string verify_text(const VerifyReport& r) {
     std::snprintf(buf, sizeof buf, "  tracking error per period: first %.3e, final %.3e rad (tolerance %.1e) %s\n",
                   s.first_period_max_error, s.final_period_max_error, s.error_tolerance, s.error_ok ? "ok" : "NOT MET");
     o << buf;
-    std::snprintf(buf, sizeof buf, "  RK4 vs Dormand-Prince: max difference %.3e rad (tolerance %.1e) %s\n", s.integrator_difference,
-                  s.agreement_tolerance, s.agreement_ok ? "ok" : "NOT MET");
-    o << buf;
+    if (s.agreement_checked) {
+      std::snprintf(buf, sizeof buf, "  RK4 vs Dormand-Prince: max difference %.3e rad (tolerance %.1e) %s\n", s.integrator_difference,
+                    s.agreement_tolerance, s.agreement_ok ? "ok" : "NOT MET");
+      o << buf;
+    } else {
+      o << "  RK4 vs Dormand-Prince: not checked (--no-agreement)\n";
+    }
   }
   o << "verdict: " << (r.pass() ? "PASS" : "FAIL") << "\n";
   return o.str();

@@ -30,6 +30,7 @@ struct ScenarioVerdict {
   bool error_ok = false;
   double integrator_difference = 0, agreement_tolerance = 0;  ///< max |q_RK4 − q_DP| over the run
   bool agreement_ok = false;
+  bool agreement_checked = false;  ///< false with --no-agreement
   double convergence_rate = 0;
   bool pass() const { return status == "completed" && torque_ok && error_ok && agreement_ok; }
 };
