@@ -12,6 +12,7 @@ import sys
 import matplotlib
 
 matplotlib.use("Agg")
+matplotlib.rcParams["svg.hashsalt"] = "rcgain"  # reproducible SVG ids
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -44,7 +45,7 @@ def main(argv):
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     for ext in ("png", "svg"):
-        fig.savefig(f"{argv[2]}.{ext}")
+        fig.savefig(f"{argv[2]}.{ext}", metadata={"Date": None} if ext == "svg" else None)
     return 0
 
 

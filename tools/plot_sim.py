@@ -12,6 +12,7 @@ import sys
 import matplotlib
 
 matplotlib.use("Agg")
+matplotlib.rcParams["svg.hashsalt"] = "rcgain"  # reproducible SVG ids
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -30,7 +31,7 @@ def joints(d):
 def save(fig, stem):
     fig.tight_layout()
     for ext in ("png", "svg"):
-        fig.savefig(f"{stem}.{ext}")
+        fig.savefig(f"{stem}.{ext}", metadata={"Date": None} if ext == "svg" else None)
     plt.close(fig)
 
 
