@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds (Release), runs every Google Benchmark binary under tools/bench/ and regenerates
-# reports/benchmarks.md from their JSON output, naming the machine. Takes about 15 minutes
-# (puma560's bounds run against their time limits).
+# reports/benchmarks.md from their JSON output, naming the machine. Takes about 5 minutes
+# (puma560's and the larger random robots' bounds run against their time limits).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/setup.sh
