@@ -36,7 +36,7 @@ class ClosedLoopRhs {
   ClosedLoopRhs(const ClosedLoop& loop, const SimulationOptions& o)
       : L_(loop), o_(o), n_(loop.plant_model.n), N_(o.controller == ControllerKind::RC ? loop.gains.N : 0),
         plant_(n_), ctrl_(n_), M_(n_, n_), llt_(n_), tau_(n_), qref_(n_), vref_(n_), aref_(n_),
-        u_(n_), mode_(n_, 1) {
+        u_(n_), memory_(n_, 0.0), mode_(n_, 1), required_(n_, 0.0) {
     if (o.friction == FrictionMode::Compensated && o.controller != ControllerKind::CT)
       throw InputError("", "--friction", "friction compensation is part of computed torque (--controller ct)");
     compensated_ = o.friction == FrictionMode::Compensated;
@@ -74,8 +74,13 @@ class ClosedLoopRhs {
         for (int i = 0; i < n; ++i) {
           double e = q[i] - qref_[i], ed = qd[i] - vref_[i];
           double u = -g.Kp[i] * e - g.Kd[i] * ed - kd1 * nrm * ed - g.KI[i] * z0[i];
-          for (int k = 0; k < N_; ++k) u -= g.Q[k][i] * zd[k * n + i];  // (11): Q_k ż_k
+          double mem = g.KI[i] * z0[i];
+          for (int k = 0; k < N_; ++k) {
+            u -= g.Q[k][i] * zd[k * n + i];  // (11): Q_k ż_k
+            mem += g.Q[k][i] * zd[k * n + i];
+          }
           u_[i] = u;
+          memory_[i] = mem;
         }
         break;
       }
@@ -180,7 +185,11 @@ class ClosedLoopRhs {
 
   /// The friction torque a stuck joint i would need (last evaluation).
   double required(int i) const { return required_[i]; }
-  void ensure_required_size() { required_.assign(n_, 0.0); }
+  /// q_d, q̇_d at the time of the last control() call.
+  const std::vector<double>& q_ref() const { return qref_; }
+  const std::vector<double>& qd_ref() const { return vref_; }
+  /// KI z0 + Σ Qk ż_k of the last control() call (0 outside RC and PID): the controller's memory.
+  const std::vector<double>& memory() const { return memory_; }
 
  private:
   const ClosedLoop& L_;
@@ -191,7 +200,7 @@ class ClosedLoopRhs {
   Data plant_, ctrl_;
   Eigen::MatrixXd M_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
-  std::vector<double> Fv_, Fc_, tau_, qref_, vref_, aref_, u_;
+  std::vector<double> Fv_, Fc_, tau_, qref_, vref_, aref_, u_, memory_;
   std::vector<int> mode_, stuck_;
   std::vector<double> required_;
 };
@@ -279,7 +288,6 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   if (o.controller == ControllerKind::CT && !loop.ct_gains)
     throw InputError("", "/ct_gains", "computed torque needs \"ct_gains\" in the case");
   ClosedLoopRhs f(loop, o);
-  f.ensure_required_size();
   const int n = f.n(), dim = f.dim();
   const double t_end = sc.t_end > 0 ? sc.t_end : o.t_end;
   const double period = loop.reference.period();
@@ -315,19 +323,14 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   r.peak_torque.assign(n, 0.0);
   r.peak_torque_time.assign(n, 0.0);
   std::vector<long> at_limit(n, 0);
-  std::vector<double> qref(n), vref(n);
   auto record = [&](double t, const double* state) {
-    loop.reference.eval(t, qref.data(), vref.data(), static_cast<double*>(nullptr));
-    const std::vector<double>& u = f.control(t, state);
-    std::vector<double> qs(state, state + n), e(n), us(u.begin(), u.end()), ed(n), mem(n, 0.0);
-    const int N = o.controller == ControllerKind::RC ? loop.gains.N : 0;
+    const std::vector<double>& u = f.control(t, state);  // also evaluates the reference at t
+    const std::vector<double>& qref = f.q_ref();
+    const std::vector<double>& vref = f.qd_ref();
+    std::vector<double> qs(state, state + n), e(n), us(u.begin(), u.end()), ed(n);
     for (int i = 0; i < n; ++i) {
       e[i] = state[i] - qref[i];
       ed[i] = state[n + i] - vref[i];
-      if (o.controller == ControllerKind::RC || o.controller == ControllerKind::PID) {
-        mem[i] = loop.gains.KI[i] * state[2 * n + i];
-        for (int k = 0; k < N; ++k) mem[i] += loop.gains.Q[k][i] * state[3 * n + n * N + k * n + i];
-      }
       if (std::fabs(u[i]) > r.peak_torque[i]) {
         r.peak_torque[i] = std::fabs(u[i]);
         r.peak_torque_time[i] = t;
@@ -340,7 +343,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
     r.error.push_back(e);
     r.u.push_back(us);
     r.error_rate.push_back(ed);
-    r.u_memory.push_back(mem);
+    r.u_memory.push_back(f.memory());
   };
 
   Stepper stepper(f, o);

@@ -44,6 +44,18 @@ double delta_of(const DesignScalars& c, double a, double kp, double kd, double* 
   return t.num / t.den;
 }
 
+/// The scalar-gain problem's variables (α, λm{Kp}, λm{Kd}) with their box: (38) with kD1 at most
+/// its bound caps α, (39) with margin floors λm{Kp}.
+SmoothProblem scalar_gain_box(const DesignScalars& c, const GainBox& box, double margin) {
+  const double m1 = 1 + margin;
+  SmoothProblem P;
+  P.n = 3;
+  P.lo = {box.alpha_lo, std::max(box.kp_lo, m1 * c.c1), box.kd_lo};
+  P.hi = {std::min(box.alpha_hi, box.kD1_hi / (m1 * c.kc1)), box.kp_hi, box.kd_hi};
+  P.scale = {1.0, box.kp_hi, box.kd_hi};
+  return P;
+}
+
 SolverSummary run(const SmoothProblem& p, const std::string& solver) {
   if (solver == "ipopt") return solve_ipopt(p, 1e-10, 3000);
   return solve_nlopt(p, "slsqp", 1e-10, 5000);
@@ -54,14 +66,10 @@ SolverSummary run(const SmoothProblem& p, const std::string& solver) {
 SolverSummary minimize_gamma(const DesignScalars& c, const GainBox& box, double margin, const std::vector<TorqueCut>& cuts,
                              const std::string& solver, bool diagonal, int n, const std::vector<double>& x0) {
   // x = (α, p, d) with p = λm{Kp}, d = λm{Kd}; diagonal: then Kp_1..n, Kd_1..n with Kp_i ≥ p, Kd_i ≥ d.
-  SmoothProblem P;
+  SmoothProblem P = scalar_gain_box(c, box, margin);
   P.n = diagonal ? 3 + 2 * n : 3;
   const double m1 = 1 + margin;
-  const double alpha_hi = std::min(box.alpha_hi, box.kD1_hi / (m1 * c.kc1));  // (38) with kD1 ≤ its bound
-  const double kp_lo = std::max(box.kp_lo, m1 * c.c1);                          // (39)
-  P.lo = {box.alpha_lo, kp_lo, box.kd_lo};
-  P.hi = {alpha_hi, box.kp_hi, box.kd_hi};
-  P.scale = {1.0, box.kp_hi, box.kd_hi};
+  const double kp_lo = P.lo[1];
   for (int k = 0; diagonal && k < 2 * n; ++k) {
     P.lo.push_back(k < n ? kp_lo : box.kd_lo);
     P.hi.push_back(k < n ? box.kp_hi : box.kd_hi);
@@ -286,13 +294,8 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
     res.outer_iterations = 1;
   } else if (o.solver == "nlopt") {
     // COBYLA with the simulated peak torques as constraints
-    SmoothProblem P;
-    SolverSummary start = minimize_gamma(dc, o.box, o.margin, {}, "nlopt", false, n);
+    SmoothProblem P = scalar_gain_box(dc, o.box, o.margin);
     const double m1 = 1 + o.margin;
-    P.n = 3;
-    P.lo = {o.box.alpha_lo, std::max(o.box.kp_lo, m1 * dc.c1), o.box.kd_lo};
-    P.hi = {std::min(o.box.alpha_hi, o.box.kD1_hi / (m1 * dc.kc1)), o.box.kp_hi, o.box.kd_hi};
-    P.scale = {1.0, o.box.kp_hi, o.box.kd_hi};
     P.x0 = {std::min(1.0, P.hi[0]), std::min(P.hi[1], 1.5 * P.lo[1]), 0};
     P.x0[2] = std::min(P.hi[2], 1.5 * m1 * r40(dc, P.x0[0], P.x0[1], nullptr, nullptr));
     std::map<std::vector<double>, TorqueCheck> cache;
@@ -319,7 +322,6 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
                                -std::numeric_limits<double>::infinity(), 1.0});
     }
     res.solver = solve_nlopt(P, "cobyla", 1e-4, 120);
-    (void)start;
     x = res.solver.x;
     res.outer_iterations = res.solver.iterations;
   } else {
