@@ -48,6 +48,7 @@ add_library(rcgain
   src/certificate.cpp
   src/contour.cpp
   src/ode.cpp
+  src/rosenbrock.cpp
   src/simulate.cpp
   src/simulate_case.cpp
   src/verify.cpp

@@ -46,29 +46,37 @@ DormandPrince::DormandPrince(OdeRhs f, int dim, double rtol_, double atol_)
     : rtol(rtol_), atol(atol_), f_(std::move(f)), n_(dim), k2_(dim), k3_(dim), k4_(dim), k5_(dim), k6_(dim), y_(dim),
       err_(dim), r1_(dim), r2_(dim), r3_(dim), r4_(dim), r5_(dim) {}
 
-double DormandPrince::initial_step(double t, const std::vector<double>& x, const std::vector<double>& dx, double h_max) {
-  // Hairer's starting step: h = 0.01 · ‖x‖/‖f‖ in the scaled norm, refined by one Euler step.
+double hairer_initial_step(const OdeRhs& f, double t, const std::vector<double>& x, const std::vector<double>& dx,
+                           double h_max, double rtol, double atol, int order, std::vector<double>& y,
+                           std::vector<double>& fy) {
+  const std::size_t n = x.size();
+  y.resize(n);
+  fy.resize(n);
   double d0 = 0, d1s = 0;
-  for (int i = 0; i < n_; ++i) {
+  for (std::size_t i = 0; i < n; ++i) {
     double sc = atol + rtol * std::fabs(x[i]);
     d0 += (x[i] / sc) * (x[i] / sc);
     d1s += (dx[i] / sc) * (dx[i] / sc);
   }
-  d0 = std::sqrt(d0 / n_);
-  d1s = std::sqrt(d1s / n_);
+  d0 = std::sqrt(d0 / n);
+  d1s = std::sqrt(d1s / n);
   double h0 = (d0 < 1e-5 || d1s < 1e-5) ? 1e-6 : 0.01 * d0 / d1s;
   h0 = std::min(h0, h_max);
-  for (int i = 0; i < n_; ++i) y_[i] = x[i] + h0 * dx[i];
-  f_(t + h0, y_.data(), k2_.data());
+  for (std::size_t i = 0; i < n; ++i) y[i] = x[i] + h0 * dx[i];
+  f(t + h0, y.data(), fy.data());
   double d2 = 0;
-  for (int i = 0; i < n_; ++i) {
+  for (std::size_t i = 0; i < n; ++i) {
     double sc = atol + rtol * std::fabs(x[i]);
-    d2 += ((k2_[i] - dx[i]) / sc) * ((k2_[i] - dx[i]) / sc);
+    d2 += ((fy[i] - dx[i]) / sc) * ((fy[i] - dx[i]) / sc);
   }
-  d2 = std::sqrt(d2 / n_) / h0;
+  d2 = std::sqrt(d2 / n) / h0;
   double m = std::max(d1s, d2);
-  double h1 = m <= 1e-15 ? std::max(1e-6, h0 * 1e-3) : std::pow(0.01 / m, 1.0 / 5);
+  double h1 = m <= 1e-15 ? std::max(1e-6, h0 * 1e-3) : std::pow(0.01 / m, 1.0 / (order + 1));
   return std::min({100 * h0, h1, h_max});
+}
+
+double DormandPrince::initial_step(double t, const std::vector<double>& x, const std::vector<double>& dx, double h_max) {
+  return hairer_initial_step(f_, t, x, dx, h_max, rtol, atol, 5, y_, k2_);
 }
 
 bool DormandPrince::try_step(double t, const std::vector<double>& x, const std::vector<double>& k1, double h,

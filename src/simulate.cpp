@@ -8,10 +8,12 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/LU>
 
 #include "rcgain/dynamics.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/ode.hpp"
+#include "rcgain/rosenbrock.hpp"
 
 namespace rcgain {
 
@@ -23,7 +25,14 @@ const char* controller_name(ControllerKind k) {
     default: return "none";
   }
 }
-const char* integrator_name(Integrator k) { return k == Integrator::RK4 ? "rk4" : "dopri5"; }
+const char* integrator_name(Integrator k) {
+  return k == Integrator::RK4 ? "rk4" : k == Integrator::Dopri5 ? "dopri5" : "rosw";
+}
+std::optional<Integrator> integrator_from_name(const std::string& s) {
+  for (Integrator k : {Integrator::RK4, Integrator::Dopri5, Integrator::RosenbrockW})
+    if (s == integrator_name(k)) return k;
+  return std::nullopt;
+}
 const char* friction_name(FrictionMode k) {
   return k == FrictionMode::On ? "on" : k == FrictionMode::Off ? "off" : "compensated";
 }
@@ -158,6 +167,129 @@ class ClosedLoopRhs {
     }
   }
 
+  /// The point of the Rosenbrock–W matrix W ≈ ∂f/∂x: the stiff linear part of the loop at (t, x).
+  /// Velocity rows: q̈ ≈ −M⁻¹(D_q q + D_v q̇ + KI z0 + Σ Qk ż_k) with the plant's M(q) and
+  ///   RC/PID: D_q = Kp, D_v = Kd + kD1(‖q̃̇‖I + q̃̇q̃̇ᵀ/‖q̃̇‖) + Fv (the exact derivative of the
+  ///           nonlinear damping kD1‖q̃̇‖q̃̇);
+  ///   CT:     D_q = M_c Kp', D_v = M_c Kd' (+ Fv unless compensated), on the controller's M_c;
+  ///   none:   D_v = Fv.
+  /// Joints saturated at the point keep only Fv. The z0 and oscillator rows, (12)–(13), are
+  /// linear and exact. M's derivatives, C(q, q̇) and g(q) are left out: the W-method's order
+  /// does not depend on W, only its stability does, and these are the non-stiff terms.
+  void w_point(double t, const double* x) {
+    const int n = n_;
+    const double* q = x;
+    const double* qd = x + n;
+    const std::vector<double>& u = control(t, x);
+    update_orientations(plant_model_, plant_, q);
+    const auto& M = crba_oriented(plant_model_, plant_);
+    Wm_.resize(n, n);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) Wm_(i, j) = M[i * n + j];
+    Dq_.setZero(n, n);
+    Dv_.setZero(n, n);
+    const Gains& g = L_.gains;
+    integrating_ = o_.controller == ControllerKind::RC || o_.controller == ControllerKind::PID;
+    if (integrating_) {
+      Eigen::VectorXd ed(n);
+      for (int i = 0; i < n; ++i) ed[i] = qd[i] - vref_[i];
+      const double kd1 = o_.controller == ControllerKind::RC ? g.kD1 : 0.0, nrm = ed.norm();
+      for (int i = 0; i < n; ++i) {
+        Dq_(i, i) = g.Kp[i];
+        Dv_(i, i) = g.Kd[i] + kd1 * nrm;
+      }
+      if (nrm > 0) Dv_ += (kd1 / nrm) * ed * ed.transpose();
+    } else if (o_.controller == ControllerKind::CT) {
+      const CtGains& c = *L_.ct_gains;
+      update_orientations(L_.controller_model, ctrl_, q);
+      const auto& Mc = crba_oriented(L_.controller_model, ctrl_);
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+          Dq_(i, j) = Mc[i * n + j] * c.Kp[j];
+          Dv_(i, j) = Mc[i * n + j] * c.Kd[j];
+        }
+    }
+    // A stuck joint's velocity row is exactly zero (friction holds q̈_s = 0) and the free joints
+    // then move with their own block M_FF: decouple it in W.
+    w_stuck_.clear();
+    if (exact_coulomb())
+      for (int i = 0; i < n; ++i)
+        if (mode_[i] == 0) w_stuck_.push_back(i);
+    for (int s : w_stuck_) {
+      Wm_.row(s).setZero();
+      Wm_.col(s).setZero();
+      Wm_(s, s) = 1;
+    }
+    for (int i = 0; i < n; ++i) {
+      if (o_.saturate && std::fabs(u[i]) > L_.torque_limits[i]) {
+        Dq_.row(i).setZero();
+        Dv_.row(i).setZero();
+      }
+      if (!compensated_) Dv_(i, i) += Fv_[i];
+    }
+    w_g_ = -1;  // factor on the next solve
+  }
+
+  /// out = (I − gW)⁻¹ b for the point of w_point. The position, z0 and oscillator unknowns are
+  /// eliminated joint by joint (x_q = b_q + g x_v, x_z0 = b_z0 + g w, x_ζk = (b_ζk − g k²ω² b_zk
+  /// + g Qk w)/(1 + g²k²ω²), x_zk = b_zk + g x_ζk, with w = x_v + αx_q), leaving the n × n system
+  ///   [M + gD_v + g²D_q + g²(1 + αg)(KI + Σ Qk²/(1 + g²k²ω²))] x_v
+  ///       = M b_v − g D_q b_q − g KI (b_z0 + gα b_q) − g Σ Qk (b_ζk − g k²ω² b_zk)/(1 + g²k²ω²)
+  ///         − g²α Σ Qk²/(1 + g²k²ω²) b_q.
+  void w_solve(double g, const double* b, double* out) {
+    const int n = n_, N = N_;
+    const double a = integrating_ ? L_.gains.alpha : 0.0, w = L_.reference.omega;
+    const double* bq = b;
+    const double* bv = b + n;
+    const double* bz0 = b + 2 * n;
+    const double* bz = b + 3 * n;
+    const double* bzd = b + 3 * n + n * N;
+    if (g != w_g_) {
+      w_A_ = Wm_ + g * Dv_ + (g * g) * Dq_;
+      sq_.assign(n, 0.0);
+      w_kw2_.resize(N);
+      w_inv_s_.resize(N);
+      for (int k = 0; k < N; ++k) {
+        w_kw2_[k] = (k + 1) * w * (k + 1) * w;
+        w_inv_s_[k] = 1.0 / (1 + g * g * w_kw2_[k]);
+      }
+      for (int i = 0; i < n; ++i) {
+        if (!integrating_) continue;
+        for (int k = 0; k < N; ++k) sq_[i] += L_.gains.Q[k][i] * L_.gains.Q[k][i] * w_inv_s_[k];
+        w_A_(i, i) += g * g * (1 + a * g) * (L_.gains.KI[i] + sq_[i]);
+      }
+      for (int s : w_stuck_) {
+        w_A_.row(s).setZero();
+        w_A_(s, s) = 1;
+      }
+      w_lu_.compute(w_A_);
+      w_g_ = g;
+    }
+    w_rhs_.noalias() = Wm_ * Eigen::Map<const Eigen::VectorXd>(bv, n);
+    w_rhs_.noalias() -= g * Dq_ * Eigen::Map<const Eigen::VectorXd>(bq, n);
+    if (integrating_)
+      for (int i = 0; i < n; ++i) {
+        double s = L_.gains.KI[i] * (bz0[i] + g * a * bq[i]) + g * a * sq_[i] * bq[i];
+        for (int k = 0; k < N; ++k)
+          s += L_.gains.Q[k][i] * (bzd[k * n + i] - g * w_kw2_[k] * bz[k * n + i]) * w_inv_s_[k];
+        w_rhs_[i] -= g * s;
+      }
+    for (int s : w_stuck_) w_rhs_[s] = bv[s];
+    w_xv_ = w_lu_.solve(w_rhs_);
+    for (int i = 0; i < n; ++i) {
+      const double xv = w_xv_[i];
+      out[n + i] = xv;
+      out[i] = bq[i] + g * xv;
+      const double wi = xv + a * out[i];
+      out[2 * n + i] = integrating_ ? bz0[i] + g * wi : bz0[i];
+      for (int k = 0; k < N; ++k) {
+        const double zd = (bzd[k * n + i] - g * w_kw2_[k] * bz[k * n + i] + g * L_.gains.Q[k][i] * wi) * w_inv_s_[k];
+        out[3 * n + n * N + k * n + i] = zd;
+        out[3 * n + k * n + i] = bz[k * n + i] + g * zd;
+      }
+    }
+  }
+
   /// Stuck joints S (mode 0): friction f_S ∈ [−Fc, Fc] chosen so that (M⁻¹(τ + f))_S = 0.
   void hold_stuck_joints(Eigen::Map<Eigen::VectorXd>& tau) {
     stuck_.clear();
@@ -200,26 +332,42 @@ class ClosedLoopRhs {
   Data plant_, ctrl_;
   Eigen::MatrixXd M_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
+  // Rosenbrock–W matrix: plant M, stiffness and damping at the point, its factor for g = w_g_
+  Eigen::MatrixXd Wm_, Dq_, Dv_, w_A_;
+  Eigen::VectorXd w_rhs_, w_xv_;
+  std::vector<double> w_kw2_, w_inv_s_;
+  Eigen::PartialPivLU<Eigen::MatrixXd> w_lu_;
+  std::vector<double> sq_;
+  std::vector<int> w_stuck_;
+  double w_g_ = -1;
+  bool integrating_ = false;
   std::vector<double> Fv_, Fc_, tau_, qref_, vref_, aref_, u_, memory_;
   std::vector<int> mode_, stuck_;
   std::vector<double> required_;
 };
 
-/// A step of either integrator with an interpolant over it.
+/// A step of the chosen integrator with an interpolant over it.
 class Stepper {
  public:
   Stepper(ClosedLoopRhs& f, const SimulationOptions& o)
-      : f_(f), o_(o), dp_([&f](double t, const double* x, double* dx) { f(t, x, dx); }, f.dim(), o.rtol, o.atol) {}
+      : f_(f), o_(o), dp_([&f](double t, const double* x, double* dx) { f(t, x, dx); }, f.dim(), o.rtol, o.atol),
+        rw_([&f](double t, const double* x, double* dx) { f(t, x, dx); },
+            WOperator{[&f](double t, const double* x) { f.w_point(t, x); },
+                      [&f](double g, const double* b, double* out) { f.w_solve(g, b, out); }},
+            f.dim(), o.rtol, o.atol) {}
 
   /// Attempts a step; on success x1, f1 hold the end state and derivative.
   bool step(double t, const std::vector<double>& x0, const std::vector<double>& f0, double h, std::vector<double>& x1,
             std::vector<double>& f1, double* h_next) {
-    t0_ = t;
-    h_ = h;
-    if (o_.integrator == Integrator::Dopri5) return dp_.try_step(t, x0, f0, h, x1, f1, h_next);
+    switch (o_.integrator) {
+      case Integrator::Dopri5: return dp_.try_step(t, x0, f0, h, x1, f1, h_next);
+      case Integrator::RosenbrockW: return rw_.try_step(t, x0, f0, h, x1, f1, h_next);
+      case Integrator::RK4: break;
+    }
     rk4_step([this](double tt, const double* x, double* dx) { f_(tt, x, dx); }, t, x0, h, x1, k1_, scratch_);
     f1.resize(x1.size());
     f_(t + h, x1.data(), f1.data());
+    h_ = h;
     x0_ = x0;
     f0_ = f0;
     x1_ = x1;
@@ -232,25 +380,33 @@ class Stepper {
 
   /// Component i of the state at t0 + θh on the accepted step.
   double at(double theta, int i) const {
-    if (o_.integrator == Integrator::Dopri5) return dp_.dense(theta, i);
-    // cubic Hermite from the end values and derivatives
-    double t2 = theta * theta, t3 = t2 * theta;
-    double h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + theta, h01 = -2 * t3 + 3 * t2, h11 = t3 - t2;
-    return h00 * x0_[i] + h10 * h_ * f0_[i] + h01 * x1_[i] + h11 * h_ * f1_[i];
+    switch (o_.integrator) {
+      case Integrator::Dopri5: return dp_.dense(theta, i);
+      case Integrator::RosenbrockW: return rw_.dense(theta, i);
+      case Integrator::RK4: break;
+    }
+    return hermite(theta, h_, x0_[i], f0_[i], x1_[i], f1_[i]);
   }
   void at(double theta, double* out, int dim) const {
     if (o_.integrator == Integrator::Dopri5) return dp_.dense(theta, out);
+    if (o_.integrator == Integrator::RosenbrockW) return rw_.dense(theta, out);
     for (int i = 0; i < dim; ++i) out[i] = at(theta, i);
   }
   double initial_step(double t, const std::vector<double>& x, const std::vector<double>& dx, double h_max) {
-    return o_.integrator == Integrator::Dopri5 ? dp_.initial_step(t, x, dx, h_max) : o_.dt;
+    switch (o_.integrator) {
+      case Integrator::Dopri5: return dp_.initial_step(t, x, dx, h_max);
+      case Integrator::RosenbrockW: return rw_.initial_step(t, x, dx, h_max);
+      case Integrator::RK4: break;
+    }
+    return o_.dt;
   }
 
  private:
   ClosedLoopRhs& f_;
   const SimulationOptions& o_;
   DormandPrince dp_;
-  double t0_ = 0, h_ = 0;
+  RosenbrockW rw_;
+  double h_ = 0;
   std::vector<double> x0_, f0_, x1_, f1_, k1_, scratch_;
 };
 

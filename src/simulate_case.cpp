@@ -49,10 +49,9 @@ CaseSimulation case_simulation(const Case& c) {
   }
   if (s.has("friction_smoothing")) o.friction_smoothing = s.at("friction_smoothing").nonnegative();
   if (auto ig = s.find("integrator")) {
-    std::string v = ig->string();
-    if (v == "rk4") o.integrator = Integrator::RK4;
-    else if (v == "dopri5") o.integrator = Integrator::Dopri5;
-    else ig->fail("must be \"rk4\" or \"dopri5\"");
+    auto v = integrator_from_name(ig->string());
+    if (!v) ig->fail("must be \"rk4\", \"dopri5\" or \"rosw\"");
+    o.integrator = *v;
   }
   if (s.has("rtol")) o.rtol = s.at("rtol").positive();
   if (s.has("atol")) o.atol = s.at("atol").positive();

@@ -46,6 +46,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
     v.agreement_tolerance = cs.agreement_tolerance;
     if (vo.check_agreement && r.ok()) {
       SimulationOptions tight = o, fixed = o;
+      tight.integrator = Integrator::Dopri5;
       tight.rtol = 1e-10;
       tight.atol = 1e-12;
       fixed.integrator = Integrator::RK4;

@@ -44,7 +44,7 @@ const BadField kBad[] = {
 const BadField kBadSimulation[] = {
     {"unknown simulation key", "/simulation/tend", 5.0, "/simulation/tend", "unknown field"},
     {"negative friction", "/simulation/friction/viscous", -1.0, "/simulation/friction", "must be >= 0"},
-    {"integrator", "/simulation/integrator", "euler", "/simulation/integrator", "\"rk4\" or \"dopri5\""},
+    {"integrator", "/simulation/integrator", "euler", "/simulation/integrator", "\"rk4\", \"dopri5\" or \"rosw\""},
     {"scenario kind", "/simulation/scenarios/0/initial", "flying", "/simulation/scenarios/0/initial", "\"rest\", \"moving\""},
     {"torque margin", "/simulation/torque_margin", 1.5, "/simulation/torque_margin", "below 1"},
     {"disturbance joint", "/simulation/disturbance", {{{"joint", 9}, {"k", 1}, {"amplitude", 1.0}}},

@@ -2,12 +2,15 @@
 // RK4 against Dormand–Prince on the paper case, the paper's claims as checks of the model, and
 // divergence handling.
 #include <cmath>
+#include <cstdio>
+#include <functional>
 #include <map>
 
 #include <gtest/gtest.h>
 
 #include "rcgain/dynamics.hpp"
 #include "rcgain/ode.hpp"
+#include "rcgain/rosenbrock.hpp"
 #include "rcgain/simulate.hpp"
 #include "test_util.hpp"
 
@@ -58,6 +61,90 @@ TEST(Ode, Rk4IsFourthOrder) {
   EXPECT_NEAR(e1 / e2, 16.0, 1.0);
 }
 
+/// Fixed steps of ROS34PW2 over [0, 2] on the pendulum x'' = −sin x with the given W; the error
+/// at t = 2 against a tight Dormand–Prince solution.
+double rosenbrock_error(const std::function<void(const double*, double*)>& jac, double h) {
+  OdeRhs f = [](double, const double* x, double* d) {
+    d[0] = x[1];
+    d[1] = -std::sin(x[0]);
+  };
+  DormandPrince dp(f, 2, 1e-13, 1e-15);
+  std::vector<double> x{1.2, 0}, dx(2), x1, f1;
+  f(0, x.data(), dx.data());
+  double t = 0, hh = 1e-3, hn;
+  while (t < 2) {
+    hh = std::min(hh, 2 - t);
+    if (dp.try_step(t, x, dx, hh, x1, f1, &hn)) {
+      t += hh;
+      x = x1;
+      dx = f1;
+    }
+    hh = hn;
+  }
+  const double exact = x[0];
+  double W[4];
+  WOperator w{[&](double, const double* p) { jac(p, W); },
+              [&](double g, const double* b, double* out) {  // (I − gW)⁻¹ b, 2 × 2
+                const double a = 1 - g * W[0], bb = -g * W[1], c = -g * W[2], d = 1 - g * W[3], det = a * d - bb * c;
+                out[0] = (d * b[0] - bb * b[1]) / det;
+                out[1] = (a * b[1] - c * b[0]) / det;
+              }};
+  RosenbrockW rw(f, w, 2, 1e10, 1e10);  // tolerances that accept every step
+  x = {1.2, 0};
+  f(0, x.data(), dx.data());
+  const long steps = std::lround(2.0 / h);
+  for (long k = 0; k < steps; ++k) {
+    EXPECT_TRUE(rw.try_step(k * h, x, dx, h, x1, f1, &hn));
+    x = x1;
+    dx = f1;
+  }
+  return std::fabs(x[0] - exact);
+}
+
+TEST(Ode, RosenbrockWIsThirdOrderWhateverW) {
+  // the exact Jacobian, a wrong constant matrix, and W = 0 (the method turns explicit)
+  const std::vector<std::function<void(const double*, double*)>> jacobians = {
+      [](const double* x, double* W) { W[0] = 0, W[1] = 1, W[2] = -std::cos(x[0]), W[3] = 0; },
+      [](const double*, double* W) { W[0] = -0.3, W[1] = 2, W[2] = -5, W[3] = -1; },
+      [](const double*, double* W) { W[0] = W[1] = W[2] = W[3] = 0; }};
+  for (const auto& jac : jacobians) {
+    const double e1 = rosenbrock_error(jac, 0.02), e2 = rosenbrock_error(jac, 0.01);
+    std::printf("ROS34PW2 error ratio h = 0.02 → 0.01: %.3f\n", e1 / e2);
+    EXPECT_GT(e1 / e2, 6.5) << e1 << " " << e2;  // 2³ = 8
+    EXPECT_LT(e1 / e2, 10.0) << e1 << " " << e2;
+  }
+}
+
+TEST(Ode, RosenbrockWTakesLongStepsOnAStiffProblem) {
+  // Prothero–Robinson: x' = λ(x − sin t) + cos t, λ = −10⁶, x = sin t. An explicit method needs
+  // h < 3.3e-6 here; the L-stable method's step follows the smooth solution.
+  const double lambda = -1e6;
+  OdeRhs f = [&](double t, const double* x, double* d) { d[0] = lambda * (x[0] - std::sin(t)) + std::cos(t); };
+  WOperator w{[](double, const double*) {}, [&](double g, const double* b, double* out) { out[0] = b[0] / (1 - g * lambda); }};
+  RosenbrockW rw(f, w, 1, 1e-6, 1e-8);
+  std::vector<double> x{0}, dx(1), x1, f1;
+  f(0, x.data(), dx.data());
+  double t = 0, h = rw.initial_step(0, x, dx, 0.1), hn, worst = 0, worst_dense = 0;
+  int steps = 0, tries = 0;
+  while (t < 10 && tries < 100000) {
+    ++tries;
+    h = std::min(h, 10 - t);
+    if (rw.try_step(t, x, dx, h, x1, f1, &hn)) {
+      worst_dense = std::max(worst_dense, std::fabs(rw.dense(0.5, 0) - std::sin(t + 0.5 * h)));
+      t += h;
+      x = x1;
+      dx = f1;
+      ++steps;
+      worst = std::max(worst, std::fabs(x[0] - std::sin(t)));
+    }
+    h = hn;
+  }
+  EXPECT_NEAR(t, 10.0, 1e-12);
+  EXPECT_LT(steps, 2000);
+  EXPECT_LT(worst, 1e-5);
+  EXPECT_LT(worst_dense, 1e-5);
+}
+
 /// A closed loop whose controller does nothing: the free robot.
 ClosedLoop free_robot(const Robot& robot) {
   ClosedLoop L;
@@ -78,26 +165,29 @@ TEST_P(EnergyConservation, FreeMotionKeepsKineticEnergy) {
   Robot robot = load_robot(test::data_path(GetParam()));
   ClosedLoop L = free_robot(robot);
   const int n = robot.dof();
-  SimulationOptions o;
-  o.controller = ControllerKind::None;
-  o.friction = FrictionMode::Off;
-  o.gravity = false;
-  o.rtol = 1e-12;
-  o.atol = 1e-14;
-  o.t_end = 10;
-  o.samples_per_period = 100;
-  Scenario s;
   std::mt19937 rng(9);
+  Scenario s;
   s.q0 = test::random_vector(rng, n, -1, 1);
   s.qd0 = test::random_vector(rng, n, -1, 1);
-  SimulationResult r = simulate(L, s, o);
-  ASSERT_TRUE(r.ok()) << r.message;
   Data data(n);
-  double K0 = kinetic_energy(L.plant_model, data, s.q0.data(), s.qd0.data());
-  std::vector<double> q(r.final_state.begin(), r.final_state.begin() + n), qd(r.final_state.begin() + n, r.final_state.end());
-  double K1 = kinetic_energy(L.plant_model, data, q.data(), qd.data());
-  EXPECT_NEAR(K1 / K0, 1.0, 1e-8);
-  EXPECT_GT(std::fabs(q[n - 1] - s.q0[n - 1]), 0.1);  // it did move
+  const double K0 = kinetic_energy(L.plant_model, data, s.q0.data(), s.qd0.data());
+  for (Integrator ig : {Integrator::Dopri5, Integrator::RosenbrockW}) {
+    SimulationOptions o;
+    o.controller = ControllerKind::None;
+    o.friction = FrictionMode::Off;
+    o.gravity = false;
+    o.integrator = ig;
+    o.rtol = 1e-12;
+    o.atol = 1e-14;
+    o.t_end = 10;
+    o.samples_per_period = 100;
+    SimulationResult r = simulate(L, s, o);
+    ASSERT_TRUE(r.ok()) << r.message;
+    std::vector<double> q(r.final_state.begin(), r.final_state.begin() + n), qd(r.final_state.begin() + n, r.final_state.end());
+    const double K1 = kinetic_energy(L.plant_model, data, q.data(), qd.data());
+    EXPECT_NEAR(K1 / K0, 1.0, 1e-8) << integrator_name(ig);
+    EXPECT_GT(std::fabs(q[n - 1] - s.q0[n - 1]), 0.1);  // it did move
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Robots, EnergyConservation, ::testing::Values("robots/puma560.json", "robots/paper-3dof.json"),
@@ -139,12 +229,34 @@ TEST(PaperCase, Rk4AndDormandPrinceAgree) {
   EXPECT_NEAR(a.t_final, 50.0, 1e-9);
 }
 
-TEST(PaperCase, ClaimsOfThePaperWithUncompensatedFriction) {
+TEST(PaperCase, RosenbrockWAgreesWithTightDormandPrinceInAFifthOfTheSteps) {
   Paper p;
-  SimulationResult rc = p.run(ControllerKind::RC, FrictionMode::On);
-  SimulationResult pid = p.run(ControllerKind::PID, FrictionMode::On);
-  SimulationResult ct = p.run(ControllerKind::CT, FrictionMode::On);
-  SimulationResult ctc = p.run(ControllerKind::CT, FrictionMode::Compensated);
+  SimulationOptions o = p.cs.options;
+  o.integrator = Integrator::Dopri5;
+  o.rtol = 1e-11;
+  o.atol = 1e-13;
+  SimulationResult ref = simulate(p.cs.loop, p.cs.scenarios.front(), o);
+  SimulationResult rw = p.run(ControllerKind::RC, FrictionMode::On, -1, Integrator::RosenbrockW);
+  SimulationResult dp = p.run(ControllerKind::RC, FrictionMode::On, -1, Integrator::Dopri5);
+  ASSERT_TRUE(ref.ok() && rw.ok() && dp.ok());
+  ASSERT_EQ(ref.t.size(), rw.t.size());
+  double d = 0;
+  for (std::size_t s = 0; s < ref.t.size(); ++s)
+    for (int i = 0; i < 3; ++i) d = std::max(d, std::fabs(ref.q[s][i] - rw.q[s][i]));
+  EXPECT_LT(d, 1e-6);  // measured 5.9e-7 at rtol 1e-6 (Dormand–Prince at rtol 1e-6: 1.0e-5)
+  EXPECT_LT(5 * rw.steps, dp.steps);  // measured 19182 against 103391
+}
+
+/// The paper's claims hold under either adaptive integrator.
+class PaperClaims : public ::testing::TestWithParam<Integrator> {};
+
+TEST_P(PaperClaims, ClaimsOfThePaperWithUncompensatedFriction) {
+  Paper p;
+  const Integrator ig = GetParam();
+  SimulationResult rc = p.run(ControllerKind::RC, FrictionMode::On, -1, ig);
+  SimulationResult pid = p.run(ControllerKind::PID, FrictionMode::On, -1, ig);
+  SimulationResult ct = p.run(ControllerKind::CT, FrictionMode::On, -1, ig);
+  SimulationResult ctc = p.run(ControllerKind::CT, FrictionMode::Compensated, -1, ig);
   for (auto* r : {&rc, &pid, &ct, &ctc}) ASSERT_TRUE(r->ok()) << r->message;
   // RC's final-period error at least 10× below PID's
   EXPECT_LT(10 * rc.final_period_max_error, pid.final_period_max_error)
@@ -158,10 +270,10 @@ TEST(PaperCase, ClaimsOfThePaperWithUncompensatedFriction) {
   EXPECT_LT(ctc.final_period_max_error, 1e-6);
 }
 
-TEST(PaperCase, ErrorFallsWithNAndTheRateHardlyChanges) {
+TEST_P(PaperClaims, ErrorFallsWithNAndTheRateHardlyChanges) {
   Paper p;
   std::map<int, SimulationResult> r;
-  for (int N : {1, 2, 4, 8, 12}) r[N] = p.run(ControllerKind::RC, FrictionMode::On, N);
+  for (int N : {1, 2, 4, 8, 12}) r[N] = p.run(ControllerKind::RC, FrictionMode::On, N, GetParam());
   double prev = 1e9, rmin = 1e9, rmax = 0;
   for (auto& [N, s] : r) {
     ASSERT_TRUE(s.ok());
@@ -174,6 +286,9 @@ TEST(PaperCase, ErrorFallsWithNAndTheRateHardlyChanges) {
   EXPECT_GT(rmin, 0.0);
   EXPECT_LT(rmax / rmin, 1.5);  // measured: 0.160 … 0.222 1/s
 }
+
+INSTANTIATE_TEST_SUITE_P(Integrators, PaperClaims, ::testing::Values(Integrator::Dopri5, Integrator::RosenbrockW),
+                         [](const auto& pinfo) { return std::string(integrator_name(pinfo.param)); });
 
 TEST(PaperCase, FrictionEventsNeitherStallNorChatter) {
   Paper p;

@@ -63,11 +63,13 @@ def main(d):
     if b:
         out.append(f"| γ contour grid 500×500 | {ms(b):.2f} ms | | ≤ 50 ms |")
     for arg, name in ((0, "repetitive controller"), (1, "PID")):
-        b = get(f"BM_simulate_paper_case/{arg}/iterations:5")
-        if b:
-            out.append(f"| paper case, 50 s, {name}, dopri5 rtol 1e-6, exact Coulomb friction | {ms(b):.0f} ms | "
-                       f"{b['steps']:.0f} steps, {b['rejected']:.0f} rejected, {b['events']:.0f} friction events, "
-                       f"{b['realtime_factor']:.0f}× real time | ≤ 100 ms (500× real time) |")
+        for ig, iname in ((1, "dopri5"), (2, "Rosenbrock–W (rosw, the default)")):
+            b = get(f"BM_simulate_paper_case/controller:{arg}/integrator:{ig}/iterations:5")
+            if b:
+                out.append(f"| paper case, 50 s, {name}, {iname} rtol 1e-6, exact Coulomb friction | {ms(b):.0f} ms | "
+                           f"{b['steps']:.0f} steps, {b['rejected']:.0f} rejected, {b['events']:.0f} friction events, "
+                           f"{b['realtime_factor']:.0f}× real time; max \\|q − q_ref\\| = {b['max_q_error']:.2g} rad "
+                           f"against dopri5 at rtol 1e-11 | ≤ 100 ms (500× real time) |")
     b = get("BM_tune_main_job/iterations:1")
     if b:
         out.append(f"| main job (`rcgain tune`, no plots) | {ms(b) / 1000:.2f} s | γ = {b['gamma']:.5g}, "

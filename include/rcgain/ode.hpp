@@ -19,6 +19,19 @@ using OdeRhs = std::function<void(double t, const double* x, double* dxdt)>;
 void rk4_step(const OdeRhs& f, double t, const std::vector<double>& x, double h, std::vector<double>& x_out,
               std::vector<double>& k1, std::vector<double>& scratch);
 
+/// Hairer's starting step size for a method of the given order: h₀ = 0.01·‖x‖/‖f‖ in the
+/// scaled norm (atol + rtol|x|), refined by one explicit Euler step's change of f; at most h_max.
+/// `y`, `fy` are scratch of the state's size.
+double hairer_initial_step(const OdeRhs& f, double t, const std::vector<double>& x, const std::vector<double>& dx,
+                           double h_max, double rtol, double atol, int order, std::vector<double>& y,
+                           std::vector<double>& fy);
+
+/// The cubic Hermite interpolant at t0 + θh through (x0, f0) at θ = 0 and (x1, f1) at θ = 1.
+inline double hermite(double theta, double h, double x0, double f0, double x1, double f1) {
+  const double t2 = theta * theta, t3 = t2 * theta;
+  return (2 * t3 - 3 * t2 + 1) * x0 + (t3 - 2 * t2 + theta) * h * f0 + (-2 * t3 + 3 * t2) * x1 + (t3 - t2) * h * f1;
+}
+
 /// Adaptive Dormand–Prince 5(4) stepper.
 class DormandPrince {
  public:

@@ -26,7 +26,9 @@ namespace rcgain {
 
 enum class ControllerKind { RC, PID, CT, None };
 enum class FrictionMode { On, Off, Compensated };
-enum class Integrator { RK4, Dopri5 };
+/// Fixed-step RK4; adaptive Dormand–Prince 5(4) (explicit); adaptive Rosenbrock–W ROS34PW2
+/// (linearly implicit, L-stable: its step is set by accuracy, not by the stiff PD modes).
+enum class Integrator { RK4, Dopri5, RosenbrockW };
 
 /// A periodic disturbance term A·sin(kωt + φ) on one joint (added to d).
 struct DisturbanceTerm {
@@ -50,7 +52,9 @@ struct SimulationOptions {
   bool saturate = false;          ///< clip u at the torque limits
   bool gravity = true;            ///< plant gravity (false for energy checks)
   std::vector<DisturbanceTerm> disturbance;
-  Integrator integrator = Integrator::Dopri5;
+  /// Rosenbrock–W by default: on the stiff PD loop it is both faster and more accurate than
+  /// Dormand–Prince at the same tolerances (reports/benchmarks.md).
+  Integrator integrator = Integrator::RosenbrockW;
   double dt = 1e-4;               ///< RK4 step
   double rtol = 1e-6, atol = 1e-8;
   double t_end = 50;
@@ -124,6 +128,8 @@ std::string simulation_csv(const SimulationResult& r, int max_rows);
 
 const char* controller_name(ControllerKind k);
 const char* integrator_name(Integrator k);
+/// "rk4", "dopri5", "rosw"; nullopt for anything else.
+std::optional<Integrator> integrator_from_name(const std::string& s);
 const char* friction_name(FrictionMode k);
 
 }  // namespace rcgain

@@ -1,5 +1,5 @@
 // rcgain simulate CASE [--controller rc|pid|ct] [--friction on|off|compensated] [--N k] [--t-end s]
-//   [--integrator rk4|dopri5] [--dt h | --rtol r --atol a] [--saturate] [--scenario NAME]
+//   [--integrator rk4|dopri5|rosw] [--dt h | --rtol r --atol a] [--saturate] [--scenario NAME]
 //   [--samples K] [--csv OUT] [--json OUT]
 // rcgain verify CASE_OR_GAINSET [--json OUT] [--no-agreement]
 #include <cstdio>
@@ -36,10 +36,11 @@ void add_simulate(CLI::App& app, int& exit_code) {
   sub->add_option("--friction-smoothing", o->smoothing, "eps > 0: tanh(qd/eps) instead of the exact sign");
   sub->add_option("--N", o->N, "number of oscillators (overrides the case)")->check(CLI::Range(0, 1000));
   sub->add_option("--t-end", o->t_end, "horizon, s")->check(CLI::PositiveNumber);
-  sub->add_option("--integrator", o->integrator, "dopri5 or rk4")->check(CLI::IsMember({"rk4", "dopri5"}));
+  sub->add_option("--integrator", o->integrator, "dopri5, rosw (Rosenbrock-W, stiff) or rk4")
+      ->check(CLI::IsMember({"rk4", "dopri5", "rosw"}));
   sub->add_option("--dt", o->dt, "RK4 step, s")->check(CLI::PositiveNumber);
-  sub->add_option("--rtol", o->rtol, "Dormand-Prince relative tolerance")->check(CLI::PositiveNumber);
-  sub->add_option("--atol", o->atol, "Dormand-Prince absolute tolerance")->check(CLI::PositiveNumber);
+  sub->add_option("--rtol", o->rtol, "adaptive integrators' relative tolerance")->check(CLI::PositiveNumber);
+  sub->add_option("--atol", o->atol, "adaptive integrators' absolute tolerance")->check(CLI::PositiveNumber);
   sub->add_flag("--saturate", o->saturate, "clip the torques at the robot's limits");
   sub->add_option("--scenario", o->scenario, "scenario name (default: the case's first)");
   sub->add_option("--samples", o->samples, "CSV rows (decimated)")->check(CLI::PositiveNumber);
@@ -53,7 +54,7 @@ void add_simulate(CLI::App& app, int& exit_code) {
     so.friction = o->friction == "off" ? FrictionMode::Off : o->friction == "compensated" ? FrictionMode::Compensated : FrictionMode::On;
     if (o->smoothing >= 0) so.friction_smoothing = o->smoothing;
     if (o->t_end > 0) so.t_end = o->t_end;
-    if (!o->integrator.empty()) so.integrator = o->integrator == "rk4" ? Integrator::RK4 : Integrator::Dopri5;
+    if (!o->integrator.empty()) so.integrator = *integrator_from_name(o->integrator);
     if (o->dt > 0) so.dt = o->dt;
     if (o->rtol > 0) so.rtol = o->rtol;
     if (o->atol > 0) so.atol = o->atol;

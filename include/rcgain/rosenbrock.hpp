@@ -1,0 +1,60 @@
+// Linearly implicit Rosenbrock–W method ROS34PW2 (Rang and Angermann, BIT 45 (2005) 761–787):
+// 4 stages, order 3 with an embedded order-2 solution for error control, stiffly accurate and
+// L-stable. As a W-method its order holds for *any* matrix W standing in for the Jacobian
+// ∂f/∂x, so the caller may supply a cheap, structured approximation (the simulator uses the
+// stiff linear part of the closed loop: PD and oscillator gains through M(q)⁻¹, see
+// simulate.cpp) and skip ∂f/∂t. The stages, in the transformed variables u_i of Hairer and
+// Wanner (Solving ODEs II, IV.7 (7.25)):
+//
+//     (I − hγW) u_i = hγ [ f(t + α_i h, x + Σ_{j<i} a_ij u_j) + Σ_{j<i} (c_ij / h) u_j ],
+//     x₁ = x + Σ m_i u_i,   error estimate Σ (m_i − m̂_i) u_i,
+//
+// with a = αΓ⁻¹, C = diag(1/γ) − Γ⁻¹, m = bᵀΓ⁻¹ computed from the published (α, Γ, b, b̂).
+// The caller provides the solve with (I − gW) for g = hγ; the interpolant over a step is the
+// cubic Hermite one through the end values and derivatives (the end derivative is the next
+// step's first stage, so it costs nothing extra).
+#pragma once
+
+#include <functional>
+#include <vector>
+
+#include "rcgain/ode.hpp"
+
+namespace rcgain {
+
+/// The approximate Jacobian W of a Rosenbrock–W method, as the linear solves it needs.
+struct WOperator {
+  /// Sets the point (t, x) at which W is taken (once per step).
+  std::function<void(double t, const double* x)> set_point;
+  /// out = (I − g W)⁻¹ b, for the point last set.
+  std::function<void(double g, const double* b, double* out)> solve;
+};
+
+class RosenbrockW {
+ public:
+  RosenbrockW(OdeRhs f, WOperator w, int dim, double rtol, double atol);
+
+  /// Attempts a step of size h from (t, x) with dx = f(t, x). On success fills x_new and
+  /// dx_new = f(t + h, x_new) and returns true; false when the error estimate rejects it (or the
+  /// stages turn non-finite). Either way proposes the next step size in *h_next.
+  bool try_step(double t, const std::vector<double>& x, const std::vector<double>& dx, double h,
+                std::vector<double>& x_new, std::vector<double>& dx_new, double* h_next);
+
+  /// The accepted step's interpolant at t0 + θh (cubic Hermite).
+  double dense(double theta, int i) const;
+  void dense(double theta, double* out) const;
+
+  double initial_step(double t, const std::vector<double>& x, const std::vector<double>& dx, double h_max);
+  double rtol, atol;
+  static constexpr int kStages = 4;
+  static constexpr double kGamma = 4.3586652150845900e-01;
+
+ private:
+  OdeRhs f_;
+  WOperator w_;
+  int n_;
+  double h_ = 0;
+  std::vector<double> u_[kStages], y_, r_, fy_, x0_, f0_, x1_, f1_;
+};
+
+}  // namespace rcgain
