@@ -49,6 +49,8 @@ add_library(rcgain
   src/contour.cpp
   src/ode.cpp
   src/rosenbrock.cpp
+  src/trig_poly.cpp
+  src/trig_max.cpp
   src/simulate.cpp
   src/simulate_case.cpp
   src/verify.cpp

@@ -2,6 +2,7 @@
 #include "rcgain/bounds.hpp"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <exception>
 #include <chrono>
@@ -17,6 +18,8 @@
 #include "rcgain/grad_dual.hpp"
 #include "rcgain/interval.hpp"
 #include "rcgain/model.hpp"
+#include "rcgain/trig_max.hpp"
+#include "rcgain/trig_poly.hpp"
 
 namespace rcgain {
 
@@ -110,6 +113,40 @@ GershgorinBound scaled_gershgorin(const std::vector<I>& Bm, int n, int t, bool u
     if (upper ? worst.value < best.value : worst.value > best.value) best = worst;
   }
   return best;
+}
+
+/// λmax (top) or λmin of A from an enclosure Bm of B = V̂ᵀ A V̂ (V̂ the eigenvectors of A at the
+/// box centre, `evals` its eigenvalues there): scaled Gershgorin on B, then Ostrowski's theorem
+/// for the non-orthogonality of V̂: λ_k(V̂ᵀAV̂) = θ_k λ_k(A), θ_k ∈ [1 − ε, 1 + ε],
+/// ε ≥ ‖V̂ᵀV̂ − 1‖₂. Sets b.upper (of λmax, or of −λmin) and b.attained; returns the bounding disc.
+GershgorinBound eigen_from_congruence(const std::vector<I>& Bm, const Eigen::MatrixXd& V, const Eigen::VectorXd& evals,
+                                      bool top, BoxBound& b) {
+  const int n = static_cast<int>(V.rows());
+  double eps = 0;  // ‖V̂ᵀV̂ − 1‖∞ ≥ ‖·‖₂ (symmetric)
+  for (int k = 0; k < n; ++k) {
+    I row(0.0);
+    for (int l = 0; l < n; ++l) {
+      I s(0.0);
+      for (int i = 0; i < n; ++i) s += I(V(i, k)) * I(V(i, l));
+      if (k == l) s -= I(1.0);
+      row += I(s.mag());
+    }
+    eps = std::max(eps, row.upper());
+  }
+  if (!(eps < 0.5)) throw std::runtime_error("eigenvector basis too far from orthogonal");
+  const int t = top ? n - 1 : 0;
+  GershgorinBound gb = scaled_gershgorin(Bm, n, t, top);
+  const double g = gb.value;
+  if (top) {
+    // λmax(A) = λmax(B)/θ ≤ g/(1 − ε) for g > 0
+    b.upper = g > 0 ? (I(g) / (I(1.0) - I(eps))).upper() : (I(g) / (I(1.0) + I(eps))).upper();
+    b.attained = evals(n - 1);
+  } else {
+    double lo = g >= 0 ? (I(g) / (I(1.0) + I(eps))).lower() : (I(g) / (I(1.0) - I(eps))).lower();
+    b.upper = -lo;  // maximise −λmin
+    b.attained = -evals(0);
+  }
+  return gb;
 }
 
 /// Entries of M-derived quantities do not depend on the joints up to their smallest index:
@@ -244,35 +281,12 @@ class QuantityEvaluator {
       for (int e = 0; e < n * n; ++e) Bm[e] += dB[f][e] * offset[f];
     }
     for (int e = 0; e < n * n; ++e) Bm[e] = intersect(Bm[e], Bx[e]);
-    // ε = ‖V̂ᵀV̂ − 1‖∞ ≥ ‖·‖₂ (symmetric)
-    double eps = 0;
-    for (int k = 0; k < n; ++k) {
-      I row(0.0);
-      for (int l = 0; l < n; ++l) {
-        I s(0.0);
-        for (int i = 0; i < n; ++i) s += I(V(i, k)) * I(V(i, l));
-        if (k == l) s -= I(1.0);
-        row += I(s.mag());
-      }
-      eps = std::max(eps, row.upper());
-    }
-    if (!(eps < 0.5)) throw std::runtime_error("eigenvector basis too far from orthogonal");
-    GershgorinBound gb = scaled_gershgorin(Bm, n, t, top);
-    const double g = gb.value;
+    GershgorinBound gb = eigen_from_congruence(Bm, V, es.eigenvalues(), top, b);
     // Split where the bounding disc's row varies most over the box.
     std::vector<double> contrib(nf, 0.0);
     for (int f = 0; f < nf; ++f)
       for (int j = 0; j < n; ++j)
         contrib[f] += dB[f][gb.disc * n + j].mag() * (j == gb.disc ? 1.0 : disc_factor(gb.disc, j, t, gb.s)) * box[f].width();
-    if (top) {
-      // λmax(A) = λmax(B)/θ ≤ g/(1 − ε) for g > 0
-      b.upper = g > 0 ? (I(g) / (I(1.0) - I(eps))).upper() : (I(g) / (I(1.0) + I(eps))).upper();
-      b.attained = es.eigenvalues()(n - 1);
-    } else {
-      double lo = g >= 0 ? (I(g) / (I(1.0) + I(eps))).lower() : (I(g) / (I(1.0) - I(eps))).lower();
-      b.upper = -lo;  // maximise −λmin
-      b.attained = -es.eigenvalues()(0);
-    }
     b.split = 0;
     for (int f = 1; f < nf; ++f)
       if (contrib[f] > contrib[b.split]) b.split = f;
@@ -323,6 +337,203 @@ std::vector<int> free_joints(Kind kind, const ModelTpl<I>& model) {
   return free;
 }
 
+/// The entries whose largest magnitude kg, kM, kc1 or kc2 is, as trigonometric polynomials in
+/// the joints they can depend on (trig_poly.hpp): M's entries interpolated on the 5^(n−1) grid
+/// of joints 1..n−1 (interval CRBA at interval nodes), g's on the 3^d grid of its free joints,
+/// then differentiated and combined exactly (interval coefficients).
+/// c_ijk = ½(∂M_kj/∂q_i + ∂M_ki/∂q_j − ∂M_ij/∂q_k) as in derivatives.hpp; symmetric in i, j, so
+/// only i ≤ j; likewise M_ij with i ≤ j.
+void check_trig_premise(const ModelTpl<I>& model, const std::vector<TrigPoly>& M);
+
+/// M(q)'s entries as trigonometric polynomials of degree ≤ 2 in joints 1..n−1 (row-major),
+/// from the interval CRBA on the 5^(n−1) grid; M_ij's coefficients that vary with a joint
+/// ≤ min(i, j) are exactly 0 (invariant_up_to).
+std::vector<TrigPoly> mass_matrix_polys(const ModelTpl<I>& model) {
+  const int n = model.n;
+  DataTpl<I> data(n);
+  std::vector<I> q(n, I(0.0));
+  std::vector<int> vars;
+  for (int j = 1; j < n; ++j) vars.push_back(j);
+  std::vector<TrigPoly> M = interpolate_trig(vars, 2, n * n, [&](const std::vector<I>& th, std::vector<I>& v) {
+    for (std::size_t l = 0; l < vars.size(); ++l) q[vars[l]] = th[l];
+    v = mass_matrix(model, data, q.data());
+  });
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      std::vector<int> fixed;
+      for (int l = 0; l <= std::min(i, j); ++l) fixed.push_back(l);
+      drop_dependence(M[i * n + j], fixed);
+    }
+  check_trig_premise(model, M);
+  return M;
+}
+
+/// Eigenvalue bounds of M over a box from the Taylor forms of its entries: B(x) = V̂ᵀ M(c + x) V̂
+/// has entries that are fixed linear combinations of M's, so their Taylor expansions are the same
+/// combinations of M's expansions (remainders weighted by |V̂_ik V̂_jl|, plus the rounding of the
+/// combination); each entry of B is enclosed by its two-sided Taylor bound, then
+/// eigen_from_congruence.
+class TrigEigenEvaluator {
+ public:
+  TrigEigenEvaluator(const std::vector<TrigPoly>& M, int n, bool top) : n_(n), top_(top) {
+    for (int i = 0; i < n; ++i)
+      for (int j = i; j < n; ++j) forms_.emplace_back(M[i * n + j]);
+    E_.resize(forms_.size());
+  }
+
+  BoxBound operator()(const std::vector<I>& box) {
+    const int n = n_, d = static_cast<int>(box.size());
+    std::array<double, kMaxTaylorVars> c{}, r{};
+    for (int l = 0; l < d; ++l) {
+      c[l] = box[l].mid();
+      r[l] = detail::next_up(std::max(detail::next_up(box[l].upper() - c[l]), detail::next_up(c[l] - box[l].lower())));
+    }
+    for (std::size_t e = 0; e < forms_.size(); ++e) forms_[e].expand(c.data(), r.data(), E_[e]);
+    auto entry = [&](int i, int j) -> const TaylorExpansion& { return E_[index(std::min(i, j), std::max(i, j))]; };
+    Eigen::MatrixXd Mc(n, n);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) Mc(i, j) = entry(i, j).f0;
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Mc);
+    const Eigen::MatrixXd& V = es.eigenvectors();
+    const double u2 = std::ldexp(1.0, -52) * (2.0 * n * n + 8);
+    std::vector<I> Bm(n * n);
+    std::vector<TaylorExpansion> Bt(n * n);
+    for (int k = 0; k < n; ++k)
+      for (int l = k; l < n; ++l) {
+        TaylorExpansion t;
+        t.d = d;
+        double rem = 0, mag = 0;
+        for (int i = 0; i < n; ++i)
+          for (int j = 0; j < n; ++j) {
+            const double w = V(i, k) * V(j, l);
+            const TaylorExpansion& x = entry(i, j);
+            t.f0 += w * x.f0;
+            double m = std::fabs(x.f0);
+            for (int a = 0; a < d; ++a) {
+              t.g[a] += w * x.g[a];
+              m += std::fabs(x.g[a]) * r[a];
+              for (int b = a; b < d; ++b) {
+                t.h[a][b] += w * x.h[a][b];
+                m += std::fabs(x.h[a][b]) * r[a] * r[b];
+              }
+            }
+            rem += std::fabs(w) * x.remainder;
+            mag += std::fabs(w) * m;
+          }
+        t.remainder = detail::next_up(detail::next_up(rem * (1 + 1e-12)) + u2 * mag);
+        const I enc(-taylor_upper(t, r.data(), -1.0), taylor_upper(t, r.data(), 1.0));
+        Bm[k * n + l] = Bm[l * n + k] = enc;
+        Bt[k * n + l] = Bt[l * n + k] = t;
+      }
+    BoxBound b;
+    b.at.assign(n, 0.0);
+    for (int l = 0; l < d; ++l) b.at[l + 1] = c[l];
+    GershgorinBound gb = eigen_from_congruence(Bm, V, es.eigenvalues(), top_, b);
+    // split where the bounding disc's row varies most over the box
+    double worst = -1;
+    b.split = 0;
+    for (int a = 0; a < d; ++a) {
+      double s = 0;
+      for (int j = 0; j < n; ++j) {
+        const TaylorExpansion& t = Bt[gb.disc * n + j];
+        s += (std::fabs(t.g[a]) + 2 * std::fabs(t.h[a][a]) * r[a]) * r[a] *
+             (j == gb.disc ? 1.0 : disc_factor(gb.disc, j, top_ ? n - 1 : 0, gb.s));
+      }
+      if (s > worst) {
+        worst = s;
+        b.split = a;
+      }
+    }
+    return b;
+  }
+
+ private:
+  int index(int i, int j) const { return i * n_ - i * (i - 1) / 2 + (j - i); }  // (i ≤ j) in the upper triangle, row by row
+  int n_;
+  bool top_;
+  std::vector<TaylorForm> forms_;
+  std::vector<TaylorExpansion> E_;
+};
+
+std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free) {
+  const int n = model.n;
+  DataTpl<I> data(n);
+  std::vector<I> q(n, I(0.0));
+  std::vector<TrigPoly> out;
+  if (kind == Kind::kg) {
+    std::vector<TrigPoly> g = interpolate_trig(free, 1, n, [&](const std::vector<I>& th, std::vector<I>& v) {
+      for (std::size_t l = 0; l < free.size(); ++l) q[free[l]] = th[l];
+      v = gravity_torque(model, data, q.data());
+    });
+    for (int i = 0; i < n; ++i)
+      for (int j : free) out.push_back(derivative(g[i], j));
+    return out;
+  }
+  std::vector<int> vars;
+  for (int j = 1; j < n; ++j) vars.push_back(j);
+  const std::vector<TrigPoly> M = mass_matrix_polys(model);
+  auto m = [&](int i, int j) -> const TrigPoly& { return M[i * n + j]; };
+  // dM[k][i n + j] = ∂M_ij/∂q_k
+  std::vector<std::vector<TrigPoly>> dM(n);
+  for (int k = 0; k < n; ++k)
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) dM[k].push_back(derivative(m(i, j), k));
+  if (kind == Kind::kM) {
+    for (int k : vars)
+      for (int i = 0; i < n; ++i)
+        for (int j = i; j < n; ++j) out.push_back(dM[k][i * n + j]);
+    return out;
+  }
+  for (int i = 0; i < n; ++i)
+    for (int j = i; j < n; ++j)
+      for (int k = 0; k < n; ++k) {
+        TrigPoly c = combine({{0.5, &dM[i][k * n + j]}, {0.5, &dM[j][k * n + i]}, {-0.5, &dM[k][i * n + j]}});
+        if (kind == Kind::kc1) out.push_back(std::move(c));
+        else
+          for (int l : vars) out.push_back(derivative(c, l));
+      }
+  return out;
+}
+
+/// The interpolation rests on M(q) being a trigonometric polynomial of degree ≤ 2 per joint
+/// (trig_poly.hpp); checked at points off the grid against the interval CRBA there: the two
+/// enclosures must overlap for every entry, else the model is outside what the argument covers.
+void check_trig_premise(const ModelTpl<I>& model, const std::vector<TrigPoly>& M) {
+  const int n = model.n;
+  DataTpl<I> data(n);
+  for (int trial = 0; trial < 2; ++trial) {
+    std::vector<I> q(n, I(0.0));
+    for (int j = 1; j < n; ++j) q[j] = I(0.7 + 1.3 * j + 2.1 * trial - 3.0 * (j % 3));
+    const std::vector<I> direct = mass_matrix(model, data, q.data());
+    for (int e = 0; e < n * n; ++e) {
+      const I viaPoly = M[e](q);
+      const double tol = 1e-9 * (1 + direct[e].mag());
+      if (viaPoly.upper() + tol < direct[e].lower() || direct[e].upper() + tol < viaPoly.lower())
+        throw std::runtime_error("M(q) is not a trigonometric polynomial of degree <= 2 in each joint");
+    }
+  }
+}
+
+BranchAndBoundSummary trig_search(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free,
+                                  const BranchAndBoundOptions& bo) {
+  std::vector<TrigPoly> fs = trig_entries(kind, model, free);
+  TrigMaxOptions to;
+  to.tolerance = bo.tolerance;
+  to.max_seconds = bo.max_seconds;
+  to.threads = bo.threads;
+  to.progress = bo.progress;
+  TrigMaxSummary t = max_abs_over_torus(fs, model.n, to);
+  BranchAndBoundSummary s;
+  s.upper = t.upper;
+  s.attained = t.attained;
+  s.at = t.at;
+  s.gap = t.gap;
+  s.complete = t.complete;
+  s.boxes = t.boxes;
+  s.seconds = t.seconds;
+  return s;
+}
+
 }  // namespace
 
 BoundConstant compute_bound(const Robot& robot, const std::string& name, const BoundsOptions& options) {
@@ -350,8 +561,16 @@ BoundConstant compute_bound(const Robot& robot, const std::string& name, const B
     bo.max_seconds = options.max_seconds;
     bo.threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     if (options.progress) bo.progress = [&](double u, double a, std::size_t open) { options.progress(name, u, a, open); };
-    BranchAndBoundSummary s =
-        maximize(domain, [&] { return make_evaluator(kind, model, free); }, bo);
+    const bool eigen = kind == Kind::lambda_max || kind == Kind::lambda_min;
+    BranchAndBoundSummary s;
+    if (options.method == BoundMethod::IntervalDynamics)
+      s = maximize(domain, [&] { return make_evaluator(kind, model, free); }, bo);
+    else if (!eigen)
+      s = trig_search(kind, model, free, bo);
+    else {
+      const std::vector<TrigPoly> M = mass_matrix_polys(model);
+      s = maximize(domain, [&] { return BoxEvaluator(TrigEigenEvaluator(M, n, kind == Kind::lambda_max)); }, bo);
+    }
     // back to the constant's sign and scale
     double scale = std::pow(static_cast<double>(n), scale_power(kind));
     double bound = kind == Kind::lambda_min ? -s.upper : mul_up(s.upper, scale);

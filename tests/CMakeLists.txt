@@ -15,6 +15,7 @@ add_executable(rcgain_tests
   test_bounds.cpp
   test_certificate.cpp
   test_simulate.cpp
+  test_trig_poly.cpp
   test_tune.cpp
   test_case_loader.cpp
 )

@@ -279,14 +279,56 @@ TEST(Bounds, PayloadRangeCoversEveryMass) {
 }
 
 TEST(Bounds, TimeLimitKeepsTheBoundSound) {
-  Robot robot = load_robot(test::data_path("robots/paper-3dof.json"));
+  // the interval-dynamics search on the paper arm, the trigonometric one on puma560 (the paper
+  // arm's finishes within any such limit)
+  Robot paper = load_robot(test::data_path("robots/paper-3dof.json"));
   BoundsOptions o;
   o.tolerance = 1e-12;
   o.max_seconds = 0.05;
-  BoundConstant k = compute_bound(robot, "kc2", o);
+  o.method = BoundMethod::IntervalDynamics;
+  BoundConstant k = compute_bound(paper, "kc2", o);
   EXPECT_FALSE(k.complete);
   EXPECT_GE(k.bound, 27 * (a + b + c));
+  Robot puma = load_robot(test::data_path("robots/puma560.json"));
+  o.method = BoundMethod::Trigonometric;
+  o.max_seconds = 0.3;
+  o.tolerance = 1e-9;
+  for (const char* name : {"kc2", "lambda_max_M"}) {
+    BoundConstant p = compute_bound(puma, name, o);
+    EXPECT_FALSE(p.complete) << name;
+    std::mt19937 rng(3);
+    EXPECT_GE(p.bound, sampled_max(puma, name, 300, rng)) << name;
+  }
 }
+
+/// The two searches are independent algorithms on the same quantity: each certified bound must be
+/// at least the other's attained value, and both within the tolerance of each other.
+class MethodAgreement : public ::testing::TestWithParam<int> {};
+
+TEST_P(MethodAgreement, TrigonometricAndIntervalDynamicsSearchesAgree) {
+  std::mt19937 rng(100 + GetParam());
+  Robot robot = GetParam() == 0 ? load_robot(test::data_path("robots/paper-3dof.json")) : random_robot(rng, GetParam());
+  BoundsOptions o;
+  o.tolerance = 1e-5;
+  for (const char* name : {"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"}) {
+    o.method = BoundMethod::Trigonometric;
+    BoundConstant t = compute_bound(robot, name, o);
+    o.method = BoundMethod::IntervalDynamics;
+    BoundConstant d = compute_bound(robot, name, o);
+    ASSERT_TRUE(t.complete && d.complete) << name;
+    if (t.is_lower) {
+      EXPECT_LE(t.bound, d.attained * (1 + 1e-12)) << name;
+      EXPECT_LE(d.bound, t.attained * (1 + 1e-12)) << name;
+    } else {
+      EXPECT_GE(t.bound, d.attained * (1 - 1e-12)) << name;
+      EXPECT_GE(d.bound, t.attained * (1 - 1e-12)) << name;
+    }
+    EXPECT_NEAR(t.bound, d.bound, 2.5e-5 * std::fabs(d.bound)) << name;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Robots, MethodAgreement, ::testing::Values(0, 2, 3),
+                         [](const auto& pinfo) { return pinfo.param == 0 ? std::string("paper") : "random_n" + std::to_string(pinfo.param); });
 
 }  // namespace
 }  // namespace rcgain

@@ -17,10 +17,17 @@
 
 namespace rcgain {
 
+/// How kg, kM, kc1, kc2 are searched (λM{M}, λm{M} always use the interval dynamics).
+enum class BoundMethod {
+  Trigonometric,     ///< exact trigonometric-polynomial form of M and g, Taylor-form boxes (fast)
+  IntervalDynamics,  ///< the dynamics in interval-gradient arithmetic, mean-value forms (the second algorithm)
+};
+
 struct BoundsOptions {
   double tolerance = 1e-6;  ///< relative gap at which each search stops
   double max_seconds = std::numeric_limits<double>::infinity();  ///< per constant
   int threads = 0;          ///< 0: all hardware threads
+  BoundMethod method = BoundMethod::Trigonometric;
   /// Progress callback (constant name, current bound, attained, open boxes); may be empty.
   std::function<void(const std::string&, double, double, std::size_t)> progress;
 };

@@ -161,6 +161,12 @@ class Interval {
   detail::BoostInterval b_;
 };
 
+/// An enclosure of π: the double nearest π, 3.141592653589793115997963…, lies 1.2e-16 below it.
+inline Interval pi_enclosure() {
+  const double p = 3.141592653589793;
+  return Interval(p, detail::next_up(p));
+}
+
 /// A sound upper bound of x·k for a positive integer factor k (for the n, n², n³ scalings).
 inline double mul_up(double x, double k) { return (Interval(x) * Interval(k)).upper(); }
 

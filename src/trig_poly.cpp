@@ -1,0 +1,161 @@
+// Trigonometric polynomials with interval coefficients (trig_poly.hpp).
+#include "rcgain/trig_poly.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace rcgain {
+
+namespace {
+
+long ipow(int b, int e) {
+  long r = 1;
+  for (int i = 0; i < e; ++i) r *= b;
+  return r;
+}
+
+/// The basis index of variable l in the flat index.
+int digit(long index, long stride, int P) { return static_cast<int>((index / stride) % P); }
+
+bool is_zero(const Interval& x) { return x.lower() == 0 && x.upper() == 0; }
+
+}  // namespace
+
+Interval TrigPoly::operator()(const std::vector<Interval>& q) const {
+  const int P = basis(), d = static_cast<int>(vars.size());
+  std::vector<std::vector<Interval>> phi(d, std::vector<Interval>(P));
+  for (int l = 0; l < d; ++l) {
+    phi[l][0] = Interval(1.0);
+    for (int k = 1; k <= K; ++k) {
+      const Interval a = Interval(static_cast<double>(k)) * q[vars[l]];
+      phi[l][2 * k - 1] = cos(a);
+      phi[l][2 * k] = sin(a);
+    }
+  }
+  Interval s(0.0);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (is_zero(c[i])) continue;
+    Interval t = c[i];
+    long stride = 1;
+    for (int l = 0; l < d; ++l, stride *= P) t *= phi[l][digit(static_cast<long>(i), stride, P)];
+    s += t;
+  }
+  return s;
+}
+
+std::vector<TrigPoly> interpolate_trig(const std::vector<int>& vars, int K, int E,
+                                       const std::function<void(const std::vector<Interval>&, std::vector<Interval>&)>& values) {
+  const int P = 2 * K + 1, d = static_cast<int>(vars.size());
+  const long G = ipow(P, d);
+  // interval nodes 2πt/P and the DFT weights w[k][t]: 1/P, (2/P) cos(kθ_t), (2/P) sin(kθ_t)
+  const Interval two_pi = Interval(2.0) * pi_enclosure();
+  std::vector<Interval> node(P);
+  for (int t = 0; t < P; ++t) node[t] = two_pi * Interval(static_cast<double>(t)) / Interval(static_cast<double>(P));
+  std::vector<std::vector<Interval>> w(P, std::vector<Interval>(P));
+  for (int t = 0; t < P; ++t) {
+    w[0][t] = Interval(1.0) / Interval(static_cast<double>(P));
+    for (int k = 1; k <= K; ++k) {
+      const Interval a = Interval(static_cast<double>(k)) * node[t];
+      w[2 * k - 1][t] = Interval(2.0) * cos(a) / Interval(static_cast<double>(P));
+      w[2 * k][t] = Interval(2.0) * sin(a) / Interval(static_cast<double>(P));
+    }
+  }
+  // values on the grid, [g][e]
+  std::vector<Interval> data(static_cast<std::size_t>(G) * E), out(E);
+  std::vector<Interval> theta(d);
+  for (long g = 0; g < G; ++g) {
+    long stride = 1;
+    for (int l = 0; l < d; ++l, stride *= P) theta[l] = node[digit(g, stride, P)];
+    values(theta, out);
+    if (static_cast<int>(out.size()) != E) throw std::logic_error("interpolate_trig: wrong number of values");
+    std::copy(out.begin(), out.end(), data.begin() + g * E);
+  }
+  // separable transform, one variable at a time
+  std::vector<Interval> next(data.size());
+  long stride = 1;
+  for (int l = 0; l < d; ++l, stride *= P) {
+    for (long g = 0; g < G; ++g) {
+      const int m = digit(g, stride, P);
+      const long base = g - m * stride;
+      for (int e = 0; e < E; ++e) {
+        Interval s(0.0);
+        for (int t = 0; t < P; ++t) s += w[m][t] * data[(base + t * stride) * E + e];
+        next[g * E + e] = s;
+      }
+    }
+    data.swap(next);
+  }
+  std::vector<TrigPoly> polys(E);
+  for (int e = 0; e < E; ++e) {
+    polys[e].vars = vars;
+    polys[e].K = K;
+    polys[e].c.resize(G);
+    for (long g = 0; g < G; ++g) polys[e].c[g] = data[g * E + e];
+  }
+  return polys;
+}
+
+TrigPoly derivative(const TrigPoly& p, int joint) {
+  TrigPoly r = p;
+  std::fill(r.c.begin(), r.c.end(), Interval(0.0));
+  const auto it = std::find(p.vars.begin(), p.vars.end(), joint);
+  if (it == p.vars.end()) return r;
+  const int P = p.basis();
+  const long stride = ipow(P, static_cast<int>(it - p.vars.begin()));
+  for (long i = 0; i < static_cast<long>(p.c.size()); ++i) {
+    const int m = digit(i, stride, P);
+    if (m == 0) continue;
+    const int k = (m + 1) / 2;
+    const long base = i - m * stride;
+    if (m % 2 == 1) r.c[base + (m + 1) * stride] = -Interval(static_cast<double>(k)) * p.c[i];  // cos → −k sin
+    else r.c[base + (m - 1) * stride] = Interval(static_cast<double>(k)) * p.c[i];             // sin → k cos
+  }
+  return r;
+}
+
+TrigPoly combine(const std::vector<std::pair<double, const TrigPoly*>>& terms) {
+  TrigPoly r = *terms.front().second;
+  std::fill(r.c.begin(), r.c.end(), Interval(0.0));
+  for (const auto& [w, p] : terms) {
+    if (p->vars != r.vars || p->K != r.K) throw std::logic_error("combine: polynomials on different variables");
+    const Interval wi(w);
+    for (std::size_t i = 0; i < r.c.size(); ++i)
+      if (!is_zero(p->c[i])) r.c[i] += wi * p->c[i];
+  }
+  return r;
+}
+
+void drop_dependence(TrigPoly& p, const std::vector<int>& joints) {
+  const int P = p.basis();
+  long stride = 1;
+  for (std::size_t l = 0; l < p.vars.size(); ++l, stride *= P) {
+    if (std::find(joints.begin(), joints.end(), p.vars[l]) == joints.end()) continue;
+    for (long i = 0; i < static_cast<long>(p.c.size()); ++i)
+      if (digit(i, stride, P) != 0) p.c[i] = Interval(0.0);
+  }
+}
+
+TrigPoly compact(const TrigPoly& p) {
+  const int P = p.basis(), d = static_cast<int>(p.vars.size());
+  std::vector<int> keep;
+  long stride = 1;
+  for (int l = 0; l < d; ++l, stride *= P) {
+    bool used = false;
+    for (long i = 0; i < static_cast<long>(p.c.size()) && !used; ++i)
+      used = digit(i, stride, P) != 0 && !is_zero(p.c[i]);
+    if (used) keep.push_back(l);
+  }
+  TrigPoly r;
+  r.K = p.K;
+  for (int l : keep) r.vars.push_back(p.vars[l]);
+  const long G = ipow(P, static_cast<int>(keep.size()));
+  r.c.resize(G);
+  for (long g = 0; g < G; ++g) {
+    long src = 0, s = 1;
+    for (std::size_t k = 0; k < keep.size(); ++k, s *= P) src += digit(g, s, P) * ipow(P, keep[k]);
+    r.c[g] = p.c[src];
+  }
+  return r;
+}
+
+}  // namespace rcgain

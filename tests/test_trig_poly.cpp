@@ -1,0 +1,161 @@
+// Trigonometric polynomials: M(q) interpolated on the grid against the CRBA at points off it,
+// derivatives against central differences, the Taylor-form box bound against dense sampling
+// (and its r² convergence), and the torus maximum against closed forms.
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "rcgain/dynamics.hpp"
+#include "rcgain/model.hpp"
+#include "rcgain/trig_max.hpp"
+#include "rcgain/trig_poly.hpp"
+#include "test_util.hpp"
+
+namespace rcgain {
+namespace {
+
+std::vector<TrigPoly> mass_matrix_polys(const Robot& robot) {
+  const int n = robot.dof();
+  ModelTpl<Interval> model = build_model<Interval>(robot, Interval(robot.payload.present ? robot.payload.mass_min : 0.0));
+  DataTpl<Interval> data(n);
+  std::vector<int> vars;
+  for (int j = 1; j < n; ++j) vars.push_back(j);
+  std::vector<Interval> q(n, Interval(0.0));
+  return interpolate_trig(vars, 2, n * n, [&](const std::vector<Interval>& th, std::vector<Interval>& v) {
+    for (std::size_t l = 0; l < vars.size(); ++l) q[vars[l]] = th[l];
+    v = mass_matrix(model, data, q.data());
+  });
+}
+
+class TrigMassMatrix : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(TrigMassMatrix, InterpolantEqualsTheCrbaOffTheGrid) {
+  Robot robot = load_robot(test::data_path(GetParam()));
+  const int n = robot.dof();
+  std::vector<TrigPoly> M = mass_matrix_polys(robot);
+  Model model = build_model<double>(robot, robot.payload.present ? robot.payload.mass_min : 0.0);
+  Data data(n);
+  std::mt19937 rng(5);
+  double worst = 0, width = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<double> q = test::random_vector(rng, n, -M_PI, M_PI);
+    const std::vector<double>& direct = mass_matrix(model, data, q.data());
+    std::vector<Interval> qi(q.begin(), q.end());
+    for (int e = 0; e < n * n; ++e) {
+      const Interval v = M[e](qi);
+      worst = std::max(worst, std::fabs(v.mid() - direct[e]) / (1 + std::fabs(direct[e])));
+      width = std::max(width, v.width());
+    }
+  }
+  EXPECT_LT(worst, 1e-12);  // degree ≤ 2 per joint: the 5-point grid reproduces M everywhere
+  EXPECT_LT(width, 1e-10);  // and the interval coefficients are tight
+}
+
+INSTANTIATE_TEST_SUITE_P(Robots, TrigMassMatrix,
+                         ::testing::Values("robots/paper-3dof.json", "robots/puma560.json", "robots/ur5.urdf"),
+                         [](const auto& pinfo) { return std::string(pinfo.index == 0 ? "paper" : pinfo.index == 1 ? "puma560" : "ur5"); });
+
+TEST(TrigPoly, DerivativeMatchesCentralDifferences) {
+  Robot robot = load_robot(test::data_path("robots/puma560.json"));
+  std::vector<TrigPoly> M = mass_matrix_polys(robot);
+  std::mt19937 rng(6);
+  const double h = 1e-5;
+  for (int trial = 0; trial < 5; ++trial) {
+    std::vector<double> q = test::random_vector(rng, 6, -M_PI, M_PI);
+    for (int e : {0, 7, 14, 21, 35})
+      for (int j = 1; j < 6; ++j) {
+        TrigPoly dp = derivative(M[e], j);
+        std::vector<Interval> qi(q.begin(), q.end()), qp = qi, qm = qi;
+        qp[j] = Interval(q[j] + h);
+        qm[j] = Interval(q[j] - h);
+        const double fd = (M[e](qp).mid() - M[e](qm).mid()) / (2 * h);
+        EXPECT_NEAR(dp(qi).mid(), fd, 1e-7 * (1 + std::fabs(fd))) << "entry " << e << " joint " << j;
+      }
+  }
+}
+
+TEST(TaylorForm, BoxBoundCoversDenseSamplesAndTightensLikeRSquared) {
+  Robot robot = load_robot(test::data_path("robots/puma560.json"));
+  std::vector<TrigPoly> M = mass_matrix_polys(robot);
+  const TrigPoly f = compact(derivative(M[0 * 6 + 1], 2));  // ∂M_01/∂q_2
+  const int d = static_cast<int>(f.vars.size());
+  ASSERT_GE(d, 3);
+  TaylorForm form(f);
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> u(-1, 1);
+  auto value = [&](const std::vector<double>& x) {
+    std::vector<Interval> q(6, Interval(0.0));
+    for (int l = 0; l < d; ++l) q[f.vars[l]] = Interval(x[l]);
+    return f(q).mid();
+  };
+  for (int trial = 0; trial < 12; ++trial) {
+    std::vector<double> c(d), r(d);
+    const double size = std::pow(10.0, -2.5 * std::fabs(u(rng)));
+    for (int l = 0; l < d; ++l) {
+      c[l] = M_PI * u(rng);
+      r[l] = size * (0.2 + std::fabs(u(rng)));
+    }
+    TaylorExpansion t;
+    form.expand(c.data(), r.data(), t);
+    const double hi = taylor_upper(t, r.data(), 1.0), lo = -taylor_upper(t, r.data(), -1.0);
+    double smax = -1e300, smin = 1e300;
+    for (int s = 0; s < 500; ++s) {
+      std::vector<double> x(d);
+      for (int l = 0; l < d; ++l) x[l] = c[l] + r[l] * (s < (1 << d) ? ((s >> l) & 1 ? 1 : -1) : u(rng));  // corners first
+      const double v = value(x);
+      smax = std::max(smax, v);
+      smin = std::min(smin, v);
+    }
+    EXPECT_GE(hi, smax) << "trial " << trial;
+    EXPECT_LE(lo, smin) << "trial " << trial;
+  }
+  // overestimation of the range at a point, as the box shrinks: the second-order form's excess
+  // over the true range falls faster than r (r² near a generic point)
+  std::vector<double> c(d, 0.4), r(d);
+  double prev = 0;
+  for (int k = 0; k < 4; ++k) {
+    std::fill(r.begin(), r.end(), 0.1 * std::pow(0.5, k));
+    TaylorExpansion t;
+    form.expand(c.data(), r.data(), t);
+    const double width = taylor_upper(t, r.data(), 1.0) + taylor_upper(t, r.data(), -1.0);
+    double lin = 0;
+    for (int l = 0; l < d; ++l) lin += 2 * std::fabs(t.g[l]) * r[l];
+    const double excess = width - lin;  // beyond the first-order range
+    if (k > 0) {
+      EXPECT_GT(prev / excess, 3.0) << "k = " << k;
+    }
+    prev = excess;
+  }
+}
+
+TEST(TrigMax, ClosedFormMaxima) {
+  // f1 = 3 cos θ1 + 4 sin θ1: max |f| = 5;  f2 = cos θ1 + ½ cos(θ1 + θ2) (in the tensor basis:
+  // cos θ1 + ½(cos θ1 cos θ2 − sin θ1 sin θ2)): max |f| = 1.5 at θ = 0
+  TrigPoly f1;
+  f1.vars = {1};
+  f1.K = 1;
+  f1.c = {Interval(0.0), Interval(3.0), Interval(4.0)};
+  TrigPoly f2;
+  f2.vars = {1, 2};
+  f2.K = 1;
+  f2.c.assign(9, Interval(0.0));
+  f2.c[1] = Interval(1.0);          // cos θ1 · 1
+  f2.c[1 + 3 * 1] = Interval(0.5);  // cos θ1 cos θ2
+  f2.c[2 + 3 * 2] = Interval(-0.5);  // sin θ1 sin θ2
+  TrigMaxOptions o;
+  o.tolerance = 1e-9;
+  TrigMaxSummary a = max_abs_over_torus({f1}, 3, o), b = max_abs_over_torus({f2}, 3, o);
+  EXPECT_TRUE(a.complete && b.complete);
+  EXPECT_GE(a.upper, 5.0);
+  EXPECT_LE(a.upper, 5.0 * (1 + 2e-9));
+  EXPECT_NEAR(std::atan2(4.0, 3.0), a.at[1], 1e-4);
+  EXPECT_GE(b.upper, 1.5);
+  EXPECT_LE(b.upper, 1.5 * (1 + 2e-9));
+  TrigMaxSummary both = max_abs_over_torus({f2, f1}, 3, o);
+  EXPECT_EQ(both.function, 1);
+  EXPECT_GE(both.upper, 5.0);
+}
+
+}  // namespace
+}  // namespace rcgain
