@@ -43,7 +43,7 @@ def main(d):
         b = get(f"BM_bounds_paper_arm/{e}/iterations:3")
         if b:
             out.append(f"| 1e-{e} | {ms(b):.1f} ms | {b['max_gap']:.2e} | {'yes' if b['complete'] else 'no'} |")
-    out += ["", "Random robots (standard DH, motors), tolerance 1e-2, at most 5 s per constant: growth with n:", "",
+    out += ["", "Random robots (standard DH, motors), tolerance 1e-3, at most 60 s per constant: growth with n:", "",
             "| n | time | largest gap | complete | slowest constant |", "| --- | --- | --- | --- | --- |"]
     for n in range(2, 7):
         b = get(f"BM_bounds_random_robot/{n}/iterations:1")
@@ -51,13 +51,14 @@ def main(d):
             slow = max((k for k in b if k.startswith("s_")), key=lambda k: b[k])
             out.append(f"| {n} | {ms(b) / 1000:.2f} s | {b['max_gap']:.2e} | {'yes' if b['complete'] else 'no'} | "
                        f"{slow[2:]} ({b[slow]:.2f} s) |")
-    out += ["", "puma560 at tolerance 1e-3 (target ≤ 60 s): gap reached against the time limit per constant:", "",
-            "| limit per constant | total | kg | kM | kc1 | kc2 | λM{M} | λm{M} |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
-    for lim in (5, 20):
-        b = get(f"BM_bounds_puma560/{lim}/iterations:1")
+    out += ["", "puma560 (target: tolerance 1e-3 in ≤ 60 s): gap reached against the tolerance and the time limit per constant:", "",
+            "| tolerance | limit per constant | total | complete | kg | kM | kc1 | kc2 | λM{M} | λm{M} |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for e, lim in ((2, 60), (3, 1), (3, 4), (3, 60)):
+        b = get(f"BM_bounds_puma560/{e}/{lim}/iterations:1")
         if b:
-            gaps = " | ".join(f"{b['gap_' + c]:.1e}" for c in ("kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"))
-            out.append(f"| {lim} s | {ms(b) / 1000:.0f} s | {gaps} |")
+            gaps = " | ".join(f"{b['gap_' + c]:.1e} ({b['s_' + c]:.1f} s)" for c in ("kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"))
+            out.append(f"| 1e-{e} | {lim} s | {ms(b) / 1000:.1f} s | {'yes' if b['complete'] else 'no'} | {gaps} |")
     out += ["", "## Design and simulation", "", "| benchmark | time | notes | target |", "| --- | --- | --- | --- |"]
     b = get("BM_contour_500x500")
     if b:

@@ -3,9 +3,11 @@
 //   kc1 = n² · max |c_ijk|,             kc2 = n³ · max |∂c_ijk/∂q_l|,
 //   λM{M} = max λmax(M(q)),             λm{M} = min λmin(M(q)),
 // maxima over all indices and the whole torus q ∈ [−π, π]ⁿ (and over the payload-mass range).
-// Each is an interval branch and bound on the same templated dynamics code evaluated in
-// interval-gradient arithmetic (mean-value forms), giving a sound upper bound (a sound lower
-// bound for λm{M}), the best value attained and where, and the relative gap.
+// Each is a branch and bound over boxes of joint angles giving a sound upper bound (a sound lower
+// bound for λm{M}), the best value attained and where, and the relative gap. By default the
+// entries are exact trigonometric polynomials (trig_poly.hpp) bounded by Taylor forms
+// (trig_max.hpp); the alternative evaluates the templated dynamics code in interval-gradient
+// arithmetic (mean-value forms). Both are sound; the first is orders of magnitude faster.
 #pragma once
 
 #include <functional>

@@ -57,8 +57,8 @@ rcgain::Robot random_robot(int n, unsigned seed) {
 void BM_bounds_random_robot(benchmark::State& st) {
   rcgain::Robot robot = random_robot(static_cast<int>(st.range(0)), 42);
   rcgain::BoundsOptions o;
-  o.tolerance = 1e-2;
-  o.max_seconds = 5;
+  o.tolerance = 1e-3;
+  o.max_seconds = 60;
   rcgain::BoundsReport r;
   for (auto _ : st) r = rcgain::compute_bounds(robot, o);
   report(st, r);
@@ -68,13 +68,20 @@ BENCHMARK(BM_bounds_random_robot)->DenseRange(2, 6)->Unit(benchmark::kMillisecon
 void BM_bounds_puma560(benchmark::State& st) {
   rcgain::Robot robot = load("robots/puma560.json");
   rcgain::BoundsOptions o;
-  o.tolerance = 1e-3;
-  o.max_seconds = static_cast<double>(st.range(0));
+  o.tolerance = std::pow(10.0, -static_cast<double>(st.range(0)));
+  o.max_seconds = static_cast<double>(st.range(1));
   rcgain::BoundsReport r;
   for (auto _ : st) r = rcgain::compute_bounds(robot, o);
   report(st, r);
 }
-BENCHMARK(BM_bounds_puma560)->Arg(5)->Arg(20)->Unit(benchmark::kMillisecond)->Iterations(1);
+// Args: −log10 tolerance, time limit per constant (s)
+BENCHMARK(BM_bounds_puma560)
+    ->Args({2, 60})
+    ->Args({3, 1})
+    ->Args({3, 4})
+    ->Args({3, 60})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 }  // namespace
 
