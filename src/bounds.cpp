@@ -616,6 +616,7 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   BoundsReport r;
   r.tolerance = options.tolerance;
+  r.method = options.method;
   const std::vector<std::string> names{"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"};
   r.constants.resize(names.size());
   const int threads =

@@ -438,6 +438,15 @@ double fit_convergence_rate(const std::vector<PeriodMetrics>& p, double period) 
 
 }  // namespace
 
+std::vector<TorqueViolation> torque_violations(const SimulationResult& r, const std::vector<double>& limits, double margin) {
+  std::vector<TorqueViolation> v;
+  for (std::size_t i = 0; i < r.peak_torque.size(); ++i) {
+    const double lim = (1 - margin) * limits[i];
+    if (r.peak_torque[i] > lim) v.push_back({static_cast<int>(i), r.peak_torque_time[i], r.peak_torque[i], lim});
+  }
+  return v;
+}
+
 SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const SimulationOptions& o) {
   const auto wall0 = std::chrono::steady_clock::now();
   SimulationResult r;

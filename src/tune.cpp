@@ -220,11 +220,8 @@ TorqueCheck check_torques(const CaseSimulation& cs, const Gains& g, double tm) {
     SimulationOptions o = cs.options;
     o.controller = ControllerKind::RC;
     SimulationResult r = simulate(L, sc, o);
-    if (!r.ok()) t.ok = false;
-    for (int i = 0; i < n; ++i) {
-      t.peak[i] = std::max(t.peak[i], r.peak_torque[i]);
-      if (r.peak_torque[i] > (1 - tm) * L.torque_limits[i]) t.ok = false;
-    }
+    if (!r.ok() || !torque_violations(r, L.torque_limits, tm).empty()) t.ok = false;
+    for (int i = 0; i < n; ++i) t.peak[i] = std::max(t.peak[i], r.peak_torque[i]);
     t.runs.push_back(std::move(r));
   }
   return t;

@@ -29,14 +29,8 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
     v.status = r.status;
     v.peak_torque = r.peak_torque;
     v.torque_limits = cs.loop.torque_limits;
-    v.torque_ok = true;
-    for (std::size_t i = 0; i < r.peak_torque.size(); ++i) {
-      double lim = (1 - margin) * cs.loop.torque_limits[i];
-      if (r.peak_torque[i] > lim) {
-        v.torque_ok = false;
-        v.violations.push_back({static_cast<int>(i), r.peak_torque_time[i], r.peak_torque[i], lim});
-      }
-    }
+    v.violations = torque_violations(r, cs.loop.torque_limits, margin);
+    v.torque_ok = v.violations.empty();
     v.final_period_max_error = r.final_period_max_error;
     v.first_period_max_error = r.periods.empty() ? 0 : r.periods.front().max_error;
     v.error_tolerance = cs.error_tolerance;

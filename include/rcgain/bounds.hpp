@@ -52,6 +52,7 @@ struct BoundConstant {
 struct BoundsReport {
   std::vector<BoundConstant> constants;  ///< kg, kM, kc1, kc2, lambda_max_M, lambda_min_M
   double tolerance = 0;
+  BoundMethod method = BoundMethod::Trigonometric;
   double seconds = 0;
   bool complete() const;
   const BoundConstant& get(const std::string& name) const;

@@ -102,6 +102,17 @@ struct SimulationResult {
   bool ok() const { return status == "completed"; }
 };
 
+/// A joint whose peak commanded torque exceeds its (margin-reduced) limit in a run.
+struct TorqueViolation {
+  int joint = 0;  ///< 0-based
+  double time = 0, peak = 0, limit = 0;
+  double excess() const { return peak - limit; }
+};
+
+/// The joints of run r with peak |u_i| > (1 − margin)·τmax_i (the tuner's constraint and verify's check).
+std::vector<TorqueViolation> torque_violations(const SimulationResult& r, const std::vector<double>& torque_limits,
+                                               double margin);
+
 /// Runs one scenario.
 SimulationResult simulate(const ClosedLoop& loop, const Scenario& scenario, const SimulationOptions& options);
 

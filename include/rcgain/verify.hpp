@@ -1,5 +1,5 @@
 // Verification of a gain set in simulation: on every scenario of the case, the repetitive
-// controller as it will run (Dormand–Prince at the case's tolerances) must keep every joint torque
+// controller as it will run (the case's integrator and tolerances) must keep every joint torque
 // within its limit, its per-period tracking error must fall to the stated tolerance, and a fixed-
 // step RK4 run must agree with a tight Dormand–Prince run (the numbers are not an integrator
 // artefact).
@@ -14,12 +14,6 @@
 #include "rcgain/simulate.hpp"
 
 namespace rcgain {
-
-struct TorqueViolation {
-  int joint = 0;  ///< 0-based
-  double time = 0, peak = 0, limit = 0;
-  double excess() const { return peak - limit; }
-};
 
 struct ScenarioVerdict {
   std::string name, status;

@@ -1,4 +1,4 @@
-// rcgain bounds --robot FILE [--tol X] [--max-seconds S] [--threads N] [--json OUT] [--quiet]
+// rcgain bounds --robot FILE [--tol X] [--max-seconds S] [--threads N] [--method trig|dynamics] [--json OUT] [--quiet]
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -19,6 +19,7 @@ struct BoundsCliOptions {
   double tol = 1e-6;
   double max_seconds = std::numeric_limits<double>::infinity();
   int threads = 0;
+  std::string method = "trig";
   bool quiet = false;
 };
 
@@ -42,6 +43,10 @@ void add_bounds(CLI::App& app, int& exit_code) {
   sub->add_option("--tol", o->tol, "relative gap at which each search stops (default 1e-6)")->check(CLI::PositiveNumber);
   sub->add_option("--max-seconds", o->max_seconds, "time limit per constant; the bounds stay sound")->check(CLI::PositiveNumber);
   sub->add_option("--threads", o->threads, "worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--method", o->method,
+                  "trig (default: trigonometric-polynomial form, Taylor boxes) or dynamics (interval dynamics, mean-value "
+                  "forms; slower, an independent check)")
+      ->check(CLI::IsMember({"trig", "dynamics"}));
   sub->add_option("--json", o->json, "write the JSON report here ('-' for stdout)");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
   sub->callback([o, &exit_code] {
@@ -51,6 +56,7 @@ void add_bounds(CLI::App& app, int& exit_code) {
     bo.tolerance = o->tol;
     bo.max_seconds = o->max_seconds;
     bo.threads = o->threads;
+    bo.method = o->method == "dynamics" ? BoundMethod::IntervalDynamics : BoundMethod::Trigonometric;
     BoundsReport r = compute_bounds(robot, bo);
     end_progress(bo);
     if (!o->json.empty()) write_json(o->json, bounds_json(robot, text, r));
