@@ -115,6 +115,51 @@ GershgorinBound scaled_gershgorin(const std::vector<I>& Bm, int n, int t, bool u
   return best;
 }
 
+/// A lower bound of λmin(B) for a symmetric interval matrix B whose diagonal is ordered by the
+/// centre's eigenvalues (index 0 smallest), splitting off the cluster A = B[0..k) (k = 1 or 2) from
+/// D = B[k..n) with coupling C. If μ < λmin(D), then λmin(B) ≥ μ as soon as the Schur complement
+/// A − μI − C(D − μI)⁻¹Cᵀ ⪰ 0, which holds when (a − μ)(d − μ) ≥ c² for a ≤ λmin(A), d ≤ λmin(D),
+/// c ≥ ‖C‖₂: so μ = the smaller eigenvalue of [[a, c], [c, d]]. a: the entry (k = 1) or the exact
+/// smallest eigenvalue of the 2 × 2 matrix with the diagonal's lower ends and the off-diagonal's
+/// magnitude (λmin is increasing in the diagonal and decreasing in |b|); d: Gershgorin on D;
+/// c ≤ √(‖C‖₁‖C‖∞). Second order in the coupling where Gershgorin is first order, and blind to
+/// near-crossings inside the cluster.
+double cluster_lower_bound(const std::function<I(int, int)>& B, int n, int k) {
+  I a;
+  if (k == 1) a = I(B(0, 0).lower());
+  else {
+    const I x(B(0, 0).lower()), y(B(1, 1).lower()), m(B(0, 1).mag());
+    a = I(((x + y) / I(2.0) - sqrt(square((x - y) / I(2.0)) + square(m))).lower());
+  }
+  if (k >= n) return a.lower();
+  double d = std::numeric_limits<double>::infinity();
+  for (int i = k; i < n; ++i) {
+    I r(0.0);
+    for (int j = k; j < n; ++j)
+      if (j != i) r += I(B(i, j).mag());
+    d = std::min(d, (I(B(i, i).lower()) - r).lower());
+  }
+  // D's own smallest eigenvalue by the same split, one index deeper (sound either way: take the best)
+  if (n - k >= 2) {
+    const std::function<I(int, int)> sub = [&](int i, int j) { return B(i + k, j + k); };
+    d = std::max(d, cluster_lower_bound(sub, n - k, 1));
+  }
+  I rows(0.0), cols(0.0);
+  for (int i = 0; i < k; ++i) {
+    I s(0.0);
+    for (int j = k; j < n; ++j) s += I(B(i, j).mag());
+    if (s.upper() > rows.upper()) rows = s;
+  }
+  for (int j = k; j < n; ++j) {
+    I s(0.0);
+    for (int i = 0; i < k; ++i) s += I(B(i, j).mag());
+    if (s.upper() > cols.upper()) cols = s;
+  }
+  const I c2(I(rows.upper()) * I(cols.upper()));  // ≥ ‖C‖₁‖C‖∞ ≥ ‖C‖₂²
+  const I dd(d);
+  return ((a + dd - sqrt(square(a - dd) + I(4.0) * c2)) / I(2.0)).lower();
+}
+
 /// λmax (top) or λmin of A from an enclosure Bm of B = V̂ᵀ A V̂ (V̂ the eigenvectors of A at the
 /// box centre, `evals` its eigenvalues there): scaled Gershgorin on B, then Ostrowski's theorem
 /// for the non-orthogonality of V̂: λ_k(V̂ᵀAV̂) = θ_k λ_k(A), θ_k ∈ [1 − ε, 1 + ε],
@@ -136,7 +181,15 @@ GershgorinBound eigen_from_congruence(const std::vector<I>& Bm, const Eigen::Mat
   if (!(eps < 0.5)) throw std::runtime_error("eigenvector basis too far from orthogonal");
   const int t = top ? n - 1 : 0;
   GershgorinBound gb = scaled_gershgorin(Bm, n, t, top);
-  const double g = gb.value;
+  // the cluster bounds on B (λmin) or on −B in reverse order (λmax = −λmin(−B)); the best is sound
+  const std::function<I(int, int)> entry = [&](int i, int j) {
+    return top ? -Bm[(n - 1 - i) * n + (n - 1 - j)] : Bm[i * n + j];
+  };
+  double g = gb.value;
+  for (int k = 1; k <= std::min(2, n); ++k) {
+    const double low = cluster_lower_bound(entry, n, k);
+    g = top ? std::min(g, -low) : std::max(g, low);
+  }
   if (top) {
     // λmax(A) = λmax(B)/θ ≤ g/(1 − ε) for g > 0
     b.upper = g > 0 ? (I(g) / (I(1.0) - I(eps))).upper() : (I(g) / (I(1.0) + I(eps))).upper();
