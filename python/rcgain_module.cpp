@@ -65,8 +65,10 @@ PYBIND11_MODULE(rcgain, m) {
       "M(q), C(q, qd) qd and g(q) as {'M', 'C_qd', 'g'}.");
   m.def(
       "bounds",
-      [](const rcgain::Robot& r, double tol, double max_seconds) {
+      [](const rcgain::Robot& r, double tol, double max_seconds, const std::string& method) {
         rcgain::BoundsOptions o;
+        if (method != "trig" && method != "dynamics") throw py::value_error("method must be 'trig' or 'dynamics'");
+        o.method = method == "dynamics" ? rcgain::BoundMethod::IntervalDynamics : rcgain::BoundMethod::Trigonometric;
         o.tolerance = tol;
         if (max_seconds > 0) o.max_seconds = max_seconds;
         rcgain::BoundsReport rep = [&] {
@@ -75,7 +77,7 @@ PYBIND11_MODULE(rcgain, m) {
         }();
         return to_python(rcgain::bounds_json(r, rcgain::read_file(r.source), rep)["constants"]);
       },
-      py::arg("robot"), py::arg("tol") = 1e-6, py::arg("max_seconds") = 0.0,
+      py::arg("robot"), py::arg("tol") = 1e-6, py::arg("max_seconds") = 0.0, py::arg("method") = "trig",
       "Certified kg, kM, kc1, kc2, lambda_max_M (upper bounds) and lambda_min_M (lower bound).");
   m.def(
       "certify",
@@ -93,15 +95,25 @@ PYBIND11_MODULE(rcgain, m) {
       py::arg("case"), py::arg("constants") = "certified", "The certificate of a case's gains, as rcgain certify --json writes it.");
   m.def(
       "simulate",
-      [](const std::string& case_file, const std::string& controller, const std::string& friction) {
+      [](const std::string& case_file, const std::string& controller, const std::string& friction,
+         const std::string& integrator) {
         rcgain::Case c = rcgain::load_case(case_file);
         rcgain::CaseSimulation cs = rcgain::case_simulation(c);
+        if (controller != "rc" && controller != "pid" && controller != "ct")
+          throw py::value_error("controller must be 'rc', 'pid' or 'ct', not '" + controller + "'");
+        if (friction != "on" && friction != "off" && friction != "compensated")
+          throw py::value_error("friction must be 'on', 'off' or 'compensated', not '" + friction + "'");
         cs.options.controller = controller == "pid"  ? rcgain::ControllerKind::PID
                                 : controller == "ct" ? rcgain::ControllerKind::CT
                                                      : rcgain::ControllerKind::RC;
         cs.options.friction = friction == "off"           ? rcgain::FrictionMode::Off
                               : friction == "compensated" ? rcgain::FrictionMode::Compensated
                                                           : rcgain::FrictionMode::On;
+        if (!integrator.empty()) {
+          auto ig = rcgain::integrator_from_name(integrator);
+          if (!ig) throw py::value_error("integrator must be 'rosw', 'dopri5' or 'rk4', not '" + integrator + "'");
+          cs.options.integrator = *ig;
+        }
         rcgain::SimulationResult r = [&] {
           py::gil_scoped_release release;
           return rcgain::simulate(cs.loop, cs.scenarios.front(), cs.options);
@@ -112,7 +124,7 @@ PYBIND11_MODULE(rcgain, m) {
         d["u"] = r.u;
         return d;
       },
-      py::arg("case"), py::arg("controller") = "rc", py::arg("friction") = "on",
+      py::arg("case"), py::arg("controller") = "rc", py::arg("friction") = "on", py::arg("integrator") = "",
       "Simulates the case's first scenario: metrics as rcgain simulate --json writes them, plus t, error, u samples.");
   m.def(
       "tune",

@@ -17,11 +17,22 @@ kg = 3 * 9.8 * (17.4 * 0.4318 / 2 + 5.3 * 0.4318 + 4.8 * 0.4331 / 2 + 0.5 * 0.43
 assert kg <= b["kg"]["upper"] <= kg * (1 + 1e-5), (kg, b["kg"])
 assert b["kg"]["upper"] >= b["kg"]["attained"]
 assert b["lambda_min_M"]["lower"] > 0
+bd = rcgain.bounds(robot, 1e-5, method="dynamics")  # the independent search agrees
+assert kg <= bd["kg"]["upper"] <= kg * (1 + 1e-5), (kg, bd["kg"])
 case = os.path.join(DATA, "cases/paper.json")
 c = rcgain.certify(case, "reported")
 assert c["certified"] and abs(c["gamma"] - 0.040033) < 1e-6, c["gamma"]
 s = rcgain.simulate(case, "pid")
 assert s["status"] == "completed" and s["final_period_max_error"] > 1e-3
+s5 = rcgain.simulate(case, "pid", integrator="dopri5")
+assert s5["integrator"] == "dopri5" and s["integrator"] == "rosw"
+assert abs(s5["final_period_max_error"] - s["final_period_max_error"]) < 1e-5, (s5["final_period_max_error"], s["final_period_max_error"])
+for bad in ({"controller": "pdi"}, {"friction": "maybe"}, {"integrator": "euler"}):
+    try:
+        rcgain.simulate(case, **bad)
+        raise SystemExit("no error for " + str(bad))
+    except ValueError as e:
+        assert list(bad.values())[0] in str(e), str(e)
 try:
     rcgain.load_robot("/nonexistent.json")
     raise SystemExit("no error for a missing file")

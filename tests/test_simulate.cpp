@@ -214,6 +214,7 @@ struct Paper {
 TEST(PaperCase, Rk4AndDormandPrinceAgree) {
   Paper p;
   SimulationOptions o = p.cs.options;
+  o.integrator = Integrator::Dopri5;
   o.rtol = 1e-10;
   o.atol = 1e-12;
   SimulationResult a = simulate(p.cs.loop, p.cs.scenarios.front(), o);
