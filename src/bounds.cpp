@@ -397,6 +397,8 @@ std::vector<int> free_joints(Kind kind, const ModelTpl<I>& model) {
 /// c_ijk = ½(∂M_kj/∂q_i + ∂M_ki/∂q_j − ∂M_ij/∂q_k) as in derivatives.hpp; symmetric in i, j, so
 /// only i ≤ j; likewise M_ij with i ≤ j.
 void check_trig_premise(const ModelTpl<I>& model, const std::vector<TrigPoly>& M);
+void check_trig_premise(const std::vector<TrigPoly>& polys, int n,
+                        const std::function<std::vector<I>(const std::vector<I>&)>& direct, const char* what);
 
 /// M(q)'s entries as trigonometric polynomials of degree ≤ 2 in joints 1..n−1 (row-major),
 /// from the interval CRBA on the 5^(n−1) grid; M_ij's coefficients that vary with a joint
@@ -518,6 +520,12 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
       for (std::size_t l = 0; l < free.size(); ++l) q[free[l]] = th[l];
       v = gravity_torque(model, data, q.data());
     });
+    // the polynomials ignore the joints outside `free`, so compare with those at 0
+    check_trig_premise(g, n, [&](const std::vector<I>& qq) {
+      std::vector<I> z(n, I(0.0));
+      for (int j : free) z[j] = qq[j];
+      return gravity_torque(model, data, z.data());
+    }, "g(q) (degree <= 1 per joint)");
     for (int i = 0; i < n; ++i)
       for (int j : free) out.push_back(derivative(g[i], j));
     return out;
@@ -551,20 +559,25 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
 /// The interpolation rests on M(q) being a trigonometric polynomial of degree ≤ 2 per joint
 /// (trig_poly.hpp); checked at points off the grid against the interval CRBA there: the two
 /// enclosures must overlap for every entry, else the model is outside what the argument covers.
-void check_trig_premise(const ModelTpl<I>& model, const std::vector<TrigPoly>& M) {
-  const int n = model.n;
-  DataTpl<I> data(n);
+void check_trig_premise(const std::vector<TrigPoly>& polys, int n,
+                        const std::function<std::vector<I>(const std::vector<I>&)>& direct, const char* what) {
   for (int trial = 0; trial < 2; ++trial) {
     std::vector<I> q(n, I(0.0));
-    for (int j = 1; j < n; ++j) q[j] = I(0.7 + 1.3 * j + 2.1 * trial - 3.0 * (j % 3));
-    const std::vector<I> direct = mass_matrix(model, data, q.data());
-    for (int e = 0; e < n * n; ++e) {
-      const I viaPoly = M[e](q);
-      const double tol = 1e-9 * (1 + direct[e].mag());
-      if (viaPoly.upper() + tol < direct[e].lower() || direct[e].upper() + tol < viaPoly.lower())
-        throw std::runtime_error("M(q) is not a trigonometric polynomial of degree <= 2 in each joint");
+    for (int j = 0; j < n; ++j) q[j] = I(0.7 + 1.3 * j + 2.1 * trial - 3.0 * (j % 3));
+    const std::vector<I> d = direct(q);
+    for (std::size_t e = 0; e < polys.size(); ++e) {
+      const I viaPoly = polys[e](q);
+      const double tol = 1e-9 * (1 + d[e].mag());
+      if (viaPoly.upper() + tol < d[e].lower() || d[e].upper() + tol < viaPoly.lower())
+        throw std::runtime_error(std::string(what) + " is not the trigonometric polynomial the bound search assumes");
     }
   }
+}
+
+void check_trig_premise(const ModelTpl<I>& model, const std::vector<TrigPoly>& M) {
+  DataTpl<I> data(model.n);
+  check_trig_premise(M, model.n, [&](const std::vector<I>& q) { return mass_matrix(model, data, q.data()); },
+                     "M(q) (degree <= 2 per joint)");
 }
 
 BranchAndBoundSummary trig_search(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free,
