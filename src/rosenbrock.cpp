@@ -142,20 +142,12 @@ bool RosenbrockW::try_step(double t, const std::vector<double>& x, const std::ve
   *h_next = h * fac;
   dx_new.resize(n);
   f_(t + h, x_new.data(), dx_new.data());
-  h_ = h;
-  x0_ = x;
-  f0_ = dx;
-  x1_ = x_new;
-  f1_ = dx_new;
+  interpolant_.set(h, x, dx, x_new, dx_new);
   return true;
 }
 
-double RosenbrockW::dense(double theta, int i) const {
-  return hermite(theta, h_, x0_[i], f0_[i], x1_[i], f1_[i]);
-}
+double RosenbrockW::dense(double theta, int i) const { return interpolant_.at(theta, i); }
 
-void RosenbrockW::dense(double theta, double* out) const {
-  for (int i = 0; i < n_; ++i) out[i] = dense(theta, i);
-}
+void RosenbrockW::dense(double theta, double* out) const { interpolant_.at(theta, out); }
 
 }  // namespace rcgain

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include <Eigen/Cholesky>
@@ -367,11 +368,7 @@ class Stepper {
     rk4_step([this](double tt, const double* x, double* dx) { f_(tt, x, dx); }, t, x0, h, x1, k1_, scratch_);
     f1.resize(x1.size());
     f_(t + h, x1.data(), f1.data());
-    h_ = h;
-    x0_ = x0;
-    f0_ = f0;
-    x1_ = x1;
-    f1_ = f1;
+    rk4_interpolant_.set(h, x0, f0, x1, f1);
     *h_next = o_.dt;
     bool finite = true;
     for (double v : x1) finite = finite && std::isfinite(v);
@@ -385,12 +382,15 @@ class Stepper {
       case Integrator::RosenbrockW: return rw_.dense(theta, i);
       case Integrator::RK4: break;
     }
-    return hermite(theta, h_, x0_[i], f0_[i], x1_[i], f1_[i]);
+    return rk4_interpolant_.at(theta, i);
   }
-  void at(double theta, double* out, int dim) const {
-    if (o_.integrator == Integrator::Dopri5) return dp_.dense(theta, out);
-    if (o_.integrator == Integrator::RosenbrockW) return rw_.dense(theta, out);
-    for (int i = 0; i < dim; ++i) out[i] = at(theta, i);
+  void at(double theta, double* out) const {
+    switch (o_.integrator) {
+      case Integrator::Dopri5: return dp_.dense(theta, out);
+      case Integrator::RosenbrockW: return rw_.dense(theta, out);
+      case Integrator::RK4: break;
+    }
+    rk4_interpolant_.at(theta, out);
   }
   double initial_step(double t, const std::vector<double>& x, const std::vector<double>& dx, double h_max) {
     switch (o_.integrator) {
@@ -406,8 +406,8 @@ class Stepper {
   const SimulationOptions& o_;
   DormandPrince dp_;
   RosenbrockW rw_;
-  double h_ = 0;
-  std::vector<double> x0_, f0_, x1_, f1_, k1_, scratch_;
+  HermiteStep rk4_interpolant_;
+  std::vector<double> k1_, scratch_;
 };
 
 /// Least-squares slope of ln(max error per period) against time, over the converging periods.
@@ -445,6 +445,14 @@ std::vector<TorqueViolation> torque_violations(const SimulationResult& r, const 
     if (r.peak_torque[i] > lim) v.push_back({static_cast<int>(i), r.peak_torque_time[i], r.peak_torque[i], lim});
   }
   return v;
+}
+
+double max_position_difference(const SimulationResult& a, const SimulationResult& b) {
+  if (a.q.size() != b.q.size()) return std::numeric_limits<double>::infinity();
+  double d = 0;
+  for (std::size_t s = 0; s < a.q.size(); ++s)
+    for (std::size_t i = 0; i < a.q[s].size(); ++i) d = std::max(d, std::fabs(a.q[s][i] - b.q[s][i]));
+  return d;
 }
 
 SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const SimulationOptions& o) {
@@ -573,7 +581,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
           x1 = xc;
           h_interp = hc;
         } else {
-          stepper.at(theta_cut, x1.data(), dim);
+          stepper.at(theta_cut, x1.data());
         }
         h = hc;
         x1[n + joint] = 0.0;
@@ -586,7 +594,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
     while (next_sample < total_samples && next_sample * ds <= t + h * (1 + 1e-12)) {
       double ts = next_sample * ds;
       double theta = std::min(1.0, std::max(0.0, (ts - t) / h_interp));
-      stepper.at(theta, tmp.data(), dim);
+      stepper.at(theta, tmp.data());
       if (ts >= t + h) tmp = x1;
       record(ts, tmp.data());
       ++next_sample;

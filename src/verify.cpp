@@ -50,11 +50,8 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
       std::thread other([&] { b = simulate(cs.loop, sc, fixed); });
       a = simulate(cs.loop, sc, tight);
       other.join();
-      double d = 0;
-      const std::size_t m = std::min(a.t.size(), b.t.size());
-      for (std::size_t s = 0; s < m; ++s)
-        for (std::size_t i = 0; i < a.q[s].size(); ++i) d = std::max(d, std::fabs(a.q[s][i] - b.q[s][i]));
-      v.integrator_difference = (a.ok() && b.ok() && m == a.t.size()) ? d : std::numeric_limits<double>::infinity();
+      v.integrator_difference =
+          a.ok() && b.ok() ? max_position_difference(a, b) : std::numeric_limits<double>::infinity();
       v.agreement_ok = v.integrator_difference <= cs.agreement_tolerance;
       v.agreement_checked = true;
     } else {

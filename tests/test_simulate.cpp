@@ -223,10 +223,7 @@ TEST(PaperCase, Rk4AndDormandPrinceAgree) {
   SimulationResult b = simulate(p.cs.loop, p.cs.scenarios.front(), o);
   ASSERT_TRUE(a.ok() && b.ok());
   ASSERT_EQ(a.t.size(), b.t.size());
-  double d = 0;
-  for (std::size_t s = 0; s < a.t.size(); ++s)
-    for (int i = 0; i < 3; ++i) d = std::max(d, std::fabs(a.q[s][i] - b.q[s][i]));
-  EXPECT_LT(d, 1e-6);
+  EXPECT_LT(max_position_difference(a, b), 1e-6);
   EXPECT_NEAR(a.t_final, 50.0, 1e-9);
 }
 
@@ -241,10 +238,7 @@ TEST(PaperCase, RosenbrockWAgreesWithTightDormandPrinceInAFifthOfTheSteps) {
   SimulationResult dp = p.run(ControllerKind::RC, FrictionMode::On, -1, Integrator::Dopri5);
   ASSERT_TRUE(ref.ok() && rw.ok() && dp.ok());
   ASSERT_EQ(ref.t.size(), rw.t.size());
-  double d = 0;
-  for (std::size_t s = 0; s < ref.t.size(); ++s)
-    for (int i = 0; i < 3; ++i) d = std::max(d, std::fabs(ref.q[s][i] - rw.q[s][i]));
-  EXPECT_LT(d, 1e-6);  // measured 5.9e-7 at rtol 1e-6 (Dormand–Prince at rtol 1e-6: 1.0e-5)
+  EXPECT_LT(max_position_difference(ref, rw), 1e-6);  // measured 5.9e-7 at rtol 1e-6 (Dormand–Prince at rtol 1e-6: 1.0e-5)
   EXPECT_LT(5 * rw.steps, dp.steps);  // measured 19182 against 103391
 }
 

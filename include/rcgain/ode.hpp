@@ -32,6 +32,28 @@ inline double hermite(double theta, double h, double x0, double f0, double x1, d
   return (2 * t3 - 3 * t2 + 1) * x0 + (t3 - 2 * t2 + theta) * h * f0 + (-2 * t3 + 3 * t2) * x1 + (t3 - t2) * h * f1;
 }
 
+/// The cubic Hermite interpolant over one accepted step, kept from its end values and derivatives.
+class HermiteStep {
+ public:
+  void set(double h, const std::vector<double>& x0, const std::vector<double>& f0, const std::vector<double>& x1,
+           const std::vector<double>& f1) {
+    h_ = h;
+    x0_ = x0;
+    f0_ = f0;
+    x1_ = x1;
+    f1_ = f1;
+  }
+  /// Component i at t0 + θh.
+  double at(double theta, int i) const { return hermite(theta, h_, x0_[i], f0_[i], x1_[i], f1_[i]); }
+  void at(double theta, double* out) const {
+    for (std::size_t i = 0; i < x0_.size(); ++i) out[i] = at(theta, static_cast<int>(i));
+  }
+
+ private:
+  double h_ = 0;
+  std::vector<double> x0_, f0_, x1_, f1_;
+};
+
 /// Adaptive Dormand–Prince 5(4) stepper.
 class DormandPrince {
  public:

@@ -53,8 +53,8 @@ class RosenbrockW {
   OdeRhs f_;
   WOperator w_;
   int n_;
-  double h_ = 0;
-  std::vector<double> u_[kStages], y_, r_, fy_, x0_, f0_, x1_, f1_;
+  HermiteStep interpolant_;
+  std::vector<double> u_[kStages], y_, r_, fy_;
 };
 
 }  // namespace rcgain

@@ -113,6 +113,10 @@ struct TorqueViolation {
 std::vector<TorqueViolation> torque_violations(const SimulationResult& r, const std::vector<double>& torque_limits,
                                                double margin);
 
+/// max |q_a,i − q_b,i| over the metric samples of two runs of one scenario; +∞ when their sample
+/// counts differ (one stopped early).
+double max_position_difference(const SimulationResult& a, const SimulationResult& b);
+
 /// Runs one scenario.
 SimulationResult simulate(const ClosedLoop& loop, const Scenario& scenario, const SimulationOptions& options);
 

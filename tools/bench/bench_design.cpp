@@ -2,8 +2,6 @@
 // faster than real time: 50 s in ≤ 0.1 s) and the main job (target ≤ 5 s).
 #include <benchmark/benchmark.h>
 
-#include <algorithm>
-#include <cmath>
 #include <map>
 
 #include "rcgain/contour.hpp"
@@ -50,14 +48,11 @@ void BM_simulate_paper_case(benchmark::State& st) {
   rcgain::SimulationResult r;
   for (auto _ : st) r = rcgain::simulate(cs.loop, cs.scenarios.front(), cs.options);
   const rcgain::SimulationResult& ref = reference_run(cs.options.controller);
-  double err = 0;
-  for (std::size_t s = 0; s < std::min(r.q.size(), ref.q.size()); ++s)
-    for (std::size_t i = 0; i < r.q[s].size(); ++i) err = std::max(err, std::fabs(r.q[s][i] - ref.q[s][i]));
   st.counters["steps"] = r.steps;
   st.counters["rejected"] = r.rejected;
   st.counters["events"] = r.events;
   st.counters["realtime_factor"] = 50.0 / r.wall_seconds;
-  st.counters["max_q_error"] = r.q.size() == ref.q.size() ? err : INFINITY;
+  st.counters["max_q_error"] = rcgain::max_position_difference(r, ref);
 }
 BENCHMARK(BM_simulate_paper_case)
     ->ArgsProduct({{0, 1}, {1, 2}})
