@@ -390,15 +390,24 @@ std::vector<int> free_joints(Kind kind, const ModelTpl<I>& model) {
   return free;
 }
 
-/// The entries whose largest magnitude kg, kM, kc1 or kc2 is, as trigonometric polynomials in
-/// the joints they can depend on (trig_poly.hpp): M's entries interpolated on the 5^(n−1) grid
-/// of joints 1..n−1 (interval CRBA at interval nodes), g's on the 3^d grid of its free joints,
-/// then differentiated and combined exactly (interval coefficients).
-/// c_ijk = ½(∂M_kj/∂q_i + ∂M_ki/∂q_j − ∂M_ij/∂q_k) as in derivatives.hpp; symmetric in i, j, so
-/// only i ≤ j; likewise M_ij with i ≤ j.
-void check_trig_premise(const ModelTpl<I>& model, const std::vector<TrigPoly>& M);
+/// The interpolation rests on M(q) (g(q)) being a trigonometric polynomial of degree ≤ 2 (≤ 1) per
+/// joint (trig_poly.hpp); checked at points off the grid against the direct interval evaluation
+/// there: the two enclosures must overlap for every entry, else the model is outside what the
+/// argument covers.
 void check_trig_premise(const std::vector<TrigPoly>& polys, int n,
-                        const std::function<std::vector<I>(const std::vector<I>&)>& direct, const char* what);
+                        const std::function<std::vector<I>(const std::vector<I>&)>& direct, const char* what) {
+  for (int trial = 0; trial < 2; ++trial) {
+    std::vector<I> q(n, I(0.0));
+    for (int j = 0; j < n; ++j) q[j] = I(0.7 + 1.3 * j + 2.1 * trial - 3.0 * (j % 3));
+    const std::vector<I> d = direct(q);
+    for (std::size_t e = 0; e < polys.size(); ++e) {
+      const I viaPoly = polys[e](q);
+      const double tol = 1e-9 * (1 + d[e].mag());
+      if (viaPoly.upper() + tol < d[e].lower() || d[e].upper() + tol < viaPoly.lower())
+        throw std::runtime_error(std::string(what) + " is not the trigonometric polynomial the bound search assumes");
+    }
+  }
+}
 
 /// M(q)'s entries as trigonometric polynomials of degree ≤ 2 in joints 1..n−1 (row-major),
 /// from the interval CRBA on the 5^(n−1) grid; M_ij's coefficients that vary with a joint
@@ -419,7 +428,8 @@ std::vector<TrigPoly> mass_matrix_polys(const ModelTpl<I>& model) {
       for (int l = 0; l <= std::min(i, j); ++l) fixed.push_back(l);
       drop_dependence(M[i * n + j], fixed);
     }
-  check_trig_premise(model, M);
+  check_trig_premise(M, n, [&](const std::vector<I>& qq) { return mass_matrix(model, data, qq.data()); },
+                     "M(q) (degree <= 2 per joint)");
   return M;
 }
 
@@ -510,6 +520,12 @@ class TrigEigenEvaluator {
   std::vector<TaylorExpansion> E_;
 };
 
+/// The entries whose largest magnitude kg, kM, kc1 or kc2 is, as trigonometric polynomials in
+/// the joints they can depend on (trig_poly.hpp): M's entries interpolated on the 5^(n−1) grid
+/// of joints 1..n−1 (interval CRBA at interval nodes), g's on the 3^d grid of its free joints,
+/// then differentiated and combined exactly (interval coefficients).
+/// c_ijk = ½(∂M_kj/∂q_i + ∂M_ki/∂q_j − ∂M_ij/∂q_k) as in derivatives.hpp; symmetric in i, j, so
+/// only i ≤ j; likewise M_ij with i ≤ j.
 std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free) {
   const int n = model.n;
   DataTpl<I> data(n);
@@ -554,30 +570,6 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
           for (int l : vars) out.push_back(derivative(c, l));
       }
   return out;
-}
-
-/// The interpolation rests on M(q) being a trigonometric polynomial of degree ≤ 2 per joint
-/// (trig_poly.hpp); checked at points off the grid against the interval CRBA there: the two
-/// enclosures must overlap for every entry, else the model is outside what the argument covers.
-void check_trig_premise(const std::vector<TrigPoly>& polys, int n,
-                        const std::function<std::vector<I>(const std::vector<I>&)>& direct, const char* what) {
-  for (int trial = 0; trial < 2; ++trial) {
-    std::vector<I> q(n, I(0.0));
-    for (int j = 0; j < n; ++j) q[j] = I(0.7 + 1.3 * j + 2.1 * trial - 3.0 * (j % 3));
-    const std::vector<I> d = direct(q);
-    for (std::size_t e = 0; e < polys.size(); ++e) {
-      const I viaPoly = polys[e](q);
-      const double tol = 1e-9 * (1 + d[e].mag());
-      if (viaPoly.upper() + tol < d[e].lower() || d[e].upper() + tol < viaPoly.lower())
-        throw std::runtime_error(std::string(what) + " is not the trigonometric polynomial the bound search assumes");
-    }
-  }
-}
-
-void check_trig_premise(const ModelTpl<I>& model, const std::vector<TrigPoly>& M) {
-  DataTpl<I> data(model.n);
-  check_trig_premise(M, model.n, [&](const std::vector<I>& q) { return mass_matrix(model, data, q.data()); },
-                     "M(q) (degree <= 2 per joint)");
 }
 
 BranchAndBoundSummary trig_search(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free,

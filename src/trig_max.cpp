@@ -6,7 +6,6 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <memory>
 #include <mutex>
 #include <queue>
 #include <stdexcept>
@@ -200,12 +199,9 @@ class BoxBounder {
 TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_joints, const TrigMaxOptions& o) {
   using clock = std::chrono::steady_clock;
   const auto start = clock::now();
-  std::vector<std::unique_ptr<Prepared>> owned;
-  for (std::size_t e = 0; e < functions.size(); ++e)
-    owned.push_back(std::make_unique<Prepared>(compact(functions[e]), static_cast<int>(e)));
-  std::sort(owned.begin(), owned.end(), [](const auto& a, const auto& b) { return a->global > b->global; });
-  std::vector<Prepared*> fs;
-  for (auto& p : owned) fs.push_back(p.get());
+  std::vector<Prepared> fs;
+  for (std::size_t e = 0; e < functions.size(); ++e) fs.emplace_back(compact(functions[e]), static_cast<int>(e));
+  std::sort(fs.begin(), fs.end(), [](const Prepared& a, const Prepared& b) { return a.global > b.global; });
 
   TrigMaxSummary s;
   s.at.assign(n_joints, 0.0);
@@ -229,7 +225,7 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
   };
   auto last_progress = start;
   auto search = [&](std::size_t k) {
-    Prepared& f = *fs[k];
+    Prepared& f = fs[k];
     if (f.global <= threshold(best.load())) {
       upper[k] = f.global;
       return;
@@ -244,8 +240,10 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
     bound(root);
     offer(f, root);
     ++boxes;
-    double closed = root.upper <= threshold(best.load()) ? root.upper : 0.0;
-    if (f.d > 0 && root.upper > threshold(best.load())) open.push(root);
+    // a constant (no variables) is settled by its root bound, whatever the tolerance
+    double closed = 0.0;
+    if (f.d == 0 || root.upper <= threshold(best.load())) closed = root.upper;
+    else open.push(root);
     long since_check = 0;
     while (!open.empty()) {
       if (open.top().upper <= threshold(best.load())) break;
@@ -286,7 +284,7 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
   auto worker = [&] {
     for (std::size_t k; (k = next++) < fs.size();) {
       if (timed_out.load()) {
-        upper[k] = fs[k]->global;
+        upper[k] = fs[k].global;
         continue;
       }
       search(k);
