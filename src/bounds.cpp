@@ -594,7 +594,38 @@ BranchAndBoundSummary trig_search(Kind kind, const ModelTpl<I>& model, const std
 
 }  // namespace
 
+namespace {
+
+std::string method_description(Kind kind, BoundMethod method) {
+  const bool eigen = kind == Kind::lambda_max || kind == Kind::lambda_min;
+  const char* domain = "best-first branch and bound over the joint torus [-pi+, pi+]^n";
+  if (method == BoundMethod::IntervalDynamics)
+    return std::string(domain) + "; the dynamics in interval-gradient arithmetic, mean-value forms" +
+           (eigen ? "; eigenvalues by the eigenvectors at the box centre, Ostrowski, scaled Gershgorin and Schur-complement bounds" : "");
+  if (eigen)
+    return std::string(domain) + "; M(q) as an exact trigonometric polynomial (interval coefficients), second-order "
+           "Taylor forms of V^T M V, Ostrowski, scaled Gershgorin and Schur-complement cluster bounds";
+  return std::string(domain) + "; exact trigonometric-polynomial form of " + (kind == Kind::kg ? "g(q)" : "M(q)") +
+         " (interval coefficients), second-order Taylor boxes with exact remainder";
+}
+
+/// Sanity of one search result: finite, and the bound on the right side of the value attained.
+/// A model that evaluates to NaN or ±inf (e.g. a degenerate frame) must never yield a certificate.
+void check_finite(const Robot& robot, const BoundConstant& c) {
+  const bool finite = std::isfinite(c.bound) && std::isfinite(c.attained);
+  const bool ordered = c.is_lower ? c.bound <= c.attained : c.bound >= c.attained;
+  if (!finite || !ordered)
+    throw InputError(robot.source, "/joints",
+                     "the bound search for " + c.name + " produced a non-finite or inconsistent value (bound " +
+                         std::to_string(c.bound) + ", attained " + std::to_string(c.attained) +
+                         "): the model's dynamics are not finite numbers; check the joint frames and inertials");
+}
+
+}  // namespace
+
 BoundConstant compute_bound(const Robot& robot, const std::string& name, const BoundsOptions& options) {
+  using clock = std::chrono::steady_clock;
+  const auto start = clock::now();
   const Kind kind = kind_of(name);
   const int n = robot.dof();
   std::vector<double> masses{robot.payload.present ? robot.payload.mass_min : 0.0};
@@ -608,15 +639,18 @@ BoundConstant compute_bound(const Robot& robot, const std::string& name, const B
   BoundConstant out;
   out.name = name;
   out.is_lower = kind == Kind::lambda_min;
-  const auto start = std::chrono::steady_clock::now();
   bool first = true;
+  bool searches_complete = true;
   for (double mass : masses) {
     ModelTpl<I> model = build_model<I>(robot, I(mass));
     std::vector<int> free = free_joints(kind, model);
-    std::vector<I> domain(free.size(), I(-M_PI, M_PI));  // contains the torus [−π, π]
+    // [−π⁺, π⁺] ⊇ [−π, π]: M_PI is below π, so [−M_PI, M_PI] would miss an arc of 2.4e-16 at ±π
+    const double pi_up = detail::next_up(M_PI);
+    std::vector<I> domain(free.size(), I(-pi_up, pi_up));
     BranchAndBoundOptions bo;
     bo.tolerance = options.tolerance;
-    bo.max_seconds = options.max_seconds;
+    // the budget is the whole call's: what the set-up and earlier masses used is gone
+    bo.max_seconds = std::max(0.0, options.max_seconds - std::chrono::duration<double>(clock::now() - start).count());
     bo.threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     if (options.progress) bo.progress = [&](double u, double a, std::size_t open) { options.progress(name, u, a, open); };
     const bool eigen = kind == Kind::lambda_max || kind == Kind::lambda_min;
@@ -648,13 +682,19 @@ BoundConstant compute_bound(const Robot& robot, const std::string& name, const B
       out.at_q = s.at;
       out.at_mass = mass;
     }
-    out.complete = (first ? true : out.complete) && s.complete;
+    searches_complete = searches_complete && s.complete;
+    out.absolute_floor = std::max(out.absolute_floor, s.absolute_floor * scale);
     out.boxes += s.boxes;
     out.free_joints = free;
     first = false;
   }
-  out.gap = out.attained != 0 ? std::fabs(out.bound - out.attained) / std::fabs(out.attained) : std::fabs(out.bound);
-  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  check_finite(robot, out);
+  out.method = method_description(kind, options.method);
+  const double excess = std::fabs(out.bound - out.attained);
+  out.gap = out.attained != 0 ? excess / std::fabs(out.attained) : excess;
+  // complete means the asked tolerance is met, not merely that no time limit struck
+  out.complete = searches_complete && excess <= options.tolerance * std::fabs(out.attained) + out.absolute_floor;
+  out.seconds = std::chrono::duration<double>(clock::now() - start).count();
   return out;
 }
 
@@ -679,11 +719,18 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
   r.constants.resize(names.size());
   const int threads =
       options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  // one budget for the whole call: each constant gets what is left when it starts
+  auto remaining = [&] {
+    return std::max(0.0, options.max_seconds - std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  };
   if (robot.dof() <= 4 && threads > 1) {
     // Small robots: each search is cheap per box, so run the constants side by side, one thread
     // each, costliest (kc2) first.
-    BoundsOptions one = options;
-    one.threads = 1;
+    const BoundsOptions one_base = [&] {
+      BoundsOptions b = options;
+      b.threads = 1;
+      return b;
+    }();
     std::vector<std::size_t> order{3, 1, 2, 5, 4, 0};
     std::atomic<std::size_t> next{0};
     std::vector<std::exception_ptr> errors(threads);
@@ -691,7 +738,11 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
     for (int t = 0; t < threads; ++t)
       pool.emplace_back([&, t] {
         try {
-          for (std::size_t k; (k = next++) < order.size();) r.constants[order[k]] = compute_bound(robot, names[order[k]], one);
+          for (std::size_t k; (k = next++) < order.size();) {
+            BoundsOptions one = one_base;
+            one.max_seconds = remaining();
+            r.constants[order[k]] = compute_bound(robot, names[order[k]], one);
+          }
         } catch (...) {
           errors[t] = std::current_exception();
         }
@@ -701,7 +752,11 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
       if (e) std::rethrow_exception(e);
   } else {
     // Large robots: one constant at a time, boxes evaluated in parallel.
-    for (std::size_t k = 0; k < names.size(); ++k) r.constants[k] = compute_bound(robot, names[k], options);
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      BoundsOptions one = options;
+      one.max_seconds = remaining();
+      r.constants[k] = compute_bound(robot, names[k], one);
+    }
   }
   const BoundConstant& lmin = r.constants.back();
   if (!(lmin.bound > 0))

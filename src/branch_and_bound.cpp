@@ -35,9 +35,8 @@ BranchAndBoundSummary maximize(const std::vector<Interval>& domain, const std::f
   double closed_upper = -std::numeric_limits<double>::infinity();  // max upper of closed boxes
   std::priority_queue<std::unique_ptr<Node>, std::vector<std::unique_ptr<Node>>, ByUpper> open;
 
-  auto threshold = [&](double attained) {
-    return attained + std::max(options.tolerance * std::fabs(attained), options.absolute_tolerance);
-  };
+  double floor = options.absolute_tolerance;
+  auto threshold = [&](double attained) { return attained + std::max(options.tolerance * std::fabs(attained), floor); };
   auto record = [&](std::unique_ptr<Node> node) {
     ++s.boxes;
     if (node->bound.attained > s.attained || s.at.empty()) {
@@ -55,6 +54,9 @@ BranchAndBoundSummary maximize(const std::vector<Interval>& domain, const std::f
   const int workers = std::chrono::duration<double>(clock::now() - t0).count() > 2e-4 ? threads : 1;
   s.attained = root->bound.attained;
   s.at = root->bound.at;
+  floor = std::max(floor, options.tolerance * std::ldexp(1.0, -40) * std::max(std::fabs(root->bound.upper), std::fabs(s.attained)));
+  if (!std::isfinite(floor)) floor = options.absolute_tolerance;
+  s.absolute_floor = floor;
   if (domain.empty()) {  // nothing to branch on: the point enclosure is the answer
     s.upper = std::max(root->bound.upper, s.attained);
     s.complete = true;
@@ -130,7 +132,7 @@ BranchAndBoundSummary maximize(const std::vector<Interval>& domain, const std::f
   }
   double open_upper = open.empty() ? -std::numeric_limits<double>::infinity() : open.top()->bound.upper;
   s.upper = std::max({open_upper, closed_upper, s.attained});
-  s.complete = !timed_out;
+  s.complete = !timed_out && s.upper - s.attained <= options.tolerance * std::fabs(s.attained) + floor;
   s.gap = s.attained != 0 ? (s.upper - s.attained) / std::fabs(s.attained) : (s.upper - s.attained);
   s.seconds = std::chrono::duration<double>(clock::now() - start).count();
   return s;

@@ -86,6 +86,15 @@ Certificate certify_gains(std::vector<UsedConstant> constants, const GainScalars
   Condition c38{"38", "kD1 > alpha*kc1", g.kD1, (alpha * kc1).upper(), false};
   c38.holds = c38.lhs > c38.rhs;
   Condition c39{"39", "lambda_min(Kp) > c1", g.kp, c1.upper(), false};
+  // every number the certificate rests on must be finite (a NaN or inf would fail or pass a
+  // comparison by accident); constants must be non-negative, λM{M} positive, gains positive
+  for (const auto& u : cert.constants)
+    if (!std::isfinite(u.value) || u.value < 0 || (u.name == "lambda_max_M" && !(u.value > 0)))
+      throw InputError("", "/constants/" + u.name,
+                       "the certificate needs a finite, non-negative value (got " + std::to_string(u.value) + ")");
+  for (const auto& [name, v] : {std::pair<const char*, double>{"alpha", g.alpha}, {"lambda_min_Kp", g.kp},
+                                {"lambda_min_Kd", g.kd}, {"kD1", g.kD1}})
+    if (!std::isfinite(v)) throw InputError("", std::string("/gains/") + name, "the certificate needs a finite gain");
   c39.holds = c39.lhs > c39.rhs;
   Condition c40{"40", "lambda_min(Kd) > (c1 + 2*alpha*c2)^2 / (4*alpha*(lambda_min(Kp) - c1)) + alpha*lambda_max(M) + c2",
                 g.kd, std::numeric_limits<double>::infinity(), false};
@@ -94,11 +103,13 @@ Certificate certify_gains(std::vector<UsedConstant> constants, const GainScalars
     c40.rhs = (a3 * a3 / (I(4.0) * alpha * (kp - c1)) + alpha * lM + c2).upper();
     c40.holds = c40.lhs > c40.rhs;
   }
-  // (34), as rcgain reads the proof: the quadratic form of the storage derivative,
-  // [a1, −a3/2; −a3/2, a2], is positive definite: a1 > 0, a2 > 0, a1 a2 > a3²/4 (PAPER.md does not
-  // restate (34); with a2 > 0 this is (40) rearranged).
+  // Not an independent condition: the quadratic form of the storage derivative in (52),
+  // [a1, −a3/2; −a3/2, a2], is positive definite (a1 > 0, a2 > 0, a1 a2 > a3²/4) exactly when (39)
+  // and (40) hold (with a2 > 0 it is (40) rearranged). Reported as a consistency check of the
+  // interval evaluation of δ, labelled as implied, never counted as extra evidence.
   auto t = l2_gain_terms<I>(c1, c2, lM, alpha, kp, kd);
-  Condition c34{"34", "a1 > 0, a2 > 0 and a1*a2 > a3^2/4 (positive definite quadratic form of (52))",
+  Condition c34{"52pd", "implied by (39)-(40), not a separate condition: a1 > 0, a2 > 0 and a1*a2 > a3^2/4 "
+                "(the quadratic form of (52) is positive definite)",
                 (t.a1 * t.a2).lower(), (t.a3 * t.a3 * I(0.25)).upper(), false};
   c34.holds = t.a1.lower() > 0 && t.a2.lower() > 0 && c34.lhs > c34.rhs;
   cert.conditions = {c38, c39, c40, c34};
@@ -137,8 +148,7 @@ nlohmann::json certificate_json(const Case& c, const Certificate& cert) {
   for (const auto& u : cert.constants) {
     json e = {{"value", u.value}, {"source", u.source}};
     if (u.bound) {
-      e.update(bound_constant_json(*u.bound));
-      e["method"] = "interval branch and bound over the joint torus, mean-value forms";
+      e.update(bound_constant_json(*u.bound));  // its "method" names the algorithm that bounded it
     } else if (u.source == "derived") {
       e["method"] = u.name == "c1" ? "c1 = kg + kM*|qdd_d|_M + kc2*|qd_d|_M^2 (18)" : "c2 = kc1*|qd_d|_M (18)";
     }

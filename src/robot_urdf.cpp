@@ -1,8 +1,13 @@
 // URDF reader through urdfdom: a serial chain of revolute/continuous joints; fixed joints are
 // merged into their parent link. Gravity is not part of URDF; an optional extension element
 // <rcgain gravity="gx gy gz"/> under <robot> sets it (default 0 0 -9.81), read with tinyxml2.
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
+#include <optional>
 #include <sstream>
+
+#include <algorithm>
 
 #include <tinyxml2.h>
 #include <urdf_parser/urdf_parser.h>
@@ -64,11 +69,18 @@ std::string joint_ptr(const std::string& name) { return "/robot/joint[@name='" +
 
 struct Walker {
   const std::string& file;
+  /// Links whose XML has an <inertial> element (urdfdom may have dropped it).
+  std::vector<std::string> with_inertial;
+  bool has_inertial(const std::string& link) const {
+    return std::find(with_inertial.begin(), with_inertial.end(), link) != with_inertial.end();
+  }
   /// Movable joints found below the body being assembled, with their frames in the body frame.
   std::vector<std::pair<urdf::JointConstSharedPtr, Pose>> movable;
 
   /// Folds `link` (at pose T in the body frame) and its fixed descendants into `body`.
   void fold(const urdf::LinkConstSharedPtr& link, const Pose& T, LinkInertial* body) {
+    if (body && !link->inertial && has_inertial(link->name))
+      throw InputError(file, link_ptr(link->name) + "/inertial", "urdfdom discarded this <inertial>; it cannot be read");
     if (body && link->inertial) {
       const auto& in = *link->inertial;
       LinkInertial own;
@@ -100,12 +112,79 @@ struct Walker {
   }
 };
 
+/// The numbers of a whitespace-separated attribute, each parsed whole (strtod with nothing left
+/// over) and finite; nullopt when the attribute is absent.
+std::optional<std::vector<double>> attr_numbers(const tinyxml2::XMLElement* e, const char* name, std::size_t count,
+                                                const std::string& file, const std::string& where) {
+  const char* a = e->Attribute(name);
+  if (!a) return std::nullopt;
+  std::istringstream s(a);
+  std::vector<double> v;
+  for (std::string tok; s >> tok;) {
+    char* end = nullptr;
+    errno = 0;
+    const double x = std::strtod(tok.c_str(), &end);
+    if (end != tok.c_str() + tok.size() || errno == ERANGE || !std::isfinite(x))
+      throw InputError(file, where + "/@" + name,
+                       "'" + tok.substr(0, 40) + "' is not a finite number (" + std::to_string(count) + " expected)");
+    v.push_back(x);
+  }
+  if (v.size() != count)
+    throw InputError(file, where + "/@" + name, "needs " + std::to_string(count) + " number" + (count > 1 ? "s" : "") +
+                                                    ", has " + std::to_string(v.size()));
+  return v;
+}
+
+/// Checks every number urdfdom would read against the XML itself. urdfdom logs and drops what it
+/// cannot parse (a whole <inertial> for a bad mass: the link would load massless) and takes any
+/// sign; a certifying tool must refuse instead, naming the link or joint, the element and why.
+void check_urdf_numbers(const tinyxml2::XMLElement* robot, const std::string& file) {
+  auto origin = [&](const tinyxml2::XMLElement* parent, const std::string& where) {
+    if (const auto* o = parent->FirstChildElement("origin")) {
+      attr_numbers(o, "xyz", 3, file, where + "/origin");
+      attr_numbers(o, "rpy", 3, file, where + "/origin");
+    }
+  };
+  for (const auto* l = robot->FirstChildElement("link"); l; l = l->NextSiblingElement("link")) {
+    const char* nm = l->Attribute("name");
+    const std::string where = link_ptr(nm ? nm : "");
+    const auto* in = l->FirstChildElement("inertial");
+    if (!in) continue;
+    origin(in, where + "/inertial");
+    const auto* m = in->FirstChildElement("mass");
+    if (!m) throw InputError(file, where + "/inertial/mass", "an <inertial> needs a <mass value=...>");
+    auto mv = attr_numbers(m, "value", 1, file, where + "/inertial/mass");
+    if (!mv) throw InputError(file, where + "/inertial/mass/@value", "required attribute is missing");
+    if ((*mv)[0] < 0) throw InputError(file, where + "/inertial/mass/@value", "mass must be >= 0");
+    const auto* I = in->FirstChildElement("inertia");
+    if (!I) throw InputError(file, where + "/inertial/inertia", "an <inertial> needs an <inertia ixx=... izz=...>");
+    for (const char* k : {"ixx", "ixy", "ixz", "iyy", "iyz", "izz"})
+      if (!attr_numbers(I, k, 1, file, where + "/inertial/inertia"))
+        throw InputError(file, where + "/inertial/inertia/@" + k, "required attribute is missing");
+  }
+  for (const auto* j = robot->FirstChildElement("joint"); j; j = j->NextSiblingElement("joint")) {
+    const char* nm = j->Attribute("name");
+    const std::string where = joint_ptr(nm ? nm : "");
+    origin(j, where);
+    if (const auto* a = j->FirstChildElement("axis")) attr_numbers(a, "xyz", 3, file, where + "/axis");
+    if (const auto* lim = j->FirstChildElement("limit")) {
+      for (const char* k : {"lower", "upper", "velocity"}) attr_numbers(lim, k, 1, file, where + "/limit");
+      auto eff = attr_numbers(lim, "effort", 1, file, where + "/limit");
+      if (eff && (*eff)[0] < 0)
+        throw InputError(file, where + "/limit/@effort", "the torque limit must be >= 0 (0: none stated)");
+    }
+    if (const auto* d = j->FirstChildElement("dynamics"))
+      for (const char* k : {"damping", "friction"}) attr_numbers(d, k, 1, file, where + "/dynamics");
+  }
+}
+
 Vec3<double> read_gravity(const std::string& text, const std::string& file) {
   tinyxml2::XMLDocument doc;
   if (doc.Parse(text.c_str(), text.size()) != tinyxml2::XML_SUCCESS)
     throw InputError(file, "", std::string("not valid XML: ") + doc.ErrorStr());
   const auto* robot = doc.FirstChildElement("robot");
   if (!robot) throw InputError(file, "/robot", "a URDF needs a <robot> root element");
+  check_urdf_numbers(robot, file);
   const auto* ext = robot->FirstChildElement("rcgain");
   if (!ext) return {0, 0, -9.81};
   const char* g = ext->Attribute("gravity");
@@ -117,6 +196,16 @@ Vec3<double> read_gravity(const std::string& text, const std::string& file) {
   std::string rest;
   if (s >> rest) throw InputError(file, "/robot/rcgain/@gravity", "must be three finite numbers");
   return {v[0], v[1], v[2]};
+}
+
+std::vector<std::string> links_with_inertial(const std::string& text) {
+  tinyxml2::XMLDocument doc;
+  std::vector<std::string> out;
+  if (doc.Parse(text.c_str(), text.size()) != tinyxml2::XML_SUCCESS) return out;
+  if (const auto* robot = doc.FirstChildElement("robot"))
+    for (const auto* l = robot->FirstChildElement("link"); l; l = l->NextSiblingElement("link"))
+      if (l->FirstChildElement("inertial") && l->Attribute("name")) out.push_back(l->Attribute("name"));
+  return out;
 }
 
 }  // namespace
@@ -132,7 +221,7 @@ Robot parse_robot_urdf(const std::string& text, const std::string& file) {
   urdf::LinkConstSharedPtr root = model->getRoot();
   if (!root) throw InputError(file, "/robot", "the URDF has no root link");
 
-  Walker w{file, {}};
+  Walker w{file, links_with_inertial(text), {}};
   w.fold(root, Pose{}, nullptr);  // everything fixed to the root is the base: it never moves
   while (!w.movable.empty()) {
     if (w.movable.size() > 1)

@@ -211,7 +211,11 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
   std::atomic<long> boxes{0};
   std::atomic<bool> timed_out{false};
   std::vector<double> upper(fs.size(), 0.0);
-  auto threshold = [&](double att) { return att + std::max(o.tolerance * att, 1e-300); };
+  double scale = 0;
+  for (const Prepared& f : fs) scale = std::max(scale, f.global);
+  const double floor = std::isfinite(scale) ? o.tolerance * std::ldexp(1.0, -40) * scale : 0.0;
+  s.absolute_floor = floor;
+  auto threshold = [&](double att) { return att + std::max({o.tolerance * att, floor, 1e-300}); };
   auto offer = [&](const Prepared& f, const Box& b) {
     double cur = best.load();
     if (b.attained <= cur) return;
@@ -299,7 +303,7 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
   s.upper = best.load();
   for (double u : upper) s.upper = std::max(s.upper, u);
   s.boxes = boxes.load();
-  s.complete = !timed_out.load();
+  s.complete = !timed_out.load() && s.upper - s.attained <= o.tolerance * s.attained + floor;
   s.gap = s.attained > 0 ? (s.upper - s.attained) / s.attained : s.upper;
   s.seconds = std::chrono::duration<double>(clock::now() - start).count();
   return s;

@@ -351,7 +351,7 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
       Certificate cand = certify_gains(constants, gain_scalars(g), o.constants);
       bool conditions_ok = cand.certified && s.success;
       for (const auto& cd : cand.conditions)
-        if (cd.id != "34" && !(cd.lhs >= (1 + o.margin) * cd.rhs * (1 - 1e-9))) conditions_ok = false;
+        if (cd.id != "52pd" && !(cd.lhs >= (1 + o.margin) * cd.rhs * (1 - 1e-9))) conditions_ok = false;
       TorqueCheck tc = check_torques(cs, g, tm);
       tc.ok = tc.ok && conditions_ok;
       double gamma = cand.gamma ? *cand.gamma : std::numeric_limits<double>::infinity();
@@ -411,7 +411,7 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
   res.peak_torque = res.verification->scenarios.front().peak_torque;
   bool margins_ok = res.certificate.certified;
   for (const auto& cd : res.certificate.conditions)
-    if (cd.id != "34" && !(cd.lhs >= (1 + o.margin) * cd.rhs * (1 - 1e-9))) margins_ok = false;
+    if (cd.id != "52pd" && !(cd.lhs >= (1 + o.margin) * cd.rhs * (1 - 1e-9))) margins_ok = false;
   res.success = margins_ok && res.verification->pass() && res.solver.success;
   if (!res.success) {
     std::ostringstream m;

@@ -86,7 +86,7 @@ TEST_F(MainJob, CertifiedWithTheRequestedMarginsAndVerified) {
   ASSERT_TRUE(r.success) << r.message;
   EXPECT_TRUE(r.certificate.certified);
   for (const auto& cd : r.certificate.conditions)
-    if (cd.id != "34") {
+    if (cd.id != "52pd") {
       EXPECT_GE(cd.ratio(), 1.01 * (1 - 1e-9)) << cd.id;
     }
   ASSERT_TRUE(r.verification.has_value());
@@ -112,7 +112,7 @@ TEST_F(MainJob, NoFeasibleGridPointHasASmallerGamma) {
         Certificate cert = certify_gains(r.certificate.constants, {a, kp, kd, 1.01 * a * d.kc1}, ConstantsSource::Certified);
         bool margins = cert.certified;
         for (const auto& cd : cert.conditions)
-          if (cd.id != "34" && cd.ratio() < 1.01) margins = false;
+          if (cd.id != "52pd" && cd.ratio() < 1.01) margins = false;
         if (!margins || *cert.gamma >= g_opt) continue;  // only a better certified point matters
         Gains g = c.gains;
         g.alpha = a;

@@ -2,7 +2,8 @@
 //   kg  = n  · max |∂g_i/∂q_j|,        kM  = n² · max |∂M_ij/∂q_k|,
 //   kc1 = n² · max |c_ijk|,             kc2 = n³ · max |∂c_ijk/∂q_l|,
 //   λM{M} = max λmax(M(q)),             λm{M} = min λmin(M(q)),
-// maxima over all indices and the whole torus q ∈ [−π, π]ⁿ (and over the payload-mass range).
+// maxima over all indices and the whole torus (boxes [−π⁺, π⁺]ⁿ with π⁺ the double above π, so
+// the periodic functions are covered exactly) and over the payload-mass range.
 // Each is a branch and bound over boxes of joint angles giving a sound upper bound (a sound lower
 // bound for λm{M}), the best value attained and where, and the relative gap. By default the
 // entries are exact trigonometric polynomials (trig_poly.hpp) bounded by Taylor forms
@@ -27,7 +28,9 @@ enum class BoundMethod {
 
 struct BoundsOptions {
   double tolerance = 1e-6;  ///< relative gap at which each search stops
-  double max_seconds = std::numeric_limits<double>::infinity();  ///< per constant
+  /// Wall-clock budget of the whole call (every constant, payload mass and set-up): searches still
+  /// open when it runs out stop with a sound bound and complete = false.
+  double max_seconds = std::numeric_limits<double>::infinity();
   int threads = 0;          ///< 0: all hardware threads
   BoundMethod method = BoundMethod::Trigonometric;
   /// Progress callback (constant name, current bound, attained, open boxes); may be empty.
@@ -43,10 +46,14 @@ struct BoundConstant {
   std::vector<double> at_q;
   double at_mass = 0;     ///< payload mass where attained (0 without payload)
   double gap = 0;         ///< |bound − attained| / |attained|
-  bool complete = true;   ///< false when the time limit stopped the search
+  /// Met the tolerance: |bound − attained| ≤ tolerance·|attained| + absolute_floor. False when the
+  /// time limit (or boxes too thin to split) stopped the search first; the bound is sound either way.
+  bool complete = true;
+  double absolute_floor = 0;  ///< tolerance·2⁻⁴⁰·(the quantity's own scale): the test is relative in any units
   long boxes = 0;
   double seconds = 0;
   std::vector<int> free_joints;  ///< joints the search branched on (others provably irrelevant)
+  std::string method;            ///< how this constant was bounded, in words (for reports and JSON)
 };
 
 struct BoundsReport {

@@ -27,8 +27,10 @@ struct BoxBound {
 using BoxEvaluator = std::function<BoxBound(const std::vector<Interval>& box)>;
 
 struct BranchAndBoundOptions {
-  double tolerance = 1e-6;           ///< stop when upper − attained ≤ tolerance·|attained| …
-  double absolute_tolerance = 1e-12;  ///< … or ≤ this
+  double tolerance = 1e-6;           ///< stop when upper − attained ≤ tolerance·|attained| + floor, …
+  /// … floor = max(absolute_tolerance, tolerance·2⁻⁴⁰·scale), scale = the root box's |upper| (the
+  /// quantity's own size), so the test is relative whatever the units of the robot.
+  double absolute_tolerance = 0;
   double max_seconds = std::numeric_limits<double>::infinity();
   int threads = 1;                   ///< workers evaluating boxes
   /// Called now and then with (current upper, attained, open boxes); may be empty.
@@ -40,7 +42,10 @@ struct BranchAndBoundSummary {
   double attained = 0;  ///< max f ≥ attained, taken at `at`
   std::vector<double> at;
   double gap = 0;        ///< (upper − attained)/|attained|
-  bool complete = false;  ///< false: stopped by the time limit (upper still sound)
+  double absolute_floor = 0;  ///< the floor of the stopping test actually used
+  /// true only when upper − attained ≤ tolerance·|attained| + absolute_floor (the time limit, or
+  /// boxes too thin to split in double precision, leave it false; upper is sound either way)
+  bool complete = false;
   long boxes = 0;         ///< boxes evaluated
   double seconds = 0;
 };

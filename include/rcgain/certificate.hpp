@@ -1,5 +1,5 @@
 // The stability certificate of a gain set (PAPER.md): c1, c2 from the bound constants and the
-// reference (18), conditions (38)–(40) and (34) with margins, and the L2 gain γ, δ of (52)–(53).
+// reference (18), conditions (38)–(40) with margins (and the positive definiteness of (52) they imply), and the L2 gain γ, δ of (52)–(53).
 // Every comparison is made in interval arithmetic: a condition holds only when it holds for the
 // rounded-outward values, and γ is an upper bound.
 #pragma once
@@ -28,7 +28,7 @@ struct UsedConstant {
 };
 
 struct Condition {
-  std::string id;         ///< "38", "39", "40", "34"
+  std::string id;         ///< "38", "39", "40"; "52pd": (52) positive definite, implied by (39)–(40)
   std::string statement;  ///< the inequality in words
   double lhs = 0, rhs = 0;
   bool holds = false;
@@ -41,7 +41,7 @@ struct Certificate {
   std::vector<UsedConstant> constants;  ///< kg, kM, kc1, kc2, lambda_max_M, c1, c2
   SupNorm qd_dot, qd_ddot;
   GainScalars gains;
-  std::vector<Condition> conditions;    ///< 38, 39, 40, 34
+  std::vector<Condition> conditions;    ///< 38, 39, 40, 52pd
   bool certified = false;
   std::string failing;                  ///< first failing condition, when not certified
   std::optional<double> gamma, delta;

@@ -94,11 +94,19 @@ Mat3<S> align_z_to(const Vec3<double>& u) {
       return A.template cast<S>();
     }
   }
-  // R = 1 + [v]× + [v]×² / (1 + c), v = z × u, c = u_z (u_z > −1 here since u ≠ −z).
-  S x(u.x), y(u.y), z(u.z);
-  S k = S(1.0) / (S(1.0) + z);
+  // An orthonormal right-handed frame (b1, b2, u) that is well conditioned for every unit u
+  // (Duff et al., "Building an orthonormal basis, revisited", JCGT 2017): with s = sign(u_z) and
+  // k = 1/(s + u_z), |s + u_z| ≥ 1, so no cancellation anywhere on the sphere.
+  //   b1 = (1 − s·x²k, −s·xyk, −s·x),   b2 = (−xyk, s − y²k, −y).
+  // Rodrigues' z → u form, 1 + [v]× + [v]×²/(1 + u_z), loses all accuracy as u → −z: an axis 1e-8
+  // rad off −z gave a frame with errors ~1e-8 (issue 10, item 1). Columns orthonormal for any unit
+  // u; u itself was normalised in double, so the frame is orthogonal to within a few ulps.
+  const double sg = u.z >= 0 ? 1.0 : -1.0;
+  S x(u.x), y(u.y), z(u.z), s(sg);
+  S k = S(1.0) / (s + z);
+  S xyk = x * y * k;
   Mat3<S> R;
-  R.m = {{{S(1.0) - x * x * k, -(x * y * k), x}, {-(x * y * k), S(1.0) - y * y * k, y}, {-x, -y, z}}};
+  R.m = {{{S(1.0) - s * x * x * k, -xyk, x}, {-(s * xyk), s - y * y * k, y}, {-(s * x), -y, z}}};
   return R;
 }
 

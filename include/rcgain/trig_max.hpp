@@ -77,9 +77,11 @@ struct TrigMaxSummary {
   std::vector<double> at;  ///< joint vector (length n_joints; joints no polynomial uses are 0)
   int function = -1;       ///< the e attaining
   long boxes = 0;
-  bool complete = true;  ///< false: the time limit stopped the search (upper still sound)
+  /// true only when upper − attained ≤ tolerance·attained + absolute_floor (upper sound either way)
+  bool complete = true;
   double seconds = 0;
   double gap = 0;
+  double absolute_floor = 0;  ///< tolerance·2⁻⁴⁰·(largest Σ|a_m| of the family): relative in any units
 };
 
 TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_joints, const TrigMaxOptions& options);
