@@ -572,15 +572,13 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
   return out;
 }
 
-BranchAndBoundSummary trig_search(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free,
-                                  const BranchAndBoundOptions& bo) {
-  std::vector<TrigPoly> fs = trig_entries(kind, model, free);
+BranchAndBoundSummary trig_search(const std::vector<TrigPoly>& fs, int n, const BranchAndBoundOptions& bo) {
   TrigMaxOptions to;
   to.tolerance = bo.tolerance;
   to.max_seconds = bo.max_seconds;
   to.threads = bo.threads;
   to.progress = bo.progress;
-  TrigMaxSummary t = max_abs_over_torus(fs, model.n, to);
+  TrigMaxSummary t = max_abs_over_torus(fs, n, to);
   BranchAndBoundSummary s;
   s.upper = t.upper;
   s.attained = t.attained;
@@ -589,6 +587,7 @@ BranchAndBoundSummary trig_search(Kind kind, const ModelTpl<I>& model, const std
   s.complete = t.complete;
   s.boxes = t.boxes;
   s.seconds = t.seconds;
+  s.absolute_floor = t.absolute_floor;
   return s;
 }
 
@@ -609,6 +608,32 @@ std::string method_description(Kind kind, BoundMethod method) {
          " (interval coefficients), second-order Taylor boxes with exact remainder";
 }
 
+/// Every number of the interval model must be finite before a search starts: a NaN or ±inf
+/// (a degenerate frame, a NaN that bypassed validation) would make every box bound NaN, and a
+/// search whose bounds never fall below its threshold does not end.
+void check_model_finite(const Robot& robot, const ModelTpl<I>& m) {
+  bool ok = true;
+  auto f = [&](const I& x) { ok = ok && std::isfinite(x.lower()) && std::isfinite(x.upper()); };
+  auto v = [&](const Vec3<I>& x) { f(x.x), f(x.y), f(x.z); };
+  auto M = [&](const Mat3<I>& x) {
+    for (const auto& row : x.m)
+      for (const auto& e : row) f(e);
+  };
+  for (int i = 0; i < m.n; ++i) {
+    M(m.R[i]);
+    v(m.p[i]);
+    f(m.mass[i]);
+    v(m.h[i]);
+    M(m.I[i]);
+    f(m.armature[i]);
+  }
+  v(m.gravity);
+  if (!ok)
+    throw InputError(robot.source, "/joints",
+                     "the model has non-finite numbers (frames, inertials or gravity): no bound can be certified; "
+                     "check the joint axes, origins and inertials");
+}
+
 /// Sanity of one search result: finite, and the bound on the right side of the value attained.
 /// A model that evaluates to NaN or ±inf (e.g. a degenerate frame) must never yield a certificate.
 void check_finite(const Robot& robot, const BoundConstant& c) {
@@ -623,46 +648,77 @@ void check_finite(const Robot& robot, const BoundConstant& c) {
 
 }  // namespace
 
-BoundConstant compute_bound(const Robot& robot, const std::string& name, const BoundsOptions& options) {
-  using clock = std::chrono::steady_clock;
-  const auto start = clock::now();
+namespace {
+
+/// One constant at one payload mass, set up and ready to search: the interval model and, for the
+/// trigonometric method, the polynomials (the entries, or M's entries for the eigenvalues). Set-up
+/// is done for every search before any search starts, so the time budget goes to the searches.
+struct PreparedSearch {
+  Kind kind;
+  double mass = 0;
+  ModelTpl<I> model;
+  std::vector<int> free;
+  std::vector<TrigPoly> polys;
+};
+
+PreparedSearch prepare_search(const Robot& robot, Kind kind, double mass, BoundMethod method) {
+  PreparedSearch p{kind, mass, build_model<I>(robot, I(mass)), {}, {}};
+  check_model_finite(robot, p.model);
+  p.free = free_joints(kind, p.model);
+  if (method == BoundMethod::Trigonometric)
+    p.polys = kind == Kind::lambda_max || kind == Kind::lambda_min ? mass_matrix_polys(p.model)
+                                                                  : trig_entries(kind, p.model, p.free);
+  return p;
+}
+
+BranchAndBoundSummary run_search(const PreparedSearch& p, BoundMethod method, const BranchAndBoundOptions& bo) {
+  const std::vector<I> domain(p.free.size(), torus_interval());  // [−π⁺, π⁺] ⊇ [−π, π]
+  const bool eigen = p.kind == Kind::lambda_max || p.kind == Kind::lambda_min;
+  if (method == BoundMethod::IntervalDynamics)
+    return maximize(domain, [&] { return make_evaluator(p.kind, p.model, p.free); }, bo);
+  if (!eigen) return trig_search(p.polys, p.model.n, bo);
+  return maximize(domain, [&] { return BoxEvaluator(TrigEigenEvaluator(p.polys, p.model.n, p.kind == Kind::lambda_max)); }, bo);
+}
+
+/// The payload masses a constant is searched at: all six quantities are affine in the payload mass
+/// (dynamics are linear in the inertial parameters); |·| and λmax are convex and λmin concave in it,
+/// so the extremes over a mass range are taken at its ends.
+std::vector<double> search_masses(const Robot& robot) {
+  std::vector<double> masses{robot.payload.present ? robot.payload.mass_min : 0.0};
+  if (robot.payload.is_range()) masses.push_back(robot.payload.mass_max);
+  return masses;
+}
+
+int thread_count(const BoundsOptions& o) {
+  return o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_left(const BoundsOptions& o, Clock::time_point start) {
+  return std::max(0.0, o.max_seconds - std::chrono::duration<double>(Clock::now() - start).count());
+}
+
+/// Searches the prepared masses of one constant within the budget left at `start` + max_seconds
+/// (shared evenly among the searches still to run) and combines them into the certified constant.
+BoundConstant search_constant(const Robot& robot, const std::string& name, const std::vector<PreparedSearch>& preps,
+                              const BoundsOptions& options, Clock::time_point start, int searches_after) {
   const Kind kind = kind_of(name);
   const int n = robot.dof();
-  std::vector<double> masses{robot.payload.present ? robot.payload.mass_min : 0.0};
-  // All six quantities are affine in the payload mass (dynamics are linear in the inertial
-  // parameters); |·| and λmax are convex and λmin concave in it, so the extremes over a mass range
-  // are taken at its ends.
-  if (robot.payload.is_range()) masses.push_back(robot.payload.mass_max);
-  if (static_cast<int>(robot.joints.size()) > kMaxGradient)
-    throw InputError(robot.source, "/joints", "bounds support at most " + std::to_string(kMaxGradient) + " joints");
-
   BoundConstant out;
   out.name = name;
   out.is_lower = kind == Kind::lambda_min;
   bool first = true;
   bool searches_complete = true;
-  for (double mass : masses) {
-    ModelTpl<I> model = build_model<I>(robot, I(mass));
-    std::vector<int> free = free_joints(kind, model);
-    // [−π⁺, π⁺] ⊇ [−π, π]: M_PI is below π, so [−M_PI, M_PI] would miss an arc of 2.4e-16 at ±π
-    const double pi_up = detail::next_up(M_PI);
-    std::vector<I> domain(free.size(), I(-pi_up, pi_up));
+  const auto t0 = Clock::now();
+  for (std::size_t m = 0; m < preps.size(); ++m) {
+    const PreparedSearch& p = preps[m];
     BranchAndBoundOptions bo;
     bo.tolerance = options.tolerance;
-    // the budget is the whole call's: what the set-up and earlier masses used is gone
-    bo.max_seconds = std::max(0.0, options.max_seconds - std::chrono::duration<double>(clock::now() - start).count());
-    bo.threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    bo.max_seconds = seconds_left(options, start) / static_cast<double>(preps.size() - m + searches_after);
+    bo.threads = thread_count(options);
     if (options.progress) bo.progress = [&](double u, double a, std::size_t open) { options.progress(name, u, a, open); };
-    const bool eigen = kind == Kind::lambda_max || kind == Kind::lambda_min;
-    BranchAndBoundSummary s;
-    if (options.method == BoundMethod::IntervalDynamics)
-      s = maximize(domain, [&] { return make_evaluator(kind, model, free); }, bo);
-    else if (!eigen)
-      s = trig_search(kind, model, free, bo);
-    else {
-      const std::vector<TrigPoly> M = mass_matrix_polys(model);
-      s = maximize(domain, [&] { return BoxEvaluator(TrigEigenEvaluator(M, n, kind == Kind::lambda_max)); }, bo);
-    }
+    const BranchAndBoundSummary s = run_search(p, options.method, bo);
     // back to the constant's sign and scale
     double scale = std::pow(static_cast<double>(n), scale_power(kind));
     double bound = kind == Kind::lambda_min ? -s.upper : mul_up(s.upper, scale);
@@ -670,7 +726,7 @@ BoundConstant compute_bound(const Robot& robot, const std::string& name, const B
       // M = D + M_links with D = diag(Jm G²) ⪰ 0 and M_links = Σ Jᵀ (spatial inertia) J ⪰ 0 (the
       // inertias are validated physical), so λmin(M) ≥ min_i D_ii: a floor the search may not reach.
       double floor = std::numeric_limits<double>::infinity();
-      for (int i = 0; i < n; ++i) floor = std::min(floor, model.armature[i].lower());
+      for (int i = 0; i < n; ++i) floor = std::min(floor, p.model.armature[i].lower());
       bound = std::max(bound, floor);
     }
     double attained = kind == Kind::lambda_min ? -s.attained : s.attained * scale;
@@ -680,12 +736,12 @@ BoundConstant compute_bound(const Robot& robot, const std::string& name, const B
     if (better_att) {
       out.attained = attained;
       out.at_q = s.at;
-      out.at_mass = mass;
+      out.at_mass = p.mass;
     }
     searches_complete = searches_complete && s.complete;
     out.absolute_floor = std::max(out.absolute_floor, s.absolute_floor * scale);
     out.boxes += s.boxes;
-    out.free_joints = free;
+    out.free_joints = p.free;
     first = false;
   }
   check_finite(robot, out);
@@ -694,8 +750,30 @@ BoundConstant compute_bound(const Robot& robot, const std::string& name, const B
   out.gap = out.attained != 0 ? excess / std::fabs(out.attained) : excess;
   // complete means the asked tolerance is met, not merely that no time limit struck
   out.complete = searches_complete && excess <= options.tolerance * std::fabs(out.attained) + out.absolute_floor;
-  out.seconds = std::chrono::duration<double>(clock::now() - start).count();
+  out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return out;
+}
+
+void check_dof(const Robot& robot) {
+  if (robot.dof() > kMaxGradient)
+    throw InputError(robot.source, "/joints", "bounds support at most " + std::to_string(kMaxGradient) + " joints");
+}
+
+std::vector<PreparedSearch> prepare_constant(const Robot& robot, const std::string& name, BoundMethod method) {
+  std::vector<PreparedSearch> preps;
+  for (double mass : search_masses(robot)) preps.push_back(prepare_search(robot, kind_of(name), mass, method));
+  return preps;
+}
+
+}  // namespace
+
+BoundConstant compute_bound(const Robot& robot, const std::string& name, const BoundsOptions& options) {
+  const auto start = Clock::now();
+  check_dof(robot);
+  const std::vector<PreparedSearch> preps = prepare_constant(robot, name, options.method);
+  BoundConstant c = search_constant(robot, name, preps, options, start, 0);
+  c.seconds = std::chrono::duration<double>(Clock::now() - start).count();  // set-up included
+  return c;
 }
 
 bool BoundsReport::complete() const {
@@ -711,26 +789,21 @@ const BoundConstant& BoundsReport::get(const std::string& name) const {
 }
 
 BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = Clock::now();
+  check_dof(robot);
   BoundsReport r;
   r.tolerance = options.tolerance;
   r.method = options.method;
   const std::vector<std::string> names{"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"};
   r.constants.resize(names.size());
-  const int threads =
-      options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  // one budget for the whole call: each constant gets what is left when it starts
-  auto remaining = [&] {
-    return std::max(0.0, options.max_seconds - std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  };
+  const int threads = thread_count(options);
+  // One budget for the whole call (issue 10): every search is set up first, then the searches
+  // share what is left; a search stopped by it keeps a sound bound (complete = false).
   if (robot.dof() <= 4 && threads > 1) {
     // Small robots: each search is cheap per box, so run the constants side by side, one thread
     // each, costliest (kc2) first.
-    const BoundsOptions one_base = [&] {
-      BoundsOptions b = options;
-      b.threads = 1;
-      return b;
-    }();
+    BoundsOptions one = options;
+    one.threads = 1;
     std::vector<std::size_t> order{3, 1, 2, 5, 4, 0};
     std::atomic<std::size_t> next{0};
     std::vector<std::exception_ptr> errors(threads);
@@ -739,9 +812,11 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
       pool.emplace_back([&, t] {
         try {
           for (std::size_t k; (k = next++) < order.size();) {
-            BoundsOptions one = one_base;
-            one.max_seconds = remaining();
-            r.constants[order[k]] = compute_bound(robot, names[order[k]], one);
+            const auto t0 = Clock::now();
+            const std::vector<PreparedSearch> preps = prepare_constant(robot, names[order[k]], options.method);
+            BoundConstant& c = r.constants[order[k]];
+            c = search_constant(robot, names[order[k]], preps, one, start, 0);
+            c.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
           }
         } catch (...) {
           errors[t] = std::current_exception();
@@ -751,11 +826,15 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
     for (auto& e : errors)
       if (e) std::rethrow_exception(e);
   } else {
-    // Large robots: one constant at a time, boxes evaluated in parallel.
+    // Large robots: everything set up first, then one constant at a time with the boxes evaluated
+    // in parallel, each search getting an even share of the time left.
+    std::vector<std::vector<PreparedSearch>> preps;
+    for (const auto& name : names) preps.push_back(prepare_constant(robot, name, options.method));
+    int searches_after = 0;
+    for (const auto& p : preps) searches_after += static_cast<int>(p.size());
     for (std::size_t k = 0; k < names.size(); ++k) {
-      BoundsOptions one = options;
-      one.max_seconds = remaining();
-      r.constants[k] = compute_bound(robot, names[k], one);
+      searches_after -= static_cast<int>(preps[k].size());
+      r.constants[k] = search_constant(robot, names[k], preps[k], options, start, searches_after);
     }
   }
   const BoundConstant& lmin = r.constants.back();

@@ -20,8 +20,22 @@ nlohmann::json bound_constant_json(const BoundConstant& c) {
   return j;
 }
 
+std::string model_statement(const Robot& robot) {
+  std::string s =
+      "the rigid-body model of the robot file's numbers as read into double precision (masses, centres of mass, "
+      "inertias, motor inertias and gear ratios exact as doubles; the payload mass over its whole range); ";
+  if (robot.convention == Convention::Frames)
+    s += "URDF joint frames as rcgain computed them in double precision (rotations from rpy through urdfdom's "
+         "quaternion, axes normalised, fixed joints merged), then carried as exact: orthogonal to within a few ulps, "
+         "so the bounds are those of a rigid body within about 1e-15 relative of the file's";
+  else
+    s += "the DH angles and their sines and cosines enclosed in interval arithmetic (exact)";
+  return s + "; every rounding of the dynamics and the search is enclosed (outward-rounded intervals)";
+}
+
 nlohmann::json bounds_json(const Robot& robot, const std::string& robot_text, const BoundsReport& r) {
   nlohmann::json j;
+  j["model"] = model_statement(robot);
   j["schema_version"] = 1;
   j["tool"] = {{"name", "rcgain"}, {"version", RCGAIN_VERSION}};
   j["robot"] = {{"name", robot.name}, {"file", robot.source}, {"sha256", sha256_hex(robot_text)}};

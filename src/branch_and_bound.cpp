@@ -57,6 +57,14 @@ BranchAndBoundSummary maximize(const std::vector<Interval>& domain, const std::f
   floor = std::max(floor, options.tolerance * std::ldexp(1.0, -40) * std::max(std::fabs(root->bound.upper), std::fabs(s.attained)));
   if (!std::isfinite(floor)) floor = options.absolute_tolerance;
   s.absolute_floor = floor;
+  if (!std::isfinite(root->bound.upper) || !std::isfinite(s.attained)) {
+    // a non-finite enclosure cannot be refined to anything: report it (the caller refuses it)
+    s.upper = std::numeric_limits<double>::infinity();
+    s.complete = false;
+    s.boxes = 1;
+    s.gap = std::numeric_limits<double>::infinity();
+    return s;
+  }
   if (domain.empty()) {  // nothing to branch on: the point enclosure is the answer
     s.upper = std::max(root->bound.upper, s.attained);
     s.complete = true;

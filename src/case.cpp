@@ -28,12 +28,13 @@ Case load_case(const std::string& path) {
   c.robot_file = resolve_path(path, root.at("robot").string());
   std::string robot_text = read_file(c.robot_file);
   c.sha256["robot"] = sha256_hex(robot_text);
-  c.robot = load_robot(c.robot_file);
+  c.robot = parse_robot(robot_text, c.robot_file);  // the bytes hashed are the bytes parsed
   const int n = c.robot.dof();
 
   Field ref = root.at("reference");
   if (ref.is_string()) {
     std::string rf = resolve_path(path, ref.string());
+    c.reference_file = rf;
     std::string rt = read_file(rf);
     c.sha256["reference"] = sha256_hex(rt);
     nlohmann::json rj = parse_json(rt, rf);

@@ -143,6 +143,8 @@ nlohmann::json certificate_json(const Case& c, const Certificate& cert) {
   j["schema_version"] = 1;
   j["tool"] = {{"name", "rcgain"}, {"version", RCGAIN_VERSION}};
   j["inputs"] = {{"case", c.file}, {"robot", c.robot_file}, {"sha256", c.sha256}};
+  j["model"] = model_statement(c.robot) +
+               "; the reference's Fourier coefficients as written in the case (doubles), its sup norms certified";
   j["constants_source"] = cert.source == ConstantsSource::Certified ? "certified" : "reported";
   json k = json::object();
   for (const auto& u : cert.constants) {

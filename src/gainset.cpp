@@ -6,17 +6,40 @@
 
 namespace rcgain {
 
-CaseAndGains load_case_or_gainset(const std::string& path) {
+CaseAndGains load_case_or_gainset(const std::string& path, bool accept_changed_inputs) {
   std::string text = read_file(path);
   nlohmann::json doc = parse_json(text, path);
   Field root(doc, path);
   if (root.is_object() && root.has("certificate") && root.has("case")) {
-    Case c = load_case(resolve_path(path, root.at("case").string()));
-    Gains g = parse_gains(root.at("gains"), c.robot.dof());
-    return {c, g};
+    CaseAndGains out;
+    out.c = load_case(resolve_path(path, root.at("case").string()));
+    out.gains = parse_gains(root.at("gains"), out.c.robot.dof());
+    out.from_gainset = true;
+    const nlohmann::json* rec = nullptr;
+    const nlohmann::json& cert = doc["certificate"];
+    if (cert.is_object() && cert.contains("inputs") && cert["inputs"].is_object() && cert["inputs"].contains("sha256") &&
+        cert["inputs"]["sha256"].is_object())
+      rec = &cert["inputs"]["sha256"];
+    if (!rec) throw InputError(path, "/certificate/inputs/sha256", "a gain set must record the SHA-256 of its input files");
+    for (const auto& [role, actual] : out.c.sha256) {
+      InputCheck chk;
+      chk.role = role;
+      chk.file = role == "case" ? out.c.file : role == "robot" ? out.c.robot_file : out.c.reference_file;
+      chk.actual = actual;
+      if (rec->contains(role) && (*rec)[role].is_string()) chk.recorded = (*rec)[role].get<std::string>();
+      if (chk.changed() && !accept_changed_inputs)
+        throw InputError(chk.file, "",
+                         "changed since the gain set " + path + " was written (sha256 recorded " +
+                             (chk.recorded.empty() ? std::string("none") : chk.recorded) + ", now " + actual +
+                             "); re-run rcgain tune, or pass --accept-changed-inputs to verify against the new file");
+      out.inputs.push_back(chk);
+    }
+    return out;
   }
-  Case c = load_case(path);
-  return {c, c.gains};
+  CaseAndGains out;
+  out.c = load_case(path);
+  out.gains = out.c.gains;
+  return out;
 }
 
 nlohmann::json gains_json(const Gains& g) {

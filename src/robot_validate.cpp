@@ -35,8 +35,9 @@ void validate_inertial(const LinkInertial& l, const std::string& file, const std
   }
 }
 
-Robot load_robot(const std::string& path) {
-  std::string text = read_file(path);
+Robot load_robot(const std::string& path) { return parse_robot(read_file(path), path); }
+
+Robot parse_robot(const std::string& text, const std::string& path) {
   std::size_t k = text.find_first_not_of(" \t\r\n\xef\xbb\xbf");
   if (k == std::string::npos) throw InputError(path, "", "file is empty");
   if (text[k] == '{') return parse_robot_json(text, path);

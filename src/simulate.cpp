@@ -496,6 +496,27 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   r.peak_torque.assign(n, 0.0);
   r.peak_torque_time.assign(n, 0.0);
   std::vector<long> at_limit(n, 0);
+  r.peak_error.assign(n, std::vector<double>(n, 0.0));
+  r.peak_error_rate = r.peak_error;
+  r.peak_memory = r.peak_error;
+  // Peak torques over a step [t, t + h] (the interpolant spans h_interp ≥ h): |u_i| at the ends
+  // and three interior points; around the largest of them, successive parabolic interpolation on
+  // the interpolant (within its two neighbouring cells) finds the maximum wherever the parabola
+  // could beat the running peak (u is smooth within a step: friction modes are held, the
+  // reference and the controller are smooth).
+  // Peaks between print samples are found; the samples alone missed 0.9 N m on the paper case.
+  std::vector<double> peak_state(dim);
+  auto note_peak = [&](int i, double tp, double up, const double* state) {
+    r.peak_torque[i] = up;
+    r.peak_torque_time[i] = tp;
+    const std::vector<double>& qref = f.q_ref();
+    const std::vector<double>& vref = f.qd_ref();
+    for (int k = 0; k < n; ++k) {
+      r.peak_error[i][k] = state[k] - qref[k];
+      r.peak_error_rate[i][k] = state[n + k] - vref[k];
+    }
+    r.peak_memory[i] = f.memory();
+  };
   auto record = [&](double t, const double* state) {
     const std::vector<double>& u = f.control(t, state);  // also evaluates the reference at t
     const std::vector<double>& qref = f.q_ref();
@@ -504,10 +525,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
     for (int i = 0; i < n; ++i) {
       e[i] = state[i] - qref[i];
       ed[i] = state[n + i] - vref[i];
-      if (std::fabs(u[i]) > r.peak_torque[i]) {
-        r.peak_torque[i] = std::fabs(u[i]);
-        r.peak_torque_time[i] = t;
-      }
+      if (std::fabs(u[i]) > r.peak_torque[i]) note_peak(i, t, std::fabs(u[i]), state);
       if (std::fabs(u[i]) >= loop.torque_limits[i]) ++at_limit[i];
     }
     r.t.push_back(t);
@@ -520,6 +538,58 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   };
 
   Stepper stepper(f, o);
+  constexpr int kScan = 4;
+  std::array<std::vector<double>, kScan + 1> scan_u;
+  auto scan_step = [&](double t0, double h, double h_interp, const double* x_start, const double* x_end) {
+    const double span = h / h_interp;
+    for (int k = 0; k <= kScan; ++k) {
+      const double th = span * k / kScan;
+      const double* st = k == 0 ? x_start : (k == kScan ? x_end : nullptr);
+      if (!st) {
+        stepper.at(th, peak_state.data());
+        st = peak_state.data();
+      }
+      scan_u[k] = f.control(t0 + th * h_interp, st);
+      for (int i = 0; i < n; ++i)
+        if (std::fabs(scan_u[k][i]) > r.peak_torque[i]) note_peak(i, t0 + th * h_interp, std::fabs(scan_u[k][i]), st);
+    }
+    for (int i = 0; i < n; ++i) {
+      int kb = 0;  // the grid's largest |u_i|; the maximum lies within a grid cell of it
+      for (int k = 1; k <= kScan; ++k)
+        if (std::fabs(scan_u[k][i]) > std::fabs(scan_u[kb][i])) kb = k;
+      // successive parabolic interpolation through three points around it, kept inside the
+      // bracket [θ_{kb−1}, θ_{kb+1}]; an evaluation only where the parabola could beat the peak
+      const int c = std::min(std::max(kb, 1), kScan - 1);
+      std::array<double, 3> th{span * (c - 1) / kScan, span * c / kScan, span * (c + 1) / kScan};
+      std::array<double, 3> v{std::fabs(scan_u[c - 1][i]), std::fabs(scan_u[c][i]), std::fabs(scan_u[c + 1][i])};
+      const double lo = span * std::max(kb - 1, 0) / kScan, hi = span * std::min(kb + 1, kScan) / kScan;
+      for (int it = 0; it < 4; ++it) {
+        const double d1 = (v[1] - v[0]) / (th[1] - th[0]), d2 = (v[2] - v[1]) / (th[2] - th[1]);
+        const double curv = (d2 - d1) / (th[2] - th[0]);
+        if (!(curv < 0)) break;  // no interior maximum of the parabola
+        const double tv = std::min(hi, std::max(lo, 0.5 * (th[0] + th[1]) - d1 / (2 * curv)));
+        const double pred = v[0] + d1 * (tv - th[0]) + curv * (tv - th[0]) * (tv - th[1]);  // Newton form
+        if (!(pred > r.peak_torque[i] * (1 - 1e-12))) break;
+        stepper.at(tv, peak_state.data());
+        const double val = std::fabs(f.control(t0 + tv * h_interp, peak_state.data())[i]);
+        if (val > r.peak_torque[i]) note_peak(i, t0 + tv * h_interp, val, peak_state.data());
+        // keep the three points nearest the new one
+        int far = 0;
+        for (int q = 1; q < 3; ++q)
+          if (std::fabs(th[q] - tv) > std::fabs(th[far] - tv)) far = q;
+        if (std::fabs(th[far] - tv) < 1e-12 * span) break;
+        th[far] = tv;
+        v[far] = val;
+        for (int a = 0; a < 2; ++a)  // sort by θ
+          for (int q = 0; q < 2 - a; ++q)
+            if (th[q] > th[q + 1]) {
+              std::swap(th[q], th[q + 1]);
+              std::swap(v[q], v[q + 1]);
+            }
+        if (th[2] - th[0] < 1e-9 * span) break;
+      }
+    }
+  };
   double t = 0;
   f(t, x.data(), dx.data());
   record(0.0, x.data());
@@ -590,6 +660,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
         f(t + h, x1.data(), f1.data());
       }
     }
+    scan_step(t, h, h_interp, x.data(), x1.data());
     // samples in (t, t + h]
     while (next_sample < total_samples && next_sample * ds <= t + h * (1 + 1e-12)) {
       double ts = next_sample * ds;

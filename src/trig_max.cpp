@@ -230,6 +230,10 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
   auto last_progress = start;
   auto search = [&](std::size_t k) {
     Prepared& f = fs[k];
+    if (!std::isfinite(f.global)) {  // a non-finite coefficient: nothing to refine (the caller refuses it)
+      upper[k] = std::numeric_limits<double>::infinity();
+      return;
+    }
     if (f.global <= threshold(best.load())) {
       upper[k] = f.global;
       return;
@@ -238,8 +242,8 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
     std::priority_queue<Box, std::vector<Box>, ByUpper> open;
     Box root;
     for (int l = 0; l < f.d; ++l) {
-      root.hi[l] = detail::next_up(M_PI);  // > π: the box covers the torus (M_PI is below π)
-      root.lo[l] = -root.hi[l];
+      root.hi[l] = torus_interval().upper();  // > π: the box covers the torus (M_PI is below π)
+      root.lo[l] = torus_interval().lower();
     }
     bound(root);
     offer(f, root);

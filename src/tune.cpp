@@ -227,8 +227,8 @@ TorqueCheck check_torques(const CaseSimulation& cs, const Gains& g, double tm) {
   return t;
 }
 
-/// Cuts at the largest torques of each joint that comes near its limit (up to 4 instants each,
-/// at least a tenth of a period apart).
+/// Cuts at the largest torques of each joint that comes near its limit: its true peak, then up to
+/// 3 more of the largest samples, at least a tenth of a period apart.
 void add_cuts(const TorqueCheck& t, const std::vector<double>& limits, double tm, double period, std::vector<TorqueCut>& cuts) {
   const int n = static_cast<int>(limits.size());
   for (const SimulationResult& r : t.runs)
@@ -239,6 +239,13 @@ void add_cuts(const TorqueCheck& t, const std::vector<double>& limits, double tm
       for (std::size_t s = 0; s < order.size(); ++s) order[s] = s;
       std::sort(order.begin(), order.end(), [&](auto a, auto b) { return std::fabs(r.u[a][i]) > std::fabs(r.u[b][i]); });
       std::vector<double> taken;
+      // first the true peak (maximised within its integration step), then the largest samples
+      if (!r.peak_error.empty()) {
+        double nu = 0;
+        for (int k = 0; k < n; ++k) nu += r.peak_error_rate[i][k] * r.peak_error_rate[i][k];
+        taken.push_back(r.peak_torque_time[i]);
+        cuts.push_back({i, r.peak_error[i][i], r.peak_error_rate[i][i], std::sqrt(nu), r.peak_memory[i][i], 0.995 * lim});
+      }
       for (std::size_t s : order) {
         if (taken.size() >= 4 || std::fabs(r.u[s][i]) < 0.8 * lim) break;
         bool far = true;

@@ -90,6 +90,11 @@ nlohmann::json verify_json(const VerifyReport& r) {
                   {"agreement_ok", s.agreement_ok}});
   }
   json j = {{"pass", r.pass()}, {"scenarios", sc}};
+  json in = json::array();
+  for (const auto& c : r.inputs)
+    in.push_back({{"role", c.role}, {"file", c.file}, {"sha256_recorded", c.recorded}, {"sha256", c.actual},
+                  {"status", c.changed() ? "changed since the gain set was written (accepted)" : "unchanged"}});
+  j["inputs_checked"] = in;
   if (!r.scenarios.empty()) {
     j["peak_torque"] = r.scenarios.front().peak_torque;
     j["final_period_max_error"] = r.scenarios.front().final_period_max_error;
@@ -100,6 +105,9 @@ nlohmann::json verify_json(const VerifyReport& r) {
 std::string verify_text(const VerifyReport& r) {
   std::ostringstream o;
   char buf[256];
+  for (const auto& c : r.inputs)
+    o << "input " << c.role << " " << c.file << ": "
+      << (c.changed() ? "CHANGED since the gain set was written (accepted by --accept-changed-inputs)" : "sha256 unchanged") << "\n";
   for (const auto& s : r.scenarios) {
     o << "scenario " << s.name << ": " << (s.pass() ? "PASS" : "FAIL") << " (" << s.status << ")\n";
     for (std::size_t i = 0; i < s.peak_torque.size(); ++i) {
@@ -111,7 +119,8 @@ std::string verify_text(const VerifyReport& r) {
                     v.joint + 1, v.time, v.peak, v.limit, v.excess());
       o << buf;
     }
-    std::snprintf(buf, sizeof buf, "  tracking error per period: first %.3e, final %.3e rad (tolerance %.1e) %s\n",
+    std::snprintf(buf, sizeof buf,
+                  "  tracking error per period: first %.3e, final %.3e rad (criterion: final <= %.1e and final <= first) %s\n",
                   s.first_period_max_error, s.final_period_max_error, s.error_tolerance, s.error_ok ? "ok" : "NOT MET");
     o << buf;
     if (s.agreement_checked) {

@@ -193,6 +193,28 @@ const BadUrdf kBadUrdf[] = {
      "    <child link=\"extra\"/>\n    <axis xyz=\"0 0 1\"/>\n  </joint>\n</robot>",
      "/robot/joint[@name=", "branching tree"},
     {"gravity", "<rcgain gravity=\"0 0 -9.8\"/>", "<rcgain gravity=\"0 0\"/>", "/robot/rcgain/@gravity", "three finite numbers"},
+    // urdfdom drops an <inertial> whose mass it cannot read (the link would load massless) and
+    // takes a negative effort: both are refused against the XML itself (issue 10, item 2)
+    {"mass not a number", "<mass value=\"17.4\"/>", "<mass value=\"heavy\"/>",
+     "/robot/link[@name='link2']/inertial/mass/@value", "not a finite number"},
+    {"mass trailing junk", "<mass value=\"17.4\"/>", "<mass value=\"17.4kg\"/>",
+     "/robot/link[@name='link2']/inertial/mass/@value", "not a finite number"},
+    {"mass negative", "<mass value=\"17.4\"/>", "<mass value=\"-17.4\"/>", "/robot/link[@name='link2']/inertial/mass/@value",
+     ">= 0"},
+    {"mass missing", "<mass value=\"17.4\"/>", "", "/robot/link[@name='link2']/inertial/mass", "needs a <mass"},
+    {"inertia nan", "iyy=\"0.270354298\" izz", "iyy=\"nan\" izz", "/robot/link[@name='link2']/inertial/inertia/@iyy",
+     "not a finite number"},
+    {"effort negative", "effort=\"186.4\"", "effort=\"-186.4\"", "/robot/joint[@name='shoulder_pitch']/limit/@effort", ">= 0"},
+    {"effort not a number", "effort=\"186.4\"", "effort=\"lots\"", "/robot/joint[@name='shoulder_pitch']/limit/@effort",
+     "not a finite number"},
+    {"axis two numbers", "<axis xyz=\"0 0 1\"/>\n    <limit lower=\"-3.141592653589793\" upper=\"3.141592653589793\" effort=\"89.4\"",
+     "<axis xyz=\"0 1\"/>\n    <limit lower=\"-3.141592653589793\" upper=\"3.141592653589793\" effort=\"89.4\"",
+     "/robot/joint[@name='elbow']/axis/@xyz", "needs 3 numbers"},
+    {"origin inf", "<origin xyz=\"0.4318 0.0 0.0\"", "<origin xyz=\"inf 0.0 0.0\"", "/robot/joint[@name='elbow']/origin/@xyz",
+     "not a finite number"},
+    {"damping not a number", "<axis xyz=\"0 0 1\"/>\n    <limit lower=\"-3.141592653589793\" upper=\"3.141592653589793\" effort=\"89.4\" velocity=\"3.15\"/>",
+     "<axis xyz=\"0 0 1\"/>\n    <limit lower=\"-3.141592653589793\" upper=\"3.141592653589793\" effort=\"89.4\" velocity=\"3.15\"/>\n    <dynamics damping=\"x\"/>",
+     "/robot/joint[@name='elbow']/dynamics/@damping", "not a finite number"},
 };
 
 void PrintTo(const BadUrdf& c, std::ostream* os) { *os << c.label; }

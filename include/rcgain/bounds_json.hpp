@@ -13,6 +13,10 @@ namespace rcgain {
 /// {"upper" | "lower", "attained", "at_q", "gap", "complete", "boxes", "seconds", "free_joints"[, "at_payload_mass"]}
 nlohmann::json bound_constant_json(const BoundConstant& c);
 
+/// What model the certified numbers are about, in words: which parameters are carried exactly
+/// (as intervals) and which are taken as the double-precision numbers rcgain computed from the file.
+std::string model_statement(const Robot& robot);
+
 /// The whole report: schema_version, tool, robot (name, file, sha256 of robot_text), constants, tolerance, complete, seconds.
 nlohmann::json bounds_json(const Robot& robot, const std::string& robot_text, const BoundsReport& r);
 

@@ -29,6 +29,7 @@ struct GainBounds {
 struct Case {
   std::string file;                  ///< the case file
   std::string robot_file;            ///< resolved robot path
+  std::string reference_file;        ///< resolved reference path ("" when the case holds it inline)
   Robot robot;
   Reference reference;
   Gains gains;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -11,14 +12,26 @@
 
 namespace rcgain {
 
+/// One input file of a gain set, compared with the SHA-256 the gain set recorded for it.
+struct InputCheck {
+  std::string role, file;          ///< "case", "robot", "reference"; the file as read now
+  std::string recorded, actual;    ///< hex digests (recorded empty: the gain set has none for it)
+  bool changed() const { return recorded != actual; }
+};
+
 /// A case with the gains to use: its own, or a gain set's.
 struct CaseAndGains {
   Case c;
   Gains gains;
+  bool from_gainset = false;
+  std::vector<InputCheck> inputs;  ///< for a gain set: every input file, checked against its hash
 };
 
-/// Reads a case file, or a gain set (which names its case in "case").
-CaseAndGains load_case_or_gainset(const std::string& path);
+/// Reads a case file, or a gain set (which names its case in "case"). A gain set was certified
+/// and verified against the files as they were: when the case, robot or reference file has
+/// changed since (its SHA-256 differs from the one recorded), this throws InputError naming the
+/// file and both hashes, unless `accept_changed_inputs` (then the checks say "changed").
+CaseAndGains load_case_or_gainset(const std::string& path, bool accept_changed_inputs = false);
 
 /// Gains as JSON in the case's "gains" form.
 nlohmann::json gains_json(const Gains& g);

@@ -45,10 +45,12 @@ inline double two_sum_error(double a, double b, double s) {
 }
 
 /// Exact error of p = fl(a·b): a·b = p + e (Dekker's TwoProduct). Returns NaN where the
-/// splitting could overflow or underflow, which callers treat as "inexact".
+/// splitting could overflow or underflow, which callers treat as "inexact". That includes a
+/// product of non-zero factors that underflowed to 0 (1e-200·1e-200): the error terms underflow
+/// too and would report it exact, so [1e-200]·[1e-200] must round outward, not become [0, 0].
 inline double two_product_error(double a, double b, double p) {
   const double fa = std::fabs(a), fb = std::fabs(b), fp = std::fabs(p);
-  if (fa > 1e150 || fb > 1e150 || (fp < 1e-280 && p != 0) || !std::isfinite(p)) return std::numeric_limits<double>::quiet_NaN();
+  if (fa > 1e150 || fb > 1e150 || fp < 1e-280 || !std::isfinite(p)) return std::numeric_limits<double>::quiet_NaN();
   constexpr double split = 134217729.0;  // 2^27 + 1
   double ca = split * a, ah = ca - (ca - a), al = a - ah;
   double cb = split * b, bh = cb - (cb - b), bl = b - bh;
@@ -165,6 +167,13 @@ class Interval {
 inline Interval pi_enclosure() {
   const double p = 3.141592653589793;
   return Interval(p, detail::next_up(p));
+}
+
+/// [−π⁺, π⁺] with π⁺ the double above π: one period of the joint torus, covered exactly
+/// ([−M_PI, M_PI] would miss an arc of 2.4e-16 at ±π, M_PI being below π).
+inline Interval torus_interval() {
+  const double p = detail::next_up(pi_enclosure().lower());
+  return Interval(-p, p);
 }
 
 /// A sound upper bound of x·k for a positive integer factor k (for the n, n², n³ scalings).

@@ -89,6 +89,8 @@ struct Robot {
 /// Reads a robot from a file, JSON or URDF, told apart by content (a leading '{' or '<').
 /// Throws InputError (file, pointer, reason) on any invalid field.
 Robot load_robot(const std::string& path);
+/// Parses robot text, JSON or URDF told apart by content; `file` names it in errors.
+Robot parse_robot(const std::string& text, const std::string& file);
 /// Parses robot JSON text (schema data/schema/robot.schema.json); `file` names it in errors.
 Robot parse_robot_json(const std::string& text, const std::string& file);
 /// Parses URDF text: a serial chain of revolute/continuous joints, fixed joints merged.

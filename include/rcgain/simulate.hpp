@@ -93,8 +93,13 @@ struct SimulationResult {
   std::vector<PeriodMetrics> periods;
   double final_period_max_error = 0;
   std::vector<double> final_period_max_error_per_joint;
-  std::vector<double> peak_torque;          ///< max |u_i| commanded
+  /// max |u_i| commanded over the whole run: maximised over every integration step (on the step's
+  /// interpolant, with a golden-section search of interior maxima), not read off the samples
+  std::vector<double> peak_torque;
   std::vector<double> peak_torque_time;     ///< when
+  /// The loop's state at each joint's peak (for the tuner's torque cuts): q̃, q̃̇ and the memory
+  /// term KI z0 + Σ Qk ż_k, each [joint][n].
+  std::vector<std::vector<double>> peak_error, peak_error_rate, peak_memory;
   std::vector<double> saturation_fraction;  ///< fraction of time |u_i| ≥ τmax_i
   double convergence_rate = 0;              ///< fitted λ in ‖q̃‖_period ≈ C e^{−λ t}, 1/s
   std::vector<double> final_state;

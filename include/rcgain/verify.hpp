@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "rcgain/case.hpp"
+#include "rcgain/gainset.hpp"
 #include "rcgain/simulate.hpp"
 
 namespace rcgain {
@@ -36,6 +37,8 @@ struct VerifyOptions {
 
 struct VerifyReport {
   std::vector<ScenarioVerdict> scenarios;
+  /// The input files checked against the gain set's SHA-256 (empty when verifying a case's own gains).
+  std::vector<InputCheck> inputs;
   bool pass() const;
 };
 

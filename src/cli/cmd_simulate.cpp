@@ -99,15 +99,19 @@ void add_verify(CLI::App& app, int& exit_code) {
   auto file = std::make_shared<std::string>();
   auto json = std::make_shared<std::string>();
   auto no_agreement = std::make_shared<bool>(false);
+  auto accept_changed = std::make_shared<bool>(false);
   CLI::App* sub = app.add_subcommand("verify", "verify a case's gains (or a certified gain set) in simulation");
   sub->add_option("input", *file, "case file, or a gain set written by rcgain tune")->required();
   sub->add_option("--json", *json, "write the verification JSON here ('-' for stdout)");
   sub->add_flag("--no-agreement", *no_agreement, "skip the RK4 / Dormand-Prince agreement run");
+  sub->add_flag("--accept-changed-inputs", *accept_changed,
+                "verify a gain set even when its case, robot or reference file changed since it was written");
   sub->callback([=, &exit_code] {
-    CaseAndGains cg = load_case_or_gainset(*file);
+    CaseAndGains cg = load_case_or_gainset(*file, *accept_changed);
     VerifyOptions vo;
     vo.check_agreement = !*no_agreement;
     VerifyReport r = verify(cg.c, cg.gains, vo);
+    r.inputs = cg.inputs;
     if (!json->empty()) write_json(*json, verify_json(r));
     if (*json != "-") std::cout << verify_text(r);
     exit_code = r.pass() ? kOk : kNegative;
