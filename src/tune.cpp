@@ -327,6 +327,21 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
     }
     res.solver = solve_nlopt(P, "cobyla", 1e-4, 120);
     x = res.solver.x;
+    // COBYLA stops on the constraint boundary within its own tolerance, so its last point may
+    // exceed a limit by a hair: take the best point it evaluated that meets every limit in
+    // simulation and (40) with the margin (as the cutting-plane branch accepts only such points)
+    const TorqueCheck& last = torques(x.data());
+    if (!last.ok) {
+      double best = -std::numeric_limits<double>::infinity();
+      for (const auto& [key, tc] : cache) {
+        if (!tc.ok || key[2] < m1 * r40(dc, key[0], key[1], nullptr, nullptr)) continue;
+        const double d = delta_of(dc, key[0], key[1], key[2], nullptr);
+        if (d > best) {
+          best = d;
+          x = key;
+        }
+      }
+    }
     res.outer_iterations = res.solver.iterations;
   } else {
     // Ipopt on the smooth surrogate, cuts refined by simulation

@@ -19,6 +19,7 @@ add_executable(rcgain_tests
   test_tune.cpp
   test_case_loader.cpp
   test_soundness.cpp
+  test_hardening.cpp
 )
 target_compile_options(rcgain_tests PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_tests PRIVATE rcgain GTest::gtest_main mpfr ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
@@ -28,5 +29,15 @@ target_compile_definitions(rcgain_tests PRIVATE
   RCGAIN_CLI="$<TARGET_FILE:rcgain_cli>")
 add_dependencies(rcgain_tests rcgain_cli)
 gtest_discover_tests(rcgain_tests DISCOVERY_TIMEOUT 60)
+
+# The soundness campaign (issue 10): random DH and URDF robots, certified bounds against KDL and
+# dense sampling. A short run here; tools/soundness-campaign.sh runs it at scale.
+add_executable(rcgain_soundness soundness_campaign.cpp)
+target_compile_options(rcgain_soundness PRIVATE ${RCGAIN_WARNINGS})
+target_link_libraries(rcgain_soundness PRIVATE rcgain ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
+target_include_directories(rcgain_soundness SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS} ${KDL_PARSER_INCLUDE_DIR})
+target_compile_definitions(rcgain_soundness PRIVATE RCGAIN_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+add_test(NAME soundness_campaign
+         COMMAND rcgain_soundness --small 48 --large 6 --seed 7 --tol 1e-3 --max-seconds 0.5 --samples 1000 --quiet)
 
 add_test(NAME schemas COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/schema_check.sh $<TARGET_FILE:rcgain_cli> ${PROJECT_SOURCE_DIR})

@@ -24,6 +24,7 @@
 
 #include "rcgain/bounds.hpp"
 #include "rcgain/derivatives.hpp"
+#include "random_robots.hpp"
 #include "test_util.hpp"
 
 namespace rcgain {
@@ -104,107 +105,8 @@ TEST_F(PaperBounds, KmAtMostTwiceKc1) {
 // ---------------------------------------------------------------------------------------------
 // Random robots.
 
-Robot random_robot(std::mt19937& rng, int n) {
-  std::uniform_real_distribution<double> u(-1, 1), pos(0.05, 1);
-  Robot r;
-  r.name = "random" + std::to_string(n);
-  r.convention = rng() % 2 ? Convention::StandardDH : Convention::ModifiedDH;
-  Vec3<double> gdir{u(rng), u(rng), u(rng)};
-  double gn = std::sqrt(dot(gdir, gdir));
-  r.gravity = (9.81 / gn) * gdir;
-  if (rng() % 2) r.gravity = {0, 0, -9.81};
-  for (int i = 0; i < n; ++i) {
-    JointDesc j;
-    j.name = "j" + std::to_string(i);
-    j.dh = {0.3 * u(rng), 0.5 * u(rng), M_PI * u(rng), M_PI * u(rng)};
-    if (rng() % 3 == 0) j.dh.alpha = (rng() % 2 ? 1 : -1) * M_PI / 2;
-    j.link.mass = 5 * pos(rng);
-    j.link.com = {0.2 * u(rng), 0.2 * u(rng), 0.2 * u(rng)};
-    // principal moments of a body with second moments σ: Ixx = σy + σz, … (triangle holds)
-    double sx = 0.05 * pos(rng), sy = 0.05 * pos(rng), sz = 0.05 * pos(rng);
-    Eigen::Matrix3d R = Eigen::AngleAxisd(M_PI * u(rng), Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized()).toRotationMatrix();
-    Eigen::Matrix3d In = R * Eigen::Vector3d(sy + sz, sx + sz, sx + sy).asDiagonal() * R.transpose();
-    j.link.inertia = {In(0, 0), In(1, 1), In(2, 2), In(0, 1), In(1, 2), In(0, 2)};
-    if (rng() % 2) {
-      j.motor_inertia = 1e-4 * pos(rng);
-      j.gear_ratio = 50;
-    }
-    r.joints.push_back(j);
-  }
-  if (rng() % 2) {
-    r.payload.present = true;
-    r.payload.mass_min = 0.0;
-    r.payload.mass_max = 2.0;
-    r.payload.com = {0.1 * u(rng), 0.1 * u(rng), 0.1 * u(rng)};
-  }
-  return r;
-}
-
-/// max |entries| of the constant's quantity at q (double), times the scaling; λ for eigenvalues.
-double sample(const std::string& name, const Model& model, DynamicsDerivatives<double>& der, const std::vector<double>& q) {
-  const int n = model.n;
-  std::vector<double> M, dM, d2M, g, dg;
-  auto maxabs = [](const std::vector<double>& v) { return test::max_abs(v); };
-  if (name == "kg") {
-    der.gravity_jacobian(q.data(), g, dg);
-    return n * maxabs(dg);
-  }
-  if (name == "kM" || name == "kc1") {
-    der.mass_matrix_jacobian(q.data(), M, dM);
-    return name == "kM" ? n * n * maxabs(dM) : n * n * maxabs(christoffel(n, dM));
-  }
-  if (name == "kc2") {
-    der.mass_matrix_hessian(q.data(), dM, d2M);
-    return n * n * n * maxabs(christoffel_derivatives(n, d2M));
-  }
-  Data data(n);
-  const auto& Mq = mass_matrix(model, data, q.data());
-  Eigen::MatrixXd Mm = Eigen::Map<const Eigen::MatrixXd>(Mq.data(), n, n);
-  auto ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Mm).eigenvalues();
-  return name == "lambda_max_M" ? ev(n - 1) : -ev(0);  // maximise −λmin
-}
-
-/// Largest sampled value over `samples` random q (and both payload-mass ends), then compass
-/// search from the 10 best.
-double sampled_max(const Robot& robot, const std::string& name, int samples, std::mt19937& rng) {
-  double best = -1e300;
-  std::vector<double> masses{robot.payload.mass_min};
-  if (robot.payload.is_range()) masses.push_back(robot.payload.mass_max);
-  for (double mass : masses) {
-    Model model = build_model<double>(robot, mass);
-    DynamicsDerivatives<double> der(model);
-    std::vector<std::pair<double, std::vector<double>>> top;
-    for (int s = 0; s < samples; ++s) {
-      auto q = test::random_vector(rng, robot.dof(), -M_PI, M_PI);
-      double v = sample(name, model, der, q);
-      top.emplace_back(v, q);
-      if (top.size() > 50) {
-        std::nth_element(top.begin(), top.begin() + 10, top.end(), [](auto& x, auto& y) { return x.first > y.first; });
-        top.resize(10);
-      }
-    }
-    for (auto& [v, q] : top) {
-      double step = 0.1;
-      while (step > 1e-9) {
-        bool improved = false;
-        for (int i = 0; i < robot.dof(); ++i)
-          for (double dir : {step, -step}) {
-            auto qq = q;
-            qq[i] += dir;
-            double w = sample(name, model, der, qq);
-            if (w > v) {
-              v = w;
-              q = qq;
-              improved = true;
-            }
-          }
-        if (!improved) step *= 0.5;
-      }
-      best = std::max(best, v);
-    }
-  }
-  return best;
-}
+using test::random_robot;
+using test::sampled_max;
 
 struct RandomCase {
   int n;

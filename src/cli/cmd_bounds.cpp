@@ -31,9 +31,9 @@ void print_bounds_table(const BoundsReport& r) {
     std::string at;
     for (double x : c.at_q) at += (at.empty() ? "" : ", ") + std::to_string(x).substr(0, 7);
     std::printf("%-14s %2s %15.9g %18.9g %10.2e %9ld %8.3f  [%s]%s\n", c.name.c_str(), c.is_lower ? ">=" : "<=", c.bound,
-                c.attained, c.gap, c.boxes, c.seconds, at.c_str(), c.complete ? "" : "  (stopped early)");
+                c.attained, c.gap, c.boxes, c.seconds, at.c_str(), c.complete ? "" : "  (tolerance not met)");
   }
-  std::printf("tolerance %.1e, %s, %.3f s\n", r.tolerance, r.complete() ? "complete" : "INCOMPLETE (time limit)", r.seconds);
+  std::printf("tolerance %.1e, %s, %.3f s\n", r.tolerance, r.complete() ? "complete" : "INCOMPLETE (tolerance not met within the time limit; bounds sound)", r.seconds);
 }
 
 void add_bounds(CLI::App& app, int& exit_code) {
@@ -41,7 +41,7 @@ void add_bounds(CLI::App& app, int& exit_code) {
   CLI::App* sub = app.add_subcommand("bounds", "certified bound constants kg, kM, kc1, kc2, lambda_max(M), lambda_min(M)");
   sub->add_option("--robot", o->robot, "robot file (JSON or URDF)")->required();
   sub->add_option("--tol", o->tol, "relative gap at which each search stops (default 1e-6)")->check(CLI::PositiveNumber);
-  sub->add_option("--max-seconds", o->max_seconds, "time limit per constant; the bounds stay sound")->check(CLI::PositiveNumber);
+  sub->add_option("--max-seconds", o->max_seconds, "time budget of the whole command (set-up included); the bounds stay sound")->check(CLI::PositiveNumber);
   sub->add_option("--threads", o->threads, "worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
   sub->add_option("--method", o->method,
                   "trig (default: trigonometric-polynomial form, Taylor boxes) or dynamics (interval dynamics, mean-value "

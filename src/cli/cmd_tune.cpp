@@ -1,9 +1,16 @@
 // rcgain tune [CASE] [--solver ipopt|nlopt] [--diagonal] [--margin M] [--torque-margin M]
 //   [--constants certified|reported] [--target-gamma G [--kp V]] [--out DIR] [--no-plots] [--quiet]
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <vector>
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <unistd.h>
+#include <sys/wait.h>
 
 #include "cli_common.hpp"
 #include "rcgain/contour.hpp"
@@ -22,7 +29,30 @@ struct TuneCliOptions {
   bool diagonal = false, no_plots = false, quiet = false;
 };
 
-bool have_matplotlib() { return std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") == 0; }
+/// Runs a program with an argument vector (posix_spawn, no shell: no user text is ever parsed as
+/// a command, whatever characters the paths hold); true when it exits 0. Output to /dev/null when
+/// `silent`.
+bool run_program(const std::vector<std::string>& args, bool silent = false) {
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  if (silent) {
+    posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+  }
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) return false;
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) return false;
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
+bool have_matplotlib() { return run_program({"/usr/bin/python3", "-c", "import matplotlib"}, true); }
 
 /// Contour map and simulation figures of the tuned gains (PNG, SVG) in `dir`.
 void write_plots(const std::string& dir, const Case& c, const TuneResult& r, bool quiet) {
@@ -36,8 +66,8 @@ void write_plots(const std::string& dir, const Case& c, const TuneResult& r, boo
   GridAxis a{std::max(0.01, 0.2 * g.alpha), 3 * g.alpha, 300}, k{std::max(1.0, 0.3 * g.kd), 3 * g.kd, 300};
   ContourGrid grid = gamma_grid(d, g, a, k);
   write_json(dir + "/contour.json", contour_json(c, r.certificate, grid));
-  std::string cmd = "/usr/bin/python3 " + tools + "/plot_contour.py " + dir + "/contour.json " + dir + "/fig1-contour";
-  if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "tune: plot_contour.py failed\n");
+  if (!run_program({"/usr/bin/python3", tools + "/plot_contour.py", dir + "/contour.json", dir + "/fig1-contour"}))
+    std::fprintf(stderr, "tune: plot_contour.py failed\n");
   // simulation figures of the tuned gains: a case with them
   nlohmann::json tuned = nlohmann::json::parse(read_file(c.file));
   tuned["robot"] = std::filesystem::absolute(c.robot_file).string();
@@ -48,8 +78,8 @@ void write_plots(const std::string& dir, const Case& c, const TuneResult& r, boo
   tuned["gains"]["N"] = r.gains.N;
   write_json(dir + "/tuned_case.json", tuned);
   const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
-  cmd = tools + "/make_sim_figures.sh " + dir + "/tuned_case.json " + dir + " " + self;
-  if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "tune: make_sim_figures.sh failed\n");
+  if (!run_program({"/bin/bash", tools + "/make_sim_figures.sh", dir + "/tuned_case.json", dir, self}))
+    std::fprintf(stderr, "tune: make_sim_figures.sh failed\n");
 }
 
 }  // namespace
