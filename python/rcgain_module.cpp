@@ -69,7 +69,8 @@ PYBIND11_MODULE(rcgain, m) {
         rcgain::BoundsOptions o;
         if (method != "trig" && method != "dynamics") throw py::value_error("method must be 'trig' or 'dynamics'");
         o.method = method == "dynamics" ? rcgain::BoundMethod::IntervalDynamics : rcgain::BoundMethod::Trigonometric;
-        o.tolerance = tol;
+        o.tolerance = tol;  // validated by compute_bounds (ValueError outside [1e-12, 1], NaN included)
+        if (!(max_seconds >= 0)) throw py::value_error("max_seconds must be >= 0 (0: no limit)");
         if (max_seconds > 0) o.max_seconds = max_seconds;
         rcgain::BoundsReport rep = [&] {
           py::gil_scoped_release release;

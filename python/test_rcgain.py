@@ -19,6 +19,13 @@ assert b["kg"]["upper"] >= b["kg"]["attained"]
 assert b["lambda_min_M"]["lower"] > 0
 bd = rcgain.bounds(robot, 1e-5, method="dynamics")  # the independent search agrees
 assert kg <= bd["kg"]["upper"] <= kg * (1 + 1e-5), (kg, bd["kg"])
+# bad options are refused at once (tol = 0 or NaN used to search forever)
+for kw in ({"tol": 0.0}, {"tol": float("nan")}, {"tol": 1e-300}, {"max_seconds": float("nan")}, {"max_seconds": -1.0}):
+    try:
+        rcgain.bounds(robot, **kw)
+        raise SystemExit("no error for " + str(kw))
+    except ValueError as e:
+        assert ("tol" in str(e) or "max_seconds" in str(e)), str(e)
 case = os.path.join(DATA, "cases/paper.json")
 c = rcgain.certify(case, "reported")
 assert c["certified"] and abs(c["gamma"] - 0.040033) < 1e-6, c["gamma"]

@@ -27,6 +27,16 @@ namespace {
 
 using I = Interval;
 
+/// The end of the set-up time: the interpolations and polynomial algebra check it and throw
+/// SetupTimeout past it (the caller then falls back to a search that needs no set-up).
+struct SetupTimeout {};
+struct SetupDeadline {
+  std::chrono::steady_clock::time_point at = std::chrono::steady_clock::time_point::max();
+  void check() const {
+    if (std::chrono::steady_clock::now() > at) throw SetupTimeout{};
+  }
+};
+
 enum class Kind { kg, kM, kc1, kc2, lambda_max, lambda_min };
 
 Kind kind_of(const std::string& name) {
@@ -412,13 +422,14 @@ void check_trig_premise(const std::vector<TrigPoly>& polys, int n,
 /// M(q)'s entries as trigonometric polynomials of degree ≤ 2 in joints 1..n−1 (row-major),
 /// from the interval CRBA on the 5^(n−1) grid; M_ij's coefficients that vary with a joint
 /// ≤ min(i, j) are exactly 0 (invariant_up_to).
-std::vector<TrigPoly> mass_matrix_polys(const ModelTpl<I>& model) {
+std::vector<TrigPoly> mass_matrix_polys(const ModelTpl<I>& model, const SetupDeadline& dl = {}) {
   const int n = model.n;
   DataTpl<I> data(n);
   std::vector<I> q(n, I(0.0));
   std::vector<int> vars;
   for (int j = 1; j < n; ++j) vars.push_back(j);
   std::vector<TrigPoly> M = interpolate_trig(vars, 2, n * n, [&](const std::vector<I>& th, std::vector<I>& v) {
+    dl.check();
     for (std::size_t l = 0; l < vars.size(); ++l) q[vars[l]] = th[l];
     v = mass_matrix(model, data, q.data());
   });
@@ -526,7 +537,8 @@ class TrigEigenEvaluator {
 /// then differentiated and combined exactly (interval coefficients).
 /// c_ijk = ½(∂M_kj/∂q_i + ∂M_ki/∂q_j − ∂M_ij/∂q_k) as in derivatives.hpp; symmetric in i, j, so
 /// only i ≤ j; likewise M_ij with i ≤ j.
-std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free) {
+std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free,
+                                   const SetupDeadline& dl = {}) {
   const int n = model.n;
   DataTpl<I> data(n);
   std::vector<I> q(n, I(0.0));
@@ -548,13 +560,15 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
   }
   std::vector<int> vars;
   for (int j = 1; j < n; ++j) vars.push_back(j);
-  const std::vector<TrigPoly> M = mass_matrix_polys(model);
+  const std::vector<TrigPoly> M = mass_matrix_polys(model, dl);
   auto m = [&](int i, int j) -> const TrigPoly& { return M[i * n + j]; };
   // dM[k][i n + j] = ∂M_ij/∂q_k
   std::vector<std::vector<TrigPoly>> dM(n);
-  for (int k = 0; k < n; ++k)
+  for (int k = 0; k < n; ++k) {
+    dl.check();
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j) dM[k].push_back(derivative(m(i, j), k));
+  }
   if (kind == Kind::kM) {
     for (int k : vars)
       for (int i = 0; i < n; ++i)
@@ -564,6 +578,7 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
   for (int i = 0; i < n; ++i)
     for (int j = i; j < n; ++j)
       for (int k = 0; k < n; ++k) {
+        dl.check();
         TrigPoly c = combine({{0.5, &dM[i][k * n + j]}, {0.5, &dM[j][k * n + i]}, {-0.5, &dM[k][i * n + j]}});
         if (kind == Kind::kc1) out.push_back(std::move(c));
         else
@@ -659,19 +674,32 @@ struct PreparedSearch {
   ModelTpl<I> model;
   std::vector<int> free;
   std::vector<TrigPoly> polys;
+  BoundMethod method = BoundMethod::Trigonometric;  ///< the method actually prepared
+  bool setup_timed_out = false;  ///< the time ran out during the trigonometric set-up
 };
 
-PreparedSearch prepare_search(const Robot& robot, Kind kind, double mass, BoundMethod method) {
-  PreparedSearch p{kind, mass, build_model<I>(robot, I(mass)), {}, {}};
+/// Sets up one search. When the trigonometric set-up would run past `deadline` it is abandoned
+/// and the search falls back to the interval dynamics (which needs no set-up), so the command's
+/// time limit holds whatever the robot's size.
+PreparedSearch prepare_search(const Robot& robot, Kind kind, double mass, BoundMethod method, const SetupDeadline& dl) {
+  PreparedSearch p{kind, mass, build_model<I>(robot, I(mass)), {}, {}, method, false};
   check_model_finite(robot, p.model);
   p.free = free_joints(kind, p.model);
-  if (method == BoundMethod::Trigonometric)
-    p.polys = kind == Kind::lambda_max || kind == Kind::lambda_min ? mass_matrix_polys(p.model)
-                                                                  : trig_entries(kind, p.model, p.free);
+  if (method == BoundMethod::Trigonometric) {
+    try {
+      p.polys = kind == Kind::lambda_max || kind == Kind::lambda_min ? mass_matrix_polys(p.model, dl)
+                                                                    : trig_entries(kind, p.model, p.free, dl);
+    } catch (const SetupTimeout&) {
+      p.polys.clear();
+      p.method = BoundMethod::IntervalDynamics;
+      p.setup_timed_out = true;
+    }
+  }
   return p;
 }
 
-BranchAndBoundSummary run_search(const PreparedSearch& p, BoundMethod method, const BranchAndBoundOptions& bo) {
+BranchAndBoundSummary run_search(const PreparedSearch& p, const BranchAndBoundOptions& bo) {
+  const BoundMethod method = p.method;
   const std::vector<I> domain(p.free.size(), torus_interval());  // [−π⁺, π⁺] ⊇ [−π, π]
   const bool eigen = p.kind == Kind::lambda_max || p.kind == Kind::lambda_min;
   if (method == BoundMethod::IntervalDynamics)
@@ -718,7 +746,7 @@ BoundConstant search_constant(const Robot& robot, const std::string& name, const
     bo.max_seconds = seconds_left(options, start) / static_cast<double>(preps.size() - m + searches_after);
     bo.threads = thread_count(options);
     if (options.progress) bo.progress = [&](double u, double a, std::size_t open) { options.progress(name, u, a, open); };
-    const BranchAndBoundSummary s = run_search(p, options.method, bo);
+    const BranchAndBoundSummary s = run_search(p, bo);
     // back to the constant's sign and scale
     double scale = std::pow(static_cast<double>(n), scale_power(kind));
     double bound = kind == Kind::lambda_min ? -s.upper : mul_up(s.upper, scale);
@@ -746,6 +774,12 @@ BoundConstant search_constant(const Robot& robot, const std::string& name, const
   }
   check_finite(robot, out);
   out.method = method_description(kind, options.method);
+  for (const PreparedSearch& p : preps)
+    if (p.setup_timed_out) {
+      out.method = method_description(kind, BoundMethod::IntervalDynamics) +
+                   " (the time limit ran out while setting up the trigonometric form)";
+      searches_complete = false;
+    }
   const double excess = std::fabs(out.bound - out.attained);
   out.gap = out.attained != 0 ? excess / std::fabs(out.attained) : excess;
   // complete means the asked tolerance is met, not merely that no time limit struck
@@ -759,18 +793,41 @@ void check_dof(const Robot& robot) {
     throw InputError(robot.source, "/joints", "bounds support at most " + std::to_string(kMaxGradient) + " joints");
 }
 
-std::vector<PreparedSearch> prepare_constant(const Robot& robot, const std::string& name, BoundMethod method) {
+std::vector<PreparedSearch> prepare_constant(const Robot& robot, const std::string& name, const BoundsOptions& o,
+                                             Clock::time_point start) {
+  SetupDeadline dl;
+  if (std::isfinite(o.max_seconds) && o.max_seconds < 1e9)
+    dl.at = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.max_seconds));
   std::vector<PreparedSearch> preps;
-  for (double mass : search_masses(robot)) preps.push_back(prepare_search(robot, kind_of(name), mass, method));
+  for (double mass : search_masses(robot)) preps.push_back(prepare_search(robot, kind_of(name), mass, o.method, dl));
   return preps;
 }
 
 }  // namespace
 
+bool BoundsOptions::is_valid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(tolerance >= 1e-12 && tolerance <= 1)) return fail("tol (tolerance) must be a number in [1e-12, 1]");
+  if (!(max_seconds > 0)) return fail("max_seconds must be > 0 (infinity: no limit)");
+  if (threads < 0 || threads > 256) return fail("threads must be in [0, 256] (0: all cores)");
+  return true;
+}
+
+namespace {
+void check_options(const BoundsOptions& o) {
+  std::string why;
+  if (!o.is_valid(&why)) throw std::invalid_argument("bounds options: " + why);
+}
+}  // namespace
+
 BoundConstant compute_bound(const Robot& robot, const std::string& name, const BoundsOptions& options) {
   const auto start = Clock::now();
+  check_options(options);
   check_dof(robot);
-  const std::vector<PreparedSearch> preps = prepare_constant(robot, name, options.method);
+  const std::vector<PreparedSearch> preps = prepare_constant(robot, name, options, start);
   BoundConstant c = search_constant(robot, name, preps, options, start, 0);
   c.seconds = std::chrono::duration<double>(Clock::now() - start).count();  // set-up included
   return c;
@@ -790,6 +847,7 @@ const BoundConstant& BoundsReport::get(const std::string& name) const {
 
 BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
   const auto start = Clock::now();
+  check_options(options);
   check_dof(robot);
   BoundsReport r;
   r.tolerance = options.tolerance;
@@ -813,7 +871,7 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
         try {
           for (std::size_t k; (k = next++) < order.size();) {
             const auto t0 = Clock::now();
-            const std::vector<PreparedSearch> preps = prepare_constant(robot, names[order[k]], options.method);
+            const std::vector<PreparedSearch> preps = prepare_constant(robot, names[order[k]], options, start);
             BoundConstant& c = r.constants[order[k]];
             c = search_constant(robot, names[order[k]], preps, one, start, 0);
             c.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
@@ -829,7 +887,7 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
     // Large robots: everything set up first, then one constant at a time with the boxes evaluated
     // in parallel, each search getting an even share of the time left.
     std::vector<std::vector<PreparedSearch>> preps;
-    for (const auto& name : names) preps.push_back(prepare_constant(robot, name, options.method));
+    for (const auto& name : names) preps.push_back(prepare_constant(robot, name, options, start));
     int searches_after = 0;
     for (const auto& p : preps) searches_after += static_cast<int>(p.size());
     for (std::size_t k = 0; k < names.size(); ++k) {

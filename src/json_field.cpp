@@ -1,5 +1,10 @@
 #include "rcgain/json_field.hpp"
 
+#include <functional>
+#include <set>
+#include <string>
+#include <vector>
+
 #include <cmath>
 #include <sstream>
 
@@ -114,13 +119,91 @@ std::vector<double> Field::numbers() const {
   return v;
 }
 
+namespace {
+
+/// A library message made fit for a user: without nlohmann's "[json.exception.…] " id, with
+/// non-printable bytes as '?', and no longer than a line.
+std::string clean_message(const std::string& what) {
+  std::string m = what;
+  if (!m.empty() && m[0] == '[') {
+    const auto k = m.find("] ");
+    if (k != std::string::npos) m = m.substr(k + 2);
+  }
+  for (char& c : m)
+    if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) c = '?';
+  if (m.size() > 160) m = m.substr(0, 157) + "...";
+  return m;
+}
+
+/// RFC 6901 escaping of one reference token.
+std::string pointer_token(const std::string& key) {
+  std::string t;
+  for (char c : key) t += c == '~' ? std::string("~0") : c == '/' ? std::string("~1") : std::string(1, c);
+  return t.size() > 60 ? t.substr(0, 57) + "..." : t;
+}
+
+/// Where the parser is, as a JSON pointer, and the keys seen in each open object: a certifying
+/// tool refuses a duplicate key (nlohmann keeps the last silently, so two readers of one file
+/// could disagree on what it says).
+struct KeyTracker {
+  struct Frame {
+    bool object;
+    std::set<std::string> keys;
+    std::string key;
+    long index = 0;
+  };
+  std::vector<Frame> frames;
+  std::string duplicate_pointer;
+
+  std::string pointer() const {
+    std::string p;
+    for (const auto& f : frames) p += "/" + (f.object ? pointer_token(f.key) : std::to_string(f.index));
+    return p;
+  }
+  void element_done() {
+    if (!frames.empty() && !frames.back().object) ++frames.back().index;
+  }
+  bool operator()(int, nlohmann::json::parse_event_t ev, nlohmann::json& parsed) {
+    using E = nlohmann::json::parse_event_t;
+    switch (ev) {
+      case E::object_start: frames.push_back({true, {}, "", 0}); break;
+      case E::array_start: frames.push_back({false, {}, "", 0}); break;
+      case E::key: {
+        Frame& f = frames.back();
+        f.key = parsed.get<std::string>();
+        if (!f.keys.insert(f.key).second && duplicate_pointer.empty()) duplicate_pointer = pointer();
+        break;
+      }
+      case E::object_end:
+      case E::array_end:
+        frames.pop_back();
+        element_done();
+        break;
+      case E::value: element_done(); break;
+    }
+    return true;
+  }
+};
+
+}  // namespace
+
 nlohmann::json parse_json(const std::string& text, const std::string& file) {
+  KeyTracker keys;
+  nlohmann::json doc;
   try {
     // NaN and Infinity are not JSON; nlohmann rejects them as syntax errors, which is what we want.
-    return nlohmann::json::parse(text);
+    doc = nlohmann::json::parse(text, std::ref(keys));
   } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(file, "", std::string("not valid JSON: ") + e.what());
+    throw InputError(file, "", "not valid JSON: " + clean_message(e.what()));
+  } catch (const nlohmann::json::out_of_range& e) {
+    // a number beyond the double range (1e999): name the place
+    throw InputError(file, keys.pointer(), "number out of range (JSON numbers must fit a double): " + clean_message(e.what()));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file, keys.pointer(), "not valid JSON: " + clean_message(e.what()));
   }
+  if (!keys.duplicate_pointer.empty())
+    throw InputError(file, keys.duplicate_pointer, "duplicate key: each key may appear once in an object");
+  return doc;
 }
 
 }  // namespace rcgain

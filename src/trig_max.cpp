@@ -200,7 +200,20 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
   using clock = std::chrono::steady_clock;
   const auto start = clock::now();
   std::vector<Prepared> fs;
-  for (std::size_t e = 0; e < functions.size(); ++e) fs.emplace_back(compact(functions[e]), static_cast<int>(e));
+  // Taylor forms are built within the time limit too; a polynomial left over when it runs out is
+  // bounded by Σ|c_m| (every basis product has modulus ≤ 1), rounded up
+  double unprepared = 0;
+  bool setup_cut = false;
+  for (std::size_t e = 0; e < functions.size(); ++e) {
+    if (std::chrono::duration<double>(clock::now() - start).count() > o.max_seconds) {
+      setup_cut = true;
+      Interval sum(0.0);
+      for (const Interval& c : functions[e].c) sum += Interval(c.mag());
+      unprepared = std::max(unprepared, sum.upper());
+      continue;
+    }
+    fs.emplace_back(compact(functions[e]), static_cast<int>(e));
+  }
   std::sort(fs.begin(), fs.end(), [](const Prepared& a, const Prepared& b) { return a.global > b.global; });
 
   TrigMaxSummary s;
@@ -255,7 +268,7 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
     long since_check = 0;
     while (!open.empty()) {
       if (open.top().upper <= threshold(best.load())) break;
-      if (++since_check % 256 == 0) {
+      if (since_check++ % 256 == 0) {  // the first time too: a spent budget stops at once
         if (timed_out.load() || std::chrono::duration<double>(clock::now() - start).count() > o.max_seconds) {
           timed_out.store(true);
           break;
@@ -304,8 +317,9 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
     for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
     for (auto& t : pool) t.join();
   }
-  s.upper = best.load();
+  s.upper = std::max(best.load(), unprepared);
   for (double u : upper) s.upper = std::max(s.upper, u);
+  if (setup_cut) timed_out.store(true);
   s.boxes = boxes.load();
   s.complete = !timed_out.load() && s.upper - s.attained <= o.tolerance * s.attained + floor;
   s.gap = s.attained > 0 ? (s.upper - s.attained) / s.attained : s.upper;

@@ -10,7 +10,7 @@
 // report with the counts (tools/soundness-campaign.sh puts it in reports/soundness.md).
 //
 // usage: rcgain_soundness --small N --large N [--seed S] [--tol T] [--max-seconds S]
-//                         [--samples K] [--threads K] [--report FILE] [--quiet]
+//                         [--samples K] [--threads K] [--report FILE] [--quiet] [--only INDEX]
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -40,6 +40,7 @@ struct Options {
   int samples = 2000, threads = 2;
   std::string report;
   bool quiet = false;
+  int only = -1;  ///< run just the robot with this index (to look at a failure)
 };
 
 /// One robot's outcome.
@@ -81,23 +82,34 @@ KDL::Chain chain_from_dh(const Robot& r) {
   return chain;
 }
 
-/// M(q) (less the motors' reflected inertia, which KDL does not model) and g(q) against KDL.
-double compare_with_kdl(const Robot& robot, const KDL::Chain& chain, std::mt19937& rng) {
+/// Largest differences of M(q) (less the motors' reflected inertia, which KDL does not model) and
+/// g(q) against KDL over random q, each relative to its own scale: max |M_ij| for M; for g the
+/// larger of max |g_i| and |gravity|·Σ m·0.1 m (g itself vanishes where gravity is near parallel
+/// to the joint axes, and a relative error against ~0 would measure nothing).
+struct KdlDiff {
+  double M = 0, g = 0;
+  double worst() const { return std::max(M, g); }
+};
+
+KdlDiff compare_with_kdl(const Robot& robot, const KDL::Chain& chain, std::mt19937& rng) {
   const int n = robot.dof();
-  if (static_cast<int>(chain.getNrOfJoints()) != n) return 1e300;
+  if (static_cast<int>(chain.getNrOfJoints()) != n) return {1e300, 1e300};
   Model model = build_model(robot);
   Data data(n);
   KDL::ChainDynParam dyn(chain, KDL::Vector(robot.gravity.x, robot.gravity.y, robot.gravity.z));
   KDL::JntArray q(n), grav(n);
   KDL::JntSpaceInertiaMatrix H(n);
-  double worst = 0;
+  double total_mass = robot.payload.nominal();
+  for (const auto& j : robot.joints) total_mass += j.link.mass;
+  const double g_floor = 0.1 * std::sqrt(dot(robot.gravity, robot.gravity)) * total_mass;
+  KdlDiff d;
   for (int trial = 0; trial < 10; ++trial) {
     auto qv = test::random_vector(rng, n, -M_PI, M_PI);
     for (int i = 0; i < n; ++i) q(i) = qv[i];
-    if (dyn.JntToMass(q, H) < 0 || dyn.JntToGravity(q, grav) < 0) return 1e300;
+    if (dyn.JntToMass(q, H) < 0 || dyn.JntToGravity(q, grav) < 0) return {1e300, 1e300};
     const auto M = mass_matrix(model, data, qv.data());
     const auto g = gravity_torque(model, data, qv.data());
-    double sM = 1e-300, sg = 1e-300, dM = 0, dg = 0;
+    double sM = 1e-300, sg = g_floor + 1e-300, dM = 0, dg = 0;
     for (int i = 0; i < n; ++i) {
       sg = std::max(sg, std::fabs(grav(i)));
       dg = std::max(dg, std::fabs(g[i] - grav(i)));
@@ -107,9 +119,10 @@ double compare_with_kdl(const Robot& robot, const KDL::Chain& chain, std::mt1993
         dM = std::max(dM, std::fabs(M[i * n + j] - arm - H(i, j)));
       }
     }
-    worst = std::max({worst, dM / sM, sg > 1e-9 ? dg / sg : dg});
+    d.M = std::max(d.M, dM / sM);
+    d.g = std::max(d.g, dg / sg);
   }
-  return worst;
+  return d;
 }
 
 Outcome check_robot(int index, int n, const Options& o) {
@@ -133,11 +146,12 @@ Outcome check_robot(int index, int n, const Options& o) {
       out.kind = robot.convention == Convention::StandardDH ? "standard-dh" : "modified-dh";
       chain = chain_from_dh(robot);
     }
-    out.kdl_rel = compare_with_kdl(robot, chain, rng);
+    const KdlDiff kd = compare_with_kdl(robot, chain, rng);
+    out.kdl_rel = kd.worst();
     out.kdl_ok = out.kdl_rel <= 1e-9;
     if (!out.kdl_ok) {
       std::ostringstream m;
-      m << "model differs from KDL's by " << out.kdl_rel << " relative";
+      m << "model differs from KDL's: M by " << kd.M << ", g by " << kd.g << " relative (robot " << index << ")";
       out.detail = m.str();
     }
     BoundsOptions bo;
@@ -159,7 +173,8 @@ Outcome check_robot(int index, int n, const Options& o) {
         if (out.detail.empty()) {
           std::ostringstream m;
           m.precision(17);
-          m << name << ": certified " << (c.is_lower ? "lower " : "upper ") << c.bound << ", sampled " << (c.is_lower ? -s : s);
+          m << name << ": certified " << (c.is_lower ? "lower " : "upper ") << c.bound << ", sampled " << (c.is_lower ? -s : s)
+            << " (robot " << index << ")";
           out.detail = m.str();
         }
       }
@@ -191,6 +206,7 @@ int parse_args(int argc, char** argv, Options& o) {
     else if (a == "--threads") o.threads = std::max(1, std::atoi(need("--threads")));
     else if (a == "--report") o.report = need("--report");
     else if (a == "--quiet") o.quiet = true;
+    else if (a == "--only") o.only = std::atoi(need("--only"));
     else {
       std::fprintf(stderr, "rcgain_soundness: unknown option %s\n", a.c_str());
       return 2;
@@ -214,6 +230,12 @@ int main(int argc, char** argv) {
   std::vector<std::pair<int, int>> work;  // (index, n)
   for (int k = 0; k < o.small; ++k) work.emplace_back(k, 2 + k % 3);
   for (int k = 0; k < o.large; ++k) work.emplace_back(o.small + k, 5 + k % 3);
+  if (o.only >= 0) {
+    std::vector<std::pair<int, int>> one;
+    for (const auto& w : work)
+      if (w.first == o.only) one.push_back(w);
+    work = one;
+  }
   std::vector<Outcome> results(work.size());
   std::atomic<std::size_t> next{0};
   std::atomic<int> done{0};

@@ -6,7 +6,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "rcgain/error.hpp"
 #include "rcgain/io.hpp"
+#include "rcgain/json_field.hpp"
+#include "rcgain/robot.hpp"
 #include "test_util.hpp"
 
 namespace rcgain {
@@ -32,6 +35,57 @@ TEST(Hardening, TuneOutputDirectoryIsNeverPastedIntoAShell) {
     EXPECT_TRUE(fs::exists(dir / out / "fig2-tracking.png")) << read_file((dir / "log.txt").string());
   }
   fs::remove_all(dir);
+}
+
+/// The InputError a JSON text raises (or fails the test).
+InputError json_error(const std::string& text) {
+  try {
+    parse_json(text, "in.json");
+  } catch (const InputError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "accepted: " << text.substr(0, 80);
+  return InputError("", "", "");
+}
+
+TEST(Hardening, JsonNumberOutOfRangeNamesTheField) {
+  // 1e999 escaped as "internal error", exit 3, with no file or field
+  const InputError e = json_error(R"({"joints": [{"link": {"mass": 1e999}}]})");
+  EXPECT_EQ(e.file(), "in.json");
+  EXPECT_EQ(e.pointer(), "/joints/0/link/mass");
+  EXPECT_NE(e.reason().find("out of range"), std::string::npos) << e.reason();
+  // through a robot file and the CLI: exit 2, not 3
+  std::string text = read_file(test::data_path("robots/paper-3dof.json"));
+  text.replace(text.find("17.4"), 4, "1e999");
+  const fs::path dir = fs::temp_directory_path() / ("rcgain_hard_num_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::ofstream((dir / "r.json").string()) << text;
+  const int status = std::system((std::string(RCGAIN_CLI) + " dynamics --robot " + (dir / "r.json").string() +
+                                  " --q 0,0,0 >" + (dir / "o.txt").string() + " 2>" + (dir / "e.txt").string())
+                                     .c_str());
+  EXPECT_EQ(WEXITSTATUS(status), 2);
+  const std::string err = read_file((dir / "e.txt").string());
+  EXPECT_NE(err.find("/joints/1/link/mass"), std::string::npos) << err;
+  fs::remove_all(dir);
+}
+
+TEST(Hardening, DuplicateJsonKeysAreRefused) {
+  // nlohmann keeps the last silently; a certifying tool must not guess which one was meant
+  const InputError e = json_error(R"({"a": 1, "b": [{"x": 1}, {"x": 2, "y": 3, "x": 4}], "c": 2})");
+  EXPECT_EQ(e.pointer(), "/b/1/x");
+  EXPECT_NE(e.reason().find("duplicate key"), std::string::npos);
+  EXPECT_EQ(json_error(R"({"gravity": [0, 0, -9.8], "gravity": [0, 0, 9.8]})").pointer(), "/gravity");
+  EXPECT_EQ(json_error(R"({"a/b~c": {"k": 1, "k": 2}})").pointer(), "/a~1b~0c/k");
+  // the same key in different objects is fine
+  EXPECT_NO_THROW(parse_json(R"({"a": {"k": 1}, "b": {"k": 2}, "c": [{"k": 1}, {"k": 2}]})", "ok.json"));
+}
+
+TEST(Hardening, JsonSyntaxErrorsReadAsOneCleanLine) {
+  // no library exception id, no raw bytes, no screen-long echo
+  const InputError e = json_error("{\"a\": \x01\xff" + std::string(100000, 'x') + "}");
+  EXPECT_EQ(e.reason().find("[json.exception"), std::string::npos) << e.reason();
+  EXPECT_LE(std::string(e.what()).size(), 240u);
+  for (char c : std::string(e.what())) EXPECT_TRUE(c >= 0x20 && c < 0x7f) << int(c);
 }
 
 }  // namespace

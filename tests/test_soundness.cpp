@@ -23,6 +23,7 @@
 #include "rcgain/io.hpp"
 #include "rcgain/model.hpp"
 #include "rcgain/simulate.hpp"
+#include "random_robots.hpp"
 #include "test_paper_case.hpp"
 #include "test_util.hpp"
 
@@ -338,13 +339,25 @@ TEST(Soundness, MaxSecondsBoundsTheWholeCall) {
   r.payload.com = {0, 0, 0.1};
   BoundsOptions o;
   o.tolerance = 1e-9;
-  o.max_seconds = 3;
+  o.max_seconds = 1;
+  // before: 1 s per payload mass plus ~1.6 s of set-up for each, 5.2 s in all
   const BoundConstant kc2 = compute_bound(r, "kc2", o);
   EXPECT_FALSE(kc2.complete);
-  EXPECT_LE(kc2.seconds, 4.0);
+  EXPECT_LE(kc2.seconds, 2.5);
   const BoundsReport all = compute_bounds(r, o);
-  EXPECT_LE(all.seconds, 6.0);  // 3 s of search, then at most the set-up of the constants left
+  EXPECT_LE(all.seconds, 3.0);  // six constants, two masses each: one budget
   EXPECT_FALSE(all.complete());
+  for (const auto& c : all.constants) EXPECT_TRUE(std::isfinite(c.bound)) << c.name;
+  // a 7-joint arm: the trigonometric set-up of kc2 alone takes ~30 s here; past the limit it is
+  // abandoned for the interval dynamics (sound, cruder), and the call still ends on time
+  std::mt19937 rng(5);
+  const Robot r7 = test::random_robot(rng, 7);
+  o.max_seconds = 1;
+  const BoundConstant k7 = compute_bound(r7, "kc2", o);
+  EXPECT_LE(k7.seconds, 3.0);
+  EXPECT_FALSE(k7.complete);
+  EXPECT_NE(k7.method.find("time limit ran out"), std::string::npos) << k7.method;
+  EXPECT_GE(k7.bound, test::sampled_max(r7, "kc2", 200, rng, 3));
 }
 
 // ---- item 7: the torus covered exactly, underflow rounded outward ----------------------------

@@ -35,6 +35,11 @@ struct BoundsOptions {
   BoundMethod method = BoundMethod::Trigonometric;
   /// Progress callback (constant name, current bound, attained, open boxes); may be empty.
   std::function<void(const std::string&, double, double, std::size_t)> progress;
+
+  /// Ceres-style validation: tolerance finite in [1e-12, 1] (below 1e-12 the boxes reach the
+  /// width that double precision can split before any gap closes), max_seconds > 0 (+inf: no
+  /// limit), threads in [0, 256]. compute_bound(s) throw std::invalid_argument with `why`.
+  bool is_valid(std::string* why) const;
 };
 
 /// One certified constant.

@@ -1,6 +1,10 @@
 #include "cli_common.hpp"
 
 #include <cmath>
+#include <cstdlib>
+#include <set>
+
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 
@@ -47,6 +51,33 @@ BoundsOptions bounds_progress(bool quiet) {
 
 void end_progress(const BoundsOptions& o) {
   if (o.progress) std::fprintf(stderr, "\r%90s\r", "");
+}
+
+void forbid_non_finite(CLI::App& app) {
+  static const std::set<std::string> files{"--json", "--csv", "--robot", "--out", "--bounds"};
+  const CLI::Validator finite(
+      [](std::string& text) -> std::string {
+        std::size_t start = 0;
+        while (start <= text.size()) {
+          std::size_t end = text.find_first_of(",:", start);
+          if (end == std::string::npos) end = text.size();
+          const std::string tok = text.substr(start, end - start);
+          char* stop = nullptr;
+          const double v = std::strtod(tok.c_str(), &stop);
+          if (!tok.empty() && stop == tok.c_str() + tok.size() && !std::isfinite(v))
+            return "'" + tok.substr(0, 40) + "' is not a finite number";
+          start = end + 1;
+        }
+        return {};
+      },
+      "FINITE");
+  for (CLI::App* sub : app.get_subcommands({}))
+    for (CLI::Option* opt : sub->get_options()) {
+      bool file = false;
+      for (const auto& l : opt->get_lnames()) file = file || files.count("--" + l) > 0;
+      if (opt->get_positional() || opt->get_type_size() == 0 || file) continue;
+      opt->check(finite);
+    }
 }
 
 }  // namespace rcgain::cli

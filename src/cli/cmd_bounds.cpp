@@ -40,9 +40,9 @@ void add_bounds(CLI::App& app, int& exit_code) {
   auto o = std::make_shared<BoundsCliOptions>();
   CLI::App* sub = app.add_subcommand("bounds", "certified bound constants kg, kM, kc1, kc2, lambda_max(M), lambda_min(M)");
   sub->add_option("--robot", o->robot, "robot file (JSON or URDF)")->required();
-  sub->add_option("--tol", o->tol, "relative gap at which each search stops (default 1e-6)")->check(CLI::PositiveNumber);
+  sub->add_option("--tol", o->tol, "relative gap at which each search stops (default 1e-6; 1e-12 to 1)")->check(CLI::Range(1e-12, 1.0));
   sub->add_option("--max-seconds", o->max_seconds, "time budget of the whole command (set-up included); the bounds stay sound")->check(CLI::PositiveNumber);
-  sub->add_option("--threads", o->threads, "worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--threads", o->threads, "worker threads (default: all cores; at most 256)")->check(CLI::Range(0, kMaxThreads));
   sub->add_option("--method", o->method,
                   "trig (default: trigonometric-polynomial form, Taylor boxes) or dynamics (interval dynamics, mean-value "
                   "forms; slower, an independent check)")
