@@ -64,7 +64,7 @@ std::string write_case(const BadField& b, const std::string& dir) {
 }
 
 int run(const std::string& args, std::string* err) {
-  std::string e = ::testing::TempDir() + "/case_err.txt";
+  std::string e = test::private_temp("case_err.txt");
   int status = std::system((std::string(RCGAIN_CLI) + " " + args + " >/dev/null 2>" + e).c_str());
   *err = read_file(e);
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -74,7 +74,7 @@ class BadCase : public ::testing::TestWithParam<BadField> {};
 
 TEST_P(BadCase, RejectedWithFilePointerAndReason) {
   const BadField& b = GetParam();
-  std::string dir = ::testing::TempDir() + "/rcgain_badcase";
+  std::string dir = test::private_temp("rcgain_badcase");
   fs::create_directories(dir);
   std::string file = write_case(b, dir);
   try {
@@ -102,7 +102,7 @@ class BadSimulation : public ::testing::TestWithParam<BadField> {};
 
 TEST_P(BadSimulation, RejectedWithFilePointerAndReason) {
   const BadField& b = GetParam();
-  std::string dir = ::testing::TempDir() + "/rcgain_badsim";
+  std::string dir = test::private_temp("rcgain_badsim");
   fs::create_directories(dir);
   std::string file = write_case(b, dir);
   Case c = load_case(file);

@@ -3,6 +3,7 @@
 // command line (exit codes, JSON).
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <tuple>
 
@@ -157,7 +158,8 @@ int run(const std::string& args) {
 }
 
 TEST(CertifyCli, ExitCodesAndJson) {
-  std::string dir = ::testing::TempDir();
+  std::string dir = test::private_temp("rcgain_certify_cli");
+  std::filesystem::create_directories(dir);
   std::string out = dir + "/cert.json";
   ASSERT_EQ(run("certify " + test::data_path("cases/paper.json") + " --constants reported --json " + out), 0);
   nlohmann::json j = nlohmann::json::parse(read_file(out));

@@ -138,7 +138,7 @@ int run(const std::string& args) {
 
 TEST(TuneCli, ImpossibleTorqueLimitsFailCleanly) {
   namespace fs = std::filesystem;
-  fs::path dir = fs::path(::testing::TempDir()) / "rcgain_tune_infeasible";
+  fs::path dir = fs::path(test::private_temp("rcgain_tune_infeasible"));
   fs::create_directories(dir);
   nlohmann::json robot = nlohmann::json::parse(read_file(test::data_path("robots/paper-3dof.json")));
   for (auto& j : robot["joints"]) j["torque_limit"] = 1.0;
@@ -156,7 +156,7 @@ TEST(TuneCli, WritesAValidGainSet) {
   // The paper's design started on the trajectory (q̇(0) = q̇_d(0)) stays within the limits; from
   // rest its initial velocity error needs 777 N m on joint 1 (see the reproduction report).
   namespace fs = std::filesystem;
-  fs::path dir = fs::path(::testing::TempDir()) / "rcgain_tune_paper_form";
+  fs::path dir = fs::path(test::private_temp("rcgain_tune_paper_form"));
   fs::create_directories(dir);
   nlohmann::json c = nlohmann::json::parse(read_file(test::data_path("cases/paper.json")));
   c["robot"] = test::data_path("robots/paper-3dof.json");

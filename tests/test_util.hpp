@@ -2,6 +2,9 @@
 #pragma once
 
 #include <random>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
 #include <string>
 #include <vector>
 
@@ -10,6 +13,12 @@
 namespace rcgain::test {
 
 inline std::string data_path(const std::string& rel) { return std::string(RCGAIN_DATA_DIR) + "/" + rel; }
+
+/// A path in the temp directory private to this process: ctest runs each test in its own process,
+/// in parallel, so fixed names there race (issue 14).
+inline std::string private_temp(const std::string& stem) {
+  return ::testing::TempDir() + "/" + stem + "_" + std::to_string(::getpid());
+}
 
 /// Every bundled robot file.
 inline std::vector<std::string> bundled_robots() {
