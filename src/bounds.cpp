@@ -39,6 +39,8 @@ struct SetupDeadline {
 
 enum class Kind { kg, kM, kc1, kc2, lambda_max, lambda_min };
 
+bool is_eigen(Kind k) { return k == Kind::lambda_max || k == Kind::lambda_min; }
+
 Kind kind_of(const std::string& name) {
   if (name == "kg") return Kind::kg;
   if (name == "kM") return Kind::kM;
@@ -611,7 +613,7 @@ BranchAndBoundSummary trig_search(const std::vector<TrigPoly>& fs, int n, const 
 namespace {
 
 std::string method_description(Kind kind, BoundMethod method) {
-  const bool eigen = kind == Kind::lambda_max || kind == Kind::lambda_min;
+  const bool eigen = is_eigen(kind);
   const char* domain = "best-first branch and bound over the joint torus [-pi+, pi+]^n";
   if (method == BoundMethod::IntervalDynamics)
     return std::string(domain) + "; the dynamics in interval-gradient arithmetic, mean-value forms" +
@@ -661,10 +663,6 @@ void check_finite(const Robot& robot, const BoundConstant& c) {
                          "): the model's dynamics are not finite numbers; check the joint frames and inertials");
 }
 
-}  // namespace
-
-namespace {
-
 /// One constant at one payload mass, set up and ready to search: the interval model and, for the
 /// trigonometric method, the polynomials (the entries, or M's entries for the eigenvalues). Set-up
 /// is done for every search before any search starts, so the time budget goes to the searches.
@@ -687,7 +685,7 @@ PreparedSearch prepare_search(const Robot& robot, Kind kind, double mass, BoundM
   p.free = free_joints(kind, p.model);
   if (method == BoundMethod::Trigonometric) {
     try {
-      p.polys = kind == Kind::lambda_max || kind == Kind::lambda_min ? mass_matrix_polys(p.model, dl)
+      p.polys = is_eigen(kind) ? mass_matrix_polys(p.model, dl)
                                                                     : trig_entries(kind, p.model, p.free, dl);
     } catch (const SetupTimeout&) {
       p.polys.clear();
@@ -701,7 +699,7 @@ PreparedSearch prepare_search(const Robot& robot, Kind kind, double mass, BoundM
 BranchAndBoundSummary run_search(const PreparedSearch& p, const BranchAndBoundOptions& bo) {
   const BoundMethod method = p.method;
   const std::vector<I> domain(p.free.size(), torus_interval());  // [−π⁺, π⁺] ⊇ [−π, π]
-  const bool eigen = p.kind == Kind::lambda_max || p.kind == Kind::lambda_min;
+  const bool eigen = is_eigen(p.kind);
   if (method == BoundMethod::IntervalDynamics)
     return maximize(domain, [&] { return make_evaluator(p.kind, p.model, p.free); }, bo);
   if (!eigen) return trig_search(p.polys, p.model.n, bo);
@@ -803,6 +801,15 @@ std::vector<PreparedSearch> prepare_constant(const Robot& robot, const std::stri
   return preps;
 }
 
+/// One constant within the budget that started at `start` (set-up included in its seconds).
+BoundConstant bound_within(const Robot& robot, const std::string& name, const BoundsOptions& options, Clock::time_point start) {
+  const auto t0 = Clock::now();
+  const std::vector<PreparedSearch> preps = prepare_constant(robot, name, options, start);
+  BoundConstant c = search_constant(robot, name, preps, options, start, 0);
+  c.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return c;
+}
+
 }  // namespace
 
 bool BoundsOptions::is_valid(std::string* why) const {
@@ -812,7 +819,8 @@ bool BoundsOptions::is_valid(std::string* why) const {
   };
   if (!(tolerance >= 1e-12 && tolerance <= 1)) return fail("tol (tolerance) must be a number in [1e-12, 1]");
   if (!(max_seconds > 0)) return fail("max_seconds must be > 0 (infinity: no limit)");
-  if (threads < 0 || threads > 256) return fail("threads must be in [0, 256] (0: all cores)");
+  if (threads < 0 || threads > kMaxThreads)
+    return fail("threads must be in [0, " + std::to_string(kMaxThreads) + "] (0: all cores)");
   return true;
 }
 
@@ -827,10 +835,7 @@ BoundConstant compute_bound(const Robot& robot, const std::string& name, const B
   const auto start = Clock::now();
   check_options(options);
   check_dof(robot);
-  const std::vector<PreparedSearch> preps = prepare_constant(robot, name, options, start);
-  BoundConstant c = search_constant(robot, name, preps, options, start, 0);
-  c.seconds = std::chrono::duration<double>(Clock::now() - start).count();  // set-up included
-  return c;
+  return bound_within(robot, name, options, start);
 }
 
 bool BoundsReport::complete() const {
@@ -869,13 +874,7 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
     for (int t = 0; t < threads; ++t)
       pool.emplace_back([&, t] {
         try {
-          for (std::size_t k; (k = next++) < order.size();) {
-            const auto t0 = Clock::now();
-            const std::vector<PreparedSearch> preps = prepare_constant(robot, names[order[k]], options, start);
-            BoundConstant& c = r.constants[order[k]];
-            c = search_constant(robot, names[order[k]], preps, one, start, 0);
-            c.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-          }
+          for (std::size_t k; (k = next++) < order.size();) r.constants[order[k]] = bound_within(robot, names[order[k]], one, start);
         } catch (...) {
           errors[t] = std::current_exception();
         }

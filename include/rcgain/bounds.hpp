@@ -26,6 +26,9 @@ enum class BoundMethod {
   IntervalDynamics,  ///< the dynamics in interval-gradient arithmetic, mean-value forms (the second algorithm)
 };
 
+/// The most worker threads a search may start (more only costs memory and may fail to start).
+constexpr int kMaxThreads = 256;
+
 struct BoundsOptions {
   double tolerance = 1e-6;  ///< relative gap at which each search stops
   /// Wall-clock budget of the whole call (every constant, payload mass and set-up): searches still

@@ -33,9 +33,6 @@ void end_progress(const BoundsOptions& o);
 /// comparison with NaN is false), then would be used or ignored.
 void forbid_non_finite(CLI::App& app);
 
-/// The most worker threads any search may start (more only costs memory and may fail to start).
-constexpr int kMaxThreads = 256;
-
 /// Each subcommand adds itself to the app; its callback sets `exit_code`.
 void add_dynamics(CLI::App& app, int& exit_code);
 void add_bounds(CLI::App& app, int& exit_code);
