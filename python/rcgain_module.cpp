@@ -65,8 +65,9 @@ PYBIND11_MODULE(rcgain, m) {
       "M(q), C(q, qd) qd and g(q) as {'M', 'C_qd', 'g'}.");
   m.def(
       "bounds",
-      [](const rcgain::Robot& r, double tol, double max_seconds, const std::string& method) {
+      [](const rcgain::Robot& r, double tol, double max_seconds, const std::string& method, double lambda_min_tol) {
         rcgain::BoundsOptions o;
+        if (lambda_min_tol != 0) o.lambda_min_tolerance = lambda_min_tol;  // validated by compute_bounds
         if (method != "trig" && method != "dynamics") throw py::value_error("method must be 'trig' or 'dynamics'");
         o.method = method == "dynamics" ? rcgain::BoundMethod::IntervalDynamics : rcgain::BoundMethod::Trigonometric;
         o.tolerance = tol;  // validated by compute_bounds (ValueError outside [1e-12, 1], NaN included)
@@ -79,7 +80,10 @@ PYBIND11_MODULE(rcgain, m) {
         return to_python(rcgain::bounds_json(r, rcgain::read_file(r.source), rep)["constants"]);
       },
       py::arg("robot"), py::arg("tol") = 1e-6, py::arg("max_seconds") = 0.0, py::arg("method") = "trig",
-      "Certified kg, kM, kc1, kc2, lambda_max_M (upper bounds) and lambda_min_M (lower bound).");
+      py::arg("lambda_min_tol") = 0.0,
+      "Certified kg, kM, kc1, kc2, lambda_max_M (upper bounds) and lambda_min_M (lower bound). lambda_min_tol = 0 "
+      "(default): only M(q) > 0 is proven (all the certificate needs) and lambda_min_M's lower bound is min Jm G^2; "
+      "> 0: lambda_min_M searched to that tolerance.");
   m.def(
       "certify",
       [](const std::string& case_file, const std::string& constants) {

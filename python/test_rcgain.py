@@ -12,7 +12,7 @@ d = rcgain.dynamics(robot, [0.1, 0.2, 0.3], [1.0, -1.0, 0.5])
 m3, l3, m = 4.8, 0.4331, 0.5
 assert abs(d["M"][2][2] - (m3 * l3 * l3 / 3 + m * l3 * l3)) < 1e-13, d["M"]
 assert abs(d["g"][0]) < 1e-13
-b = rcgain.bounds(robot, 1e-5)
+b = rcgain.bounds(robot, 1e-5, lambda_min_tol=1e-5)
 kg = 3 * 9.8 * (17.4 * 0.4318 / 2 + 5.3 * 0.4318 + 4.8 * 0.4331 / 2 + 0.5 * 0.4331)  # closed form, test_bounds.cpp
 assert kg <= b["kg"]["upper"] <= kg * (1 + 1e-5), (kg, b["kg"])
 assert b["kg"]["upper"] >= b["kg"]["attained"]

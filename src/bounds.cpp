@@ -385,6 +385,7 @@ BoxEvaluator make_evaluator(Kind kind, const ModelTpl<I>& model, const std::vect
     case 5: return QuantityEvaluator<5>(kind, model, free);
     case 6: return QuantityEvaluator<6>(kind, model, free);
     case 7: return QuantityEvaluator<7>(kind, model, free);
+    case 8: return QuantityEvaluator<8>(kind, model, free);
     default: throw std::invalid_argument("too many free joints for the bound search");
   }
 }
@@ -453,9 +454,19 @@ std::vector<TrigPoly> mass_matrix_polys(const ModelTpl<I>& model, const SetupDea
 /// eigen_from_congruence.
 class TrigEigenEvaluator {
  public:
+  /// Each entry's Taylor form is built on the joints it depends on (M_ij on joints > min(i, j)):
+  /// row 0 holds 5^(n−1) coefficients, row i only 5^(n−1−i), so the expansions cost a fraction of
+  /// the full tensor's.
   TrigEigenEvaluator(const std::vector<TrigPoly>& M, int n, bool top) : n_(n), top_(top) {
     for (int i = 0; i < n; ++i)
-      for (int j = i; j < n; ++j) forms_.emplace_back(M[i * n + j]);
+      for (int j = i; j < n; ++j) {
+        const TrigPoly& full = M[i * n + j];
+        const TrigPoly own = compact(full);
+        std::vector<int> pos;
+        for (int v : own.vars) pos.push_back(static_cast<int>(std::find(full.vars.begin(), full.vars.end(), v) - full.vars.begin()));
+        forms_.emplace_back(own);
+        positions_.push_back(std::move(pos));
+      }
     E_.resize(forms_.size());
   }
 
@@ -466,7 +477,7 @@ class TrigEigenEvaluator {
       c[l] = box[l].mid();
       r[l] = detail::next_up(std::max(detail::next_up(box[l].upper() - c[l]), detail::next_up(c[l] - box[l].lower())));
     }
-    for (std::size_t e = 0; e < forms_.size(); ++e) forms_[e].expand(c.data(), r.data(), E_[e]);
+    for (std::size_t e = 0; e < forms_.size(); ++e) expand_entry(e, c, r, d);
     auto entry = [&](int i, int j) -> const TaylorExpansion& { return E_[index(std::min(i, j), std::max(i, j))]; };
     Eigen::MatrixXd Mc(n, n);
     for (int i = 0; i < n; ++i)
@@ -476,27 +487,37 @@ class TrigEigenEvaluator {
     const double u2 = std::ldexp(1.0, -52) * (2.0 * n * n + 8);
     std::vector<I> Bm(n * n);
     std::vector<TaylorExpansion> Bt(n * n);
+    // |entry| over the box bound, per entry (shared by every (k, l))
+    std::vector<double> xm(forms_.size());
+    for (std::size_t e = 0; e < forms_.size(); ++e) {
+      const TaylorExpansion& x = E_[e];
+      double m = std::fabs(x.f0);
+      for (int a = 0; a < d; ++a) {
+        m += std::fabs(x.g[a]) * r[a];
+        for (int b = a; b < d; ++b) m += std::fabs(x.h[a][b]) * r[a] * r[b];
+      }
+      xm[e] = m;
+    }
     for (int k = 0; k < n; ++k)
       for (int l = k; l < n; ++l) {
         TaylorExpansion t;
         t.d = d;
         double rem = 0, mag = 0;
+        // B_kl = Σ_{i≤j} w_ij M_ij, w_ij = V_ik V_jl + V_jk V_il (i < j), V_ik V_il (i = j); M_ij does
+        // not depend on positions < i (joints ≤ i), so those components are skipped
         for (int i = 0; i < n; ++i)
-          for (int j = 0; j < n; ++j) {
-            const double w = V(i, k) * V(j, l);
-            const TaylorExpansion& x = entry(i, j);
+          for (int j = i; j < n; ++j) {
+            const double wa = V(i, k) * V(j, l), wb = i < j ? V(j, k) * V(i, l) : 0.0;
+            const double w = wa + wb, aw = std::fabs(wa) + std::fabs(wb);
+            const std::size_t e = static_cast<std::size_t>(index(i, j));
+            const TaylorExpansion& x = E_[e];
             t.f0 += w * x.f0;
-            double m = std::fabs(x.f0);
-            for (int a = 0; a < d; ++a) {
+            for (int a = i; a < d; ++a) {
               t.g[a] += w * x.g[a];
-              m += std::fabs(x.g[a]) * r[a];
-              for (int b = a; b < d; ++b) {
-                t.h[a][b] += w * x.h[a][b];
-                m += std::fabs(x.h[a][b]) * r[a] * r[b];
-              }
+              for (int b = a; b < d; ++b) t.h[a][b] += w * x.h[a][b];
             }
-            rem += std::fabs(w) * x.remainder;
-            mag += std::fabs(w) * m;
+            rem += aw * x.remainder;
+            mag += aw * xm[e];
           }
         t.remainder = detail::next_up(detail::next_up(rem * (1 + 1e-12)) + u2 * mag);
         const I enc(-taylor_upper(t, r.data(), -1.0), taylor_upper(t, r.data(), 1.0));
@@ -526,11 +547,36 @@ class TrigEigenEvaluator {
   }
 
  private:
+  /// Entry e's expansion on its own variables, scattered into the box's d variables (the others
+  /// have zero derivatives: the entry does not depend on them).
+  void expand_entry(std::size_t e, const std::array<double, kMaxTaylorVars>& c, const std::array<double, kMaxTaylorVars>& r,
+                    int d) {
+    const std::vector<int>& pos = positions_[e];
+    const int k = static_cast<int>(pos.size());
+    std::array<double, kMaxTaylorVars> cc{}, rr{};
+    for (int a = 0; a < k; ++a) {
+      cc[a] = c[pos[a]];
+      rr[a] = r[pos[a]];
+    }
+    forms_[e].expand(cc.data(), rr.data(), own_);
+    TaylorExpansion& t = E_[e];
+    t = TaylorExpansion{};
+    t.d = d;
+    t.f0 = own_.f0;
+    t.remainder = own_.remainder;
+    for (int a = 0; a < k; ++a) {
+      t.g[pos[a]] = own_.g[a];
+      for (int b = a; b < k; ++b) t.h[std::min(pos[a], pos[b])][std::max(pos[a], pos[b])] = own_.h[a][b];
+    }
+  }
+
   int index(int i, int j) const { return i * n_ - i * (i - 1) / 2 + (j - i); }  // (i ≤ j) in the upper triangle, row by row
   int n_;
   bool top_;
   std::vector<TaylorForm> forms_;
+  std::vector<std::vector<int>> positions_;  ///< per entry: its variables' positions among the box's
   std::vector<TaylorExpansion> E_;
+  TaylorExpansion own_;
 };
 
 /// The entries whose largest magnitude kg, kM, kc1 or kc2 is, as trigonometric polynomials in
@@ -725,6 +771,59 @@ double seconds_left(const BoundsOptions& o, Clock::time_point start) {
   return std::max(0.0, o.max_seconds - std::chrono::duration<double>(Clock::now() - start).count());
 }
 
+/// The relative tolerance a constant is searched to: λm{M} is searched to its own tolerance when
+/// one is asked for, else only until its lower bound is positive (a gap below 1/2 proves it).
+double tolerance_for(Kind kind, const BoundsOptions& o) {
+  if (kind != Kind::lambda_min) return o.tolerance;
+  return o.lambda_min_tolerance ? *o.lambda_min_tolerance : 0.5;
+}
+
+/// λm{M} when only M ≻ 0 is asked for and the pivot bound proves it: no search. The certified
+/// lower bound is M ⪰ diag(Jm G²) (the links' part is positive semidefinite); the attained value is
+/// the smallest λmin(M(q)) over q = 0 and a fixed quasi-random set of 64 points (double precision).
+BoundConstant positivity_only(const Robot& robot, const PositivityProof& proof) {
+  const int n = robot.dof();
+  BoundConstant c;
+  c.name = "lambda_min_M";
+  c.is_lower = true;
+  c.target = "positivity";
+  const Model model = build_model<double>(robot, robot.payload.present ? robot.payload.mass_min : 0.0);
+  const ModelTpl<I> im = build_model<I>(robot, I(robot.payload.present ? robot.payload.mass_min : 0.0));
+  double floor = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i) floor = std::min(floor, im.armature[i].lower());
+  c.bound = std::max(0.0, floor);
+  DataTpl<double> data(n);
+  std::vector<double> q(n, 0.0);
+  c.attained = std::numeric_limits<double>::infinity();
+  for (int s = 0; s <= 64; ++s) {
+    for (int j = 0; j < n; ++j) {
+      // additive recurrence with the square roots of the primes: evenly spread, reproducible
+      static const double kRoots[] = {1.4142135623730951, 1.7320508075688772, 2.2360679774997898, 2.6457513110645907,
+                                      3.3166247903554, 3.605551275463989, 4.123105625617661, 4.358898943540674};
+      const double frac = s * kRoots[j % 8] - std::floor(s * kRoots[j % 8]);
+      q[j] = s == 0 ? 0.0 : -M_PI + 2 * M_PI * frac;
+    }
+    const std::vector<double>& M = mass_matrix(model, data, q.data());
+    Eigen::MatrixXd A(n, n);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) A(i, j) = M[i * n + j];
+    const double lmin = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(A, Eigen::EigenvaluesOnly).eigenvalues()(0);
+    if (lmin < c.attained) {
+      c.attained = lmin;
+      c.at_q = q;
+    }
+  }
+  c.at_mass = robot.payload.present ? robot.payload.mass_min : 0.0;
+  const double excess = std::fabs(c.attained - c.bound);
+  c.gap = c.attained != 0 ? excess / std::fabs(c.attained) : excess;
+  c.complete = proof.proved;
+  c.method = "M(q) positive definite for every q by the pivot bound (innovations factorization): every pivot >= " +
+             std::to_string(proof.min_pivot) + " kg m^2 (joint " + std::to_string(proof.joint) +
+             "); lambda_min(M) not searched (no tolerance asked: the certificate needs only M > 0); lower bound "
+             "min_i Jm_i G_i^2 (M >= diag(Jm G^2)); attained: the smallest over 65 fixed sample points";
+  return c;
+}
+
 /// Searches the prepared masses of one constant within the budget left at `start` + max_seconds
 /// (shared evenly among the searches still to run) and combines them into the certified constant.
 BoundConstant search_constant(const Robot& robot, const std::string& name, const std::vector<PreparedSearch>& preps,
@@ -740,7 +839,7 @@ BoundConstant search_constant(const Robot& robot, const std::string& name, const
   for (std::size_t m = 0; m < preps.size(); ++m) {
     const PreparedSearch& p = preps[m];
     BranchAndBoundOptions bo;
-    bo.tolerance = options.tolerance;
+    bo.tolerance = tolerance_for(kind, options);
     bo.max_seconds = seconds_left(options, start) / static_cast<double>(preps.size() - m + searches_after);
     bo.threads = thread_count(options);
     if (options.progress) bo.progress = [&](double u, double a, std::size_t open) { options.progress(name, u, a, open); };
@@ -781,7 +880,11 @@ BoundConstant search_constant(const Robot& robot, const std::string& name, const
   const double excess = std::fabs(out.bound - out.attained);
   out.gap = out.attained != 0 ? excess / std::fabs(out.attained) : excess;
   // complete means the asked tolerance is met, not merely that no time limit struck
-  out.complete = searches_complete && excess <= options.tolerance * std::fabs(out.attained) + out.absolute_floor;
+  out.complete = searches_complete && excess <= tolerance_for(kind, options) * std::fabs(out.attained) + out.absolute_floor;
+  if (kind == Kind::lambda_min && !options.lambda_min_tolerance) {
+    out.target = "positivity";
+    out.complete = out.bound > 0;  // the search was only asked to prove M ≻ 0
+  }
   out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return out;
 }
@@ -819,6 +922,8 @@ bool BoundsOptions::is_valid(std::string* why) const {
   };
   if (!(tolerance >= 1e-12 && tolerance <= 1)) return fail("tol (tolerance) must be a number in [1e-12, 1]");
   if (!(max_seconds > 0)) return fail("max_seconds must be > 0 (infinity: no limit)");
+  if (lambda_min_tolerance && !(*lambda_min_tolerance >= 1e-12 && *lambda_min_tolerance <= 1))
+    return fail("lambda_min_tolerance must be a number in [1e-12, 1]");
   if (threads < 0 || threads > kMaxThreads)
     return fail("threads must be in [0, " + std::to_string(kMaxThreads) + "] (0: all cores)");
   return true;
@@ -836,6 +941,36 @@ BoundConstant compute_bound(const Robot& robot, const std::string& name, const B
   check_options(options);
   check_dof(robot);
   return bound_within(robot, name, options, start);
+}
+
+PositivityProof mass_matrix_pivots(const Robot& robot) {
+  const ModelTpl<I> m = build_model<I>(robot, I(robot.payload.present ? robot.payload.mass_min : 0.0));
+  PositivityProof p;
+  p.min_pivot = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < m.n; ++i) {
+    // z_iᵀ I_i z_i with I_i about B_i's origin, which lies on joint i's axis z (model.hpp)
+    const double d = (m.I[i].m[2][2] + m.armature[i]).lower();
+    if (!(d >= p.min_pivot)) {
+      p.min_pivot = d;
+      p.joint = i;
+    }
+  }
+  p.proved = m.n > 0 && p.min_pivot > 0;
+  return p;
+}
+
+bool BoundsReport::mass_matrix_positive() const {
+  if (positivity.proved) return true;
+  for (const auto& c : constants)
+    if (c.name == "lambda_min_M") return c.bound > 0;
+  return false;
+}
+
+std::vector<std::string> BoundsReport::incomplete() const {
+  std::vector<std::string> r;
+  for (const auto& c : constants)
+    if (!c.complete) r.push_back(c.name);
+  return r;
 }
 
 bool BoundsReport::complete() const {
@@ -857,8 +992,15 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
   BoundsReport r;
   r.tolerance = options.tolerance;
   r.method = options.method;
-  const std::vector<std::string> names{"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"};
+  r.positivity = mass_matrix_pivots(robot);
+  std::vector<std::string> names{"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"};
   r.constants.resize(names.size());
+  // λm{M} needs no search when only positivity is asked for and the pivots prove it
+  const bool skip_lambda_min = !options.lambda_min_tolerance && r.positivity.proved;
+  if (skip_lambda_min) {
+    r.constants.back() = positivity_only(robot, r.positivity);
+    names.pop_back();
+  }
   const int threads = thread_count(options);
   // One budget for the whole call (issue 10): every search is set up first, then the searches
   // share what is left; a search stopped by it keeps a sound bound (complete = false).
@@ -867,7 +1009,9 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
     // each, costliest (kc2) first.
     BoundsOptions one = options;
     one.threads = 1;
-    std::vector<std::size_t> order{3, 1, 2, 5, 4, 0};
+    std::vector<std::size_t> order;
+    for (std::size_t k : {3, 1, 2, 5, 4, 0})
+      if (k < names.size()) order.push_back(k);
     std::atomic<std::size_t> next{0};
     std::vector<std::exception_ptr> errors(threads);
     std::vector<std::thread> pool;
@@ -895,12 +1039,11 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
     }
   }
   const BoundConstant& lmin = r.constants.back();
-  if (!(lmin.bound > 0))
+  // proven singular: some q where λmin(M) is (numerically) zero or negative
+  if (!r.mass_matrix_positive() && lmin.attained <= std::max(lmin.absolute_floor, 1e-12 * r.get("lambda_max_M").attained))
     throw InputError(robot.source, "/joints",
-                     "the inertia matrix M(q) is not provably positive definite: the certified lower bound of its "
-                     "smallest eigenvalue is " + std::to_string(lmin.bound) +
-                         (lmin.complete ? " (every joint must move some mass or inertia)"
-                                        : " when the time limit stopped the search (raise --max-seconds)"));
+                     "the inertia matrix M(q) is singular or indefinite: lambda_min(M) = " + std::to_string(lmin.attained) +
+                         " at the sampled configuration (every joint must move some mass or inertia about its axis)");
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return r;
 }

@@ -1,6 +1,7 @@
 #include "rcgain/bounds_json.hpp"
 
 #include "rcgain/io.hpp"
+#include "rcgain/json_field.hpp"
 
 namespace rcgain {
 
@@ -11,6 +12,7 @@ nlohmann::json bound_constant_json(const BoundConstant& c) {
   j["at_q"] = c.at_q;
   j["gap"] = c.gap;
   j["complete"] = c.complete;
+  j["target"] = c.target;
   j["absolute_floor"] = c.absolute_floor;  // complete: |bound - attained| <= tolerance*|attained| + this
   if (!c.method.empty()) j["method"] = c.method;
   j["boxes"] = c.boxes;
@@ -49,8 +51,61 @@ nlohmann::json bounds_json(const Robot& robot, const std::string& robot_text, co
   j["constants"] = cs;
   j["tolerance"] = r.tolerance;
   j["complete"] = r.complete();
+  j["incomplete"] = r.incomplete();
+  nlohmann::json pd = {{"proved", r.mass_matrix_positive()}};
+  if (r.positivity.proved)
+    pd["by"] = "pivot bound: every pivot of the innovations factorization of M(q) is at least the joint's own link "
+               "moment of inertia about its axis plus its reflected motor inertia";
+  else if (r.mass_matrix_positive())
+    pd["by"] = "the certified lower bound of lambda_min(M) is positive";
+  else
+    pd["by"] = "not proven";
+  pd["min_pivot"] = r.positivity.min_pivot;
+  pd["min_pivot_joint"] = r.positivity.joint;
+  j["mass_matrix_positive"] = pd;
   j["seconds"] = r.seconds;
   return j;
+}
+
+BoundsReport load_bounds_file(const std::string& path, const std::string& robot_sha256) {
+  const nlohmann::json doc = parse_json(read_file(path), path);
+  const Field root(doc, path);
+  if (!root.is_object()) root.fail("must be a JSON object (the output of rcgain bounds --json)");
+  if (root.at("schema_version").integer() != 1) root.at("schema_version").fail("must be 1");
+  const std::string sha = root.at("robot").at("sha256").string();
+  if (sha != robot_sha256)
+    root.at("robot").at("sha256").fail("the bounds are of another robot file (sha256 " + sha + ") than the case's robot (sha256 " +
+                                       robot_sha256 + "): compute them again with rcgain bounds --robot ROBOT --json FILE");
+  BoundsReport r;
+  r.tolerance = root.at("tolerance").positive();
+  r.seconds = root.at("seconds").nonnegative();
+  const Field cs = root.at("constants");
+  for (const char* name : {"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"}) {
+    const Field f = cs.at(name);
+    BoundConstant c;
+    c.name = name;
+    c.is_lower = std::string(name) == "lambda_min_M";
+    c.bound = c.is_lower ? f.at("lower").number() : f.at("upper").nonnegative();
+    c.attained = f.at("attained").number();
+    c.gap = f.at("gap").nonnegative();
+    if (!f.at("complete").json().is_boolean()) f.at("complete").fail("must be true or false");
+    c.complete = f.at("complete").json().get<bool>();
+    if (auto t = f.find("target")) c.target = t->string();
+    if (auto m = f.find("method")) c.method = m->string();
+    c.absolute_floor = f.at("absolute_floor").nonnegative();
+    c.at_q = f.at("at_q").numbers();
+    if (!c.is_lower && c.bound < c.attained) f.at("upper").fail("is below the attained value: not a bound");
+    if (c.is_lower && c.bound > c.attained) f.at("lower").fail("is above the attained value: not a bound");
+    r.constants.push_back(c);
+  }
+  const Field pd = root.at("mass_matrix_positive");
+  if (!pd.at("proved").json().is_boolean()) pd.at("proved").fail("must be true or false");
+  r.positivity.proved = pd.at("proved").json().get<bool>() && pd.at("min_pivot").number() > 0;
+  r.positivity.min_pivot = pd.at("min_pivot").number();
+  r.positivity.joint = pd.at("min_pivot_joint").integer();
+  if (!r.mass_matrix_positive())
+    pd.at("proved").fail("M(q) > 0 is not proven in this file: no certificate can rest on it (run rcgain bounds with a larger --max-seconds)");
+  return r;
 }
 
 }  // namespace rcgain

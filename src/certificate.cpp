@@ -36,6 +36,15 @@ const Condition& Certificate::condition(const std::string& id) const {
   throw std::out_of_range("no condition " + id);
 }
 
+std::vector<std::string> Certificate::incomplete_bounds() const {
+  std::vector<std::string> r;
+  for (const auto& u : constants)
+    if (u.bound && !u.bound->complete) r.push_back(u.name);
+  return r;
+}
+
+bool Certificate::bounds_complete() const { return incomplete_bounds().empty(); }
+
 DesignScalars Certificate::design() const { return {value("c1"), value("c2"), value("kc1"), value("lambda_max_M")}; }
 
 GainScalars gain_scalars(const Gains& g) { return {g.alpha, g.lambda_min_Kp(), g.lambda_min_Kd(), g.kD1}; }
@@ -47,7 +56,11 @@ std::vector<UsedConstant> design_constants(const Case& c, const CertifyOptions& 
   if (qd_ddot_out) *qd_ddot_out = qdd;
   std::vector<UsedConstant> out;
   if (options.source == ConstantsSource::Certified) {
-    BoundsReport b = compute_bounds(c.robot, options.bounds);
+    const BoundsReport b = options.given_bounds ? *options.given_bounds : compute_bounds(c.robot, options.bounds);
+    if (!b.mass_matrix_positive())
+      throw InputError(c.robot.source, "/joints",
+                       "M(q) > 0 was not proven within the time limit (its pivot bound fails for this robot): no "
+                       "certificate can rest on these bounds; raise --max-seconds");
     for (const char* name : {"kg", "kM", "kc1", "kc2", "lambda_max_M"}) out.push_back(from_bound(b.get(name)));
   } else {
     const ReportedConstants& r = c.reported;
@@ -134,6 +147,7 @@ Certificate certify(const Case& c, const CertifyOptions& options) {
   Certificate cert = certify_gains(std::move(k), gain_scalars(c.gains), options.source);
   cert.qd_dot = qd;
   cert.qd_ddot = qdd;
+  cert.bounds_file = options.given_bounds ? options.bounds_file : "";
   return cert;
 }
 
@@ -157,6 +171,16 @@ nlohmann::json certificate_json(const Case& c, const Certificate& cert) {
     k[u.name] = e;
   }
   j["constants"] = k;
+  if (cert.source == ConstantsSource::Certified) {
+    j["bounds"] = {{"file", cert.bounds_file.empty() ? json(nullptr) : json(cert.bounds_file)},
+                   {"complete", cert.bounds_complete()},
+                   {"incomplete", cert.incomplete_bounds()},
+                   {"note", "an incomplete constant stopped before its tolerance (time limit): its bound is sound "
+                            "but looser, and the certificate holds with it"}};
+    j["premises"] = {{"mass_matrix_positive_definite",
+                      "M(q) > 0 for every q, proven (pivot bound or a positive certified lower bound of "
+                      "lambda_min(M)); lambda_min(M) itself enters none of (38)-(40) nor gamma"}};
+  }
   auto norm = [](const SupNorm& s) {
     return json{{"upper", s.upper}, {"attained", s.attained}, {"at_t", s.at_t}, {"gap", s.gap},
                 {"estimate_21", s.estimate21}, {"complete", s.complete}};
@@ -197,7 +221,19 @@ std::string certificate_text(const Case& c, const Certificate& cert) {
   o << buf;
   std::snprintf(buf, sizeof buf, "             |qdd_d|_M <= %.9g (attained %.9g; estimate (21) %.6g)\n", cert.qd_ddot.upper,
                 cert.qd_ddot.attained, cert.qd_ddot.estimate21);
-  o << buf << "  constants\n";
+  o << buf;
+  if (cert.source == ConstantsSource::Certified) {
+    o << "  premise    M(q) > 0 for every q (proven; lambda_min(M) enters no condition)\n";
+    o << "  bounds     " << (cert.bounds_file.empty() ? "computed now" : "from " + cert.bounds_file);
+    const auto inc = cert.incomplete_bounds();
+    if (inc.empty()) o << ", complete\n";
+    else {
+      o << ", INCOMPLETE (sound but looser, stopped by the time limit):";
+      for (const auto& n : inc) o << " " << n;
+      o << "\n";
+    }
+  }
+  o << "  constants\n";
   for (const auto& u : cert.constants) {
     std::snprintf(buf, sizeof buf, "    %-13s %14.8g  %s", u.name.c_str(), u.value, u.source.c_str());
     o << buf;

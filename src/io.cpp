@@ -1,6 +1,7 @@
 #include "rcgain/io.hpp"
 
 #include <cerrno>
+#include <filesystem>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -26,6 +27,17 @@ std::string read_file(const std::string& path) {
   s << in.rdbuf();
   if (in.bad()) throw InputError(path, "", "cannot read file");
   return s.str();
+}
+
+void check_writable(const std::string& path) {
+  if (path == "-") return;
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (path.empty()) throw InputError(path, "", "an empty output path");
+  if (fs::is_directory(path, ec)) throw InputError(path, "", "is a directory, not a file to write");
+  const fs::path dir = fs::path(path).has_parent_path() ? fs::path(path).parent_path() : fs::path(".");
+  if (!fs::is_directory(dir, ec)) throw InputError(path, "", "its directory " + dir.string() + " does not exist");
+  if (::access(dir.c_str(), W_OK | X_OK) != 0) throw InputError(path, "", "its directory " + dir.string() + " is not writable");
 }
 
 void write_file_atomic(const std::string& path, const std::string& content) {

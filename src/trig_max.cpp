@@ -11,6 +11,9 @@
 #include <stdexcept>
 #include <thread>
 
+#include <Eigen/Eigenvalues>
+
+
 namespace rcgain {
 
 namespace {
@@ -30,10 +33,13 @@ TaylorForm::TaylorForm(const TrigPoly& p) {
   d_ = static_cast<int>(p.vars.size());
   if (d_ > kMaxTaylorVars) throw std::invalid_argument("trigonometric polynomial in too many variables");
   K_ = p.K;
+  if (K_ > kMaxTaylorK) throw std::invalid_argument("trigonometric polynomial of too high a degree");
   P_ = p.basis();
   a_.resize(p.c.size());
   Interval rad(0.0), a1(0.0);
-  std::vector<Interval> w3(d_ * d_ * d_, Interval(0.0));
+  // frequency vector k(m) of each coefficient, as a base-(K+1) number: its weight A_k = Σ |a_m|
+  std::vector<Interval> weight;
+  std::vector<long> code_of;
   for (std::size_t i = 0; i < p.c.size(); ++i) {
     const Interval& c = p.c[i];
     a_[i] = c.mid();
@@ -41,103 +47,162 @@ TaylorForm::TaylorForm(const TrigPoly& p) {
     const Interval m(std::fabs(a_[i]));
     a1 += m;
     if (a_[i] == 0) continue;
-    std::array<int, kMaxTaylorVars> k{};
-    long s = static_cast<long>(i);
-    for (int l = 0; l < d_; ++l, s /= P_) k[l] = static_cast<int>(((s % P_) + 1) / 2);
-    for (int l = 0; l < d_; ++l)
-      for (int mm = 0; mm < d_; ++mm)
-        for (int n = 0; n < d_; ++n)
-          if (k[l] && k[mm] && k[n]) w3[(l * d_ + mm) * d_ + n] += m * Interval(double(k[l] * k[mm] * k[n]));
+    std::array<unsigned char, kMaxTaylorVars> k{};
+    long s = static_cast<long>(i), code = 0, w = 1;
+    for (int l = 0; l < d_; ++l, s /= P_, w *= K_ + 1) {
+      k[l] = static_cast<unsigned char>(((s % P_) + 1) / 2);
+      code += k[l] * w;
+    }
+    const auto it = std::find(code_of.begin(), code_of.end(), code);
+    if (it == code_of.end()) {
+      code_of.push_back(code);
+      weight.push_back(m);
+      freq_.push_back(k);
+    } else {
+      weight[it - code_of.begin()] += m;
+    }
   }
   radius_ = rad.upper();
   a1_ = a1.upper();
   global_ = (a1 + rad).upper();
-  w3_.resize(w3.size());
-  for (std::size_t i = 0; i < w3.size(); ++i) w3_[i] = w3[i].upper();
-  gamma_ = (static_cast<double>(p.c.size()) + 3.0 * d_ + 16.0) * std::ldexp(1.0, -52);
-  // jet layout by contraction order p = d − 1 − l: [1 | x0, x0x0 | x1, x0x1, x1x1 | …]
-  jn_ = (d_ + 1) * (d_ + 2) / 2;
-  int pos = 1;
+  for (const Interval& w : weight) freq_weight_.push_back(w.upper());
+  gamma_ = (static_cast<double>(p.c.size()) + 4.0 * d_ + 16.0) * std::ldexp(1.0, -52);
+  // monomial layout, step by step (step q contracts variable d−1−q)
+  std::vector<std::array<unsigned char, kMaxTaylorVars>> prev(1);  // the constant
   for (int q = 0; q < d_; ++q) {
-    lin_[q] = pos++;
-    for (int a = 0; a <= q; ++a) quad_[a][q] = quad_[q][a] = pos++;
+    const int l = d_ - 1 - q;
+    std::vector<std::array<unsigned char, kMaxTaylorVars>> cur;
+    std::vector<int> map(4 * prev.size(), -1);
+    for (std::size_t i = 0; i < prev.size(); ++i) {
+      int deg = 0;
+      for (int v = 0; v < d_; ++v) deg += prev[i][v];
+      for (int e = 0; e + deg <= 3; ++e) {
+        std::array<unsigned char, kMaxTaylorVars> m = prev[i];
+        m[l] = static_cast<unsigned char>(e);
+        map[4 * i + e] = static_cast<int>(cur.size());
+        cur.push_back(m);
+      }
+    }
+    next_.push_back(std::move(map));
+    count_.push_back(static_cast<int>(cur.size()));
+    prev = std::move(cur);
   }
-  buf_[0].resize(a_.size() * jn_);
-  buf_[1].resize(a_.size() * jn_);
+  mono_ = std::move(prev);
 }
 
 void TaylorForm::expand(const double* c, const double* r, TaylorExpansion& t) {
   const int d = d_, P = P_;
+  t = TaylorExpansion{};
   t.d = d;
+  if (d == 0) {
+    t.f0 = a_.empty() ? 0.0 : a_[0];
+    t.remainder = up(radius_ + 4 * gamma_ * a1_);
+    return;
+  }
+  // one pair of buffers per thread, shared by every form it expands (a few MB at 7 joints)
+  thread_local std::vector<double> buf_[2];
+  const std::size_t need = (a_.size() / P) * static_cast<std::size_t>(count_.back());
+  for (auto& b : buf_)
+    if (b.size() < need) b.resize(need);
   long count = static_cast<long>(a_.size());
-  std::vector<double>* in = &buf_[0];
-  std::vector<double>* out = &buf_[1];
-  for (long i = 0; i < count; ++i) (*in)[i * jn_] = a_[i];
+  const double* in = a_.data();
+  int in_jn = 1;
+  double* out = buf_[0].data();
   for (int q = 0; q < d; ++q) {
     const int l = d - 1 - q;  // the tensor dimension contracted now (the slowest)
     const long stride = count / P;
-    std::array<double, 2 * kMaxTaylorK + 1> u0{}, u1{}, u2{};
-    u0[0] = 1;
+    const int out_jn = count_[q];
+    // univariate Taylor coefficients u_e = φ^(e)(c)/e! of the basis functions at c_l
+    std::array<std::array<double, 4>, 2 * kMaxTaylorK + 1> u{};
+    u[0] = {1, 0, 0, 0};
     for (int m = 1; m < P; ++m) {
       const int k = (m + 1) / 2;
-      const double sn = std::sin(k * c[l]), co = std::cos(k * c[l]);
-      if (m % 2 == 1) {  // cos kθ
-        u0[m] = co;
-        u1[m] = -k * sn;
-        u2[m] = -0.5 * k * k * co;
-      } else {  // sin kθ
-        u0[m] = sn;
-        u1[m] = k * co;
-        u2[m] = -0.5 * k * k * sn;
-      }
+      const double sn = std::sin(k * c[l]), co = std::cos(k * c[l]), k2 = double(k * k), k3 = double(k * k * k);
+      if (m % 2 == 1) u[m] = {co, -k * sn, -0.5 * k2 * co, k3 * sn / 6.0};  // cos kθ
+      else u[m] = {sn, k * co, -0.5 * k2 * sn, -k3 * co / 6.0};              // sin kθ
     }
-    const int nz = lin_[q], lq = lin_[q], qqq = quad_[q][q];  // in use before variable q: all before its block
+    const std::vector<int>& map = next_[q];
     for (long i = 0; i < stride; ++i) {
-      double* o = &(*out)[i * jn_];
-      std::fill(o, o + qqq + 1, 0.0);
+      double* o = out + i * out_jn;
+      std::fill(o, o + out_jn, 0.0);
       for (int m = 0; m < P; ++m) {
-        const double* x = &(*in)[(i + m * stride) * jn_];
-        const double b0 = u0[m], b1 = u1[m];
-        for (int j = 0; j < nz; ++j) o[j] += b0 * x[j];
-        o[lq] += b1 * x[0];
-        for (int a = 0; a < q; ++a) o[quad_[a][q]] += b1 * x[lin_[a]];
-        o[qqq] += u2[m] * x[0];
+        const double* x = in + (i + m * stride) * in_jn;
+        const std::array<double, 4>& um = u[m];
+        for (int j = 0; j < in_jn; ++j) {
+          const double xj = x[j];
+          if (xj == 0) continue;
+          const int* to = &map[4 * j];
+          for (int e = 0; e < 4 && to[e] >= 0; ++e) o[to[e]] += um[e] * xj;
+        }
       }
     }
     count = stride;
-    std::swap(in, out);
+    in = out;
+    in_jn = out_jn;
+    out = (out == buf_[0].data()) ? buf_[1].data() : buf_[0].data();
   }
-  const double* J = in->data();
-  t.f0 = J[0];
-  double kr = 0, r3 = 0;
-  for (int l = 0; l < d; ++l) {
-    const int q = d - 1 - l;
-    t.g[l] = J[lin_[q]];
-    for (int m = l; m < d; ++m) t.h[l][m] = J[quad_[q][d - 1 - m]];
-    kr += K_ * r[l];
-    for (int m = 0; m < d; ++m)
-      for (int n = 0; n < d; ++n) r3 += w3_[(l * d + m) * d + n] * r[l] * r[m] * r[n];
+  const double* J = in;
+  // read the jet: f0, g, h; the cubic monomials bounded by |t| Π r^e
+  double cubic = 0;
+  for (int i = 0; i < count_.back(); ++i) {
+    const auto& m = mono_[i];
+    int deg = 0, a = -1, b = -1;
+    for (int v = 0; v < d; ++v)
+      for (int e = 0; e < m[v]; ++e) {
+        ++deg;
+        (a < 0 ? a : b) = v;
+      }
+    if (deg == 0) t.f0 = J[i];
+    else if (deg == 1) t.g[a] = J[i];
+    else if (deg == 2) t.h[std::min(a, b)][std::max(a, b)] = J[i];
+    else {
+      double v = std::fabs(J[i]);
+      for (int w = 0; w < d; ++w)
+        for (int e = 0; e < m[w]; ++e) v *= r[w];
+      cubic += v;
+      for (int w = 0; w < d; ++w) t.share[w] += v * m[w] / 3.0;
+    }
   }
-  t.remainder = up(r3 / 6.0 * (1 + 1e-12) + radius_ + 4 * gamma_ * a1_ * (1 + kr) * (1 + kr));
+  // fourth order: (1/24) Σ_k A_k (k·r)⁴
+  double r4 = 0, kr = 0;
+  for (std::size_t f = 0; f < freq_.size(); ++f) {
+    double s = 0;
+    for (int v = 0; v < d; ++v) s += freq_[f][v] * r[v];
+    r4 += freq_weight_[f] * s * s * s * s;
+  }
+  for (int v = 0; v < d; ++v) kr += K_ * r[v];
+  r4 /= 24.0;
+  for (int v = 0; v < d; ++v) t.share[v] += kr > 0 ? r4 * K_ * r[v] / kr : 0.0;
+  t.remainder = up((cubic + r4) * (1 + 1e-12) + radius_ + 4 * gamma_ * a1_ * (1 + kr) * (1 + kr) * (1 + kr));
 }
 
 double TaylorForm::split_weight(const TaylorExpansion& t, const double* r, int l) const {
   double s = std::fabs(t.g[l]) + 2 * std::fabs(t.h[l][l]) * r[l];
   for (int m = 0; m < d_; ++m)
     if (m != l) s += std::fabs(m > l ? t.h[l][m] : t.h[m][l]) * r[m];
-  double t3 = 0;
-  for (int m = 0; m < d_; ++m)
-    for (int n = 0; n < d_; ++n) t3 += w3_[(l * d_ + m) * d_ + n] * r[m] * r[n];
-  return (s + 0.5 * t3) * r[l];
+  return s * r[l] + t.share[l];
 }
 
 double taylor_upper(const TaylorExpansion& t, const double* r, double sign) {
-  double sep = 0, cross = 0;
+  // (a) the quadratic's diagonal part maximised variable by variable, plus Σ_{l<m} |h_lm| r_l r_m;
+  // (b) each cross term split by AM–GM, |h_lm x_l x_m| ≤ |h_lm| (x_l² r_m/r_l + x_m² r_l/r_m)/2,
+  //     into the diagonal: separable again, and near a maximum (diagonal negative) the cross terms
+  //     no longer cost their corner values. Both are sound; the smaller is used.
+  double sep = 0, cross = 0, amgm = 0;
   for (int l = 0; l < t.d; ++l) {
     sep += max_quadratic(sign * t.g[l], sign * t.h[l][l], r[l]);
-    for (int m = l + 1; m < t.d; ++m) cross += std::fabs(t.h[l][m]) * r[l] * r[m];
+    double diag = sign * t.h[l][l];
+    for (int m = 0; m < t.d; ++m) {
+      if (m == l) continue;
+      const double h = std::fabs(m > l ? t.h[l][m] : t.h[m][l]);
+      if (m > l) cross += h * r[l] * r[m];
+      if (r[l] > 0) diag += h * r[m] / (2 * r[l]);
+    }
+    amgm += max_quadratic(sign * t.g[l], diag, r[l]);
   }
-  return up(up(sign * t.f0 + sep + cross) + t.remainder);
+  // both are sums of non-negative terms of a few products each: a relative margin covers rounding
+  const double quad = std::min(sep + cross, amgm) * (1 + 1e-12);
+  return up(up(sign * t.f0 + quad) + t.remainder);
 }
 
 namespace {
@@ -194,6 +259,50 @@ class BoxBounder {
   TaylorExpansion t_;
 };
 
+/// Local ascent of |f| from x: Levenberg–Newton steps on the jet at the current point, halved until
+/// |f| grows. Lifts an attained value read at a box centre to the nearby local maximum, so the
+/// search's threshold attained·(1 + tol) starts near the true maximum instead of trailing it (at
+/// 1e-3 a threshold 0.1 % low made the search refine to a zero gap). Double evaluation, as for any
+/// attained value; the certified bound does not depend on it.
+double local_max(TaylorForm& form, int d, std::array<double, kMaxVars>& x) {
+  const std::array<double, kMaxVars> zero{};
+  TaylorExpansion t;
+  form.expand(x.data(), zero.data(), t);
+  double fx = std::fabs(t.f0);
+  if (d == 0) return fx;
+  const double sg = t.f0 >= 0 ? 1.0 : -1.0;
+  Eigen::MatrixXd H(d, d);
+  Eigen::VectorXd g(d);
+  for (int it = 0; it < 40; ++it) {
+    for (int l = 0; l < d; ++l) {
+      g(l) = sg * t.g[l];
+      for (int m = l; m < d; ++m) H(l, m) = H(m, l) = sg * (l == m ? 2 * t.h[l][l] : t.h[l][m]);
+    }
+    if (g.norm() <= 1e-14 * (1 + fx)) break;
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
+    const double mu = std::max(0.0, es.eigenvalues()(d - 1)) + 1e-6 * (1 + H.norm());
+    // step = −(H − μI)⁻¹ g, an ascent direction since H − μI ≺ 0
+    Eigen::VectorXd lam = es.eigenvalues().array() - mu;
+    Eigen::VectorXd step = -(es.eigenvectors() * ((es.eigenvectors().transpose() * g).array() / lam.array()).matrix());
+    bool improved = false;
+    for (int half = 0; half < 30 && !improved; ++half, step *= 0.5) {
+      std::array<double, kMaxVars> y = x;
+      for (int l = 0; l < d; ++l) y[l] += step(l);
+      TaylorExpansion ty;
+      form.expand(y.data(), zero.data(), ty);
+      if (std::fabs(ty.f0) > fx) {
+        x = y;
+        fx = std::fabs(ty.f0);
+        t = ty;
+        improved = true;
+      }
+    }
+    if (!improved) break;
+  }
+  for (int l = 0; l < d; ++l) x[l] = std::remainder(x[l], 2 * M_PI);  // back into [−π, π]
+  return fx;
+}
+
 }  // namespace
 
 TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_joints, const TrigMaxOptions& o) {
@@ -218,110 +327,122 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
 
   TrigMaxSummary s;
   s.at.assign(n_joints, 0.0);
-  std::mutex mu;
+  std::mutex mu;  // guards the queue, `closed`, the attained point and the progress clock
   std::atomic<double> best{0.0};
-  std::atomic<std::size_t> next{0};
   std::atomic<long> boxes{0};
-  std::atomic<bool> timed_out{false};
-  std::vector<double> upper(fs.size(), 0.0);
+  bool timed_out = setup_cut;
   double scale = 0;
   for (const Prepared& f : fs) scale = std::max(scale, f.global);
   const double floor = std::isfinite(scale) ? o.tolerance * std::ldexp(1.0, -40) * scale : 0.0;
   s.absolute_floor = floor;
   auto threshold = [&](double att) { return att + std::max({o.tolerance * att, floor, 1e-300}); };
-  auto offer = [&](const Prepared& f, const Box& b) {
-    double cur = best.load();
-    if (b.attained <= cur) return;
-    std::lock_guard<std::mutex> lock(mu);
+  auto offer = [&](Prepared& f, const Box& b) {
     if (b.attained <= best.load()) return;
-    best.store(b.attained);
-    s.attained = b.attained;
+    // a new best centre: climb to its local maximum first (outside the lock; expand is
+    // thread-safe, its buffers are per thread)
+    std::array<double, kMaxVars> x{};
+    for (int l = 0; l < f.d; ++l) x[l] = 0.5 * (b.lo[l] + b.hi[l]);
+    const double value = std::max(b.attained, local_max(f.form, f.d, x));
+    std::lock_guard<std::mutex> lock(mu);
+    if (value <= best.load()) return;
+    best.store(value);
+    s.attained = value;
     s.function = f.index;
     std::fill(s.at.begin(), s.at.end(), 0.0);
-    for (int l = 0; l < f.d; ++l) s.at[f.vars[l]] = 0.5 * (b.lo[l] + b.hi[l]);
+    for (int l = 0; l < f.d; ++l) s.at[f.vars[l]] = x[l];
   };
-  auto last_progress = start;
-  auto search = [&](std::size_t k) {
+  // One queue for the whole family (issue 11): the box with the largest bound of any polynomial is
+  // refined next, so the certified maximum falls as fast as it can and a search stopped by the
+  // time limit is as tight as it can be everywhere, instead of finishing one polynomial after
+  // another while the rest keep their first bound. Boxes of a polynomial whose bound falls below
+  // the best value of another are dropped without further work.
+  struct Entry {
+    Box box;
+    int f;
+  };
+  auto by_upper = [](const Entry& a, const Entry& b) { return a.box.upper < b.box.upper; };
+  std::priority_queue<Entry, std::vector<Entry>, decltype(by_upper)> open(by_upper);
+  double closed = 0.0;  // the largest bound of a box dropped as settled
+  for (std::size_t k = 0; k < fs.size(); ++k) {
     Prepared& f = fs[k];
     if (!std::isfinite(f.global)) {  // a non-finite coefficient: nothing to refine (the caller refuses it)
-      upper[k] = std::numeric_limits<double>::infinity();
-      return;
+      closed = std::numeric_limits<double>::infinity();
+      continue;
     }
     if (f.global <= threshold(best.load())) {
-      upper[k] = f.global;
-      return;
+      closed = std::max(closed, f.global);
+      continue;
     }
-    BoxBounder bound(f);
-    std::priority_queue<Box, std::vector<Box>, ByUpper> open;
     Box root;
     for (int l = 0; l < f.d; ++l) {
       root.hi[l] = torus_interval().upper();  // > π: the box covers the torus (M_PI is below π)
       root.lo[l] = torus_interval().lower();
     }
-    bound(root);
+    BoxBounder root_bound(f);
+    root_bound(root);
     offer(f, root);
     ++boxes;
     // a constant (no variables) is settled by its root bound, whatever the tolerance
-    double closed = 0.0;
-    if (f.d == 0 || root.upper <= threshold(best.load())) closed = root.upper;
-    else open.push(root);
+    if (f.d == 0 || root.upper <= threshold(best.load())) closed = std::max(closed, root.upper);
+    else open.push({root, static_cast<int>(k)});
+  }
+  const std::size_t max_open = 4'000'000;  // ~0.6 GB of boxes: beyond it the search stops (sound, incomplete)
+  auto last_progress = start;
+  auto worker = [&] {
     long since_check = 0;
-    while (!open.empty()) {
-      if (open.top().upper <= threshold(best.load())) break;
-      if (since_check++ % 256 == 0) {  // the first time too: a spent budget stops at once
-        if (timed_out.load() || std::chrono::duration<double>(clock::now() - start).count() > o.max_seconds) {
-          timed_out.store(true);
-          break;
-        }
-        if (o.progress) {
-          std::lock_guard<std::mutex> lock(mu);
-          if (clock::now() - last_progress > std::chrono::milliseconds(250)) {
+    for (;;) {
+      Entry e;
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        if (timed_out || open.empty() || open.top().box.upper <= threshold(best.load())) return;
+        if (since_check++ % 64 == 0) {  // the first time too: a spent budget stops at once
+          if (std::chrono::duration<double>(clock::now() - start).count() > o.max_seconds || open.size() > max_open) {
+            timed_out = true;
+            return;
+          }
+          if (o.progress && clock::now() - last_progress > std::chrono::milliseconds(250)) {
             last_progress = clock::now();
-            o.progress(open.top().upper, best.load(), open.size());
+            o.progress(open.top().box.upper, best.load(), open.size());
           }
         }
+        e = open.top();
+        open.pop();
       }
-      Box b = open.top();
-      open.pop();
+      Prepared& f = fs[e.f];
+      const Box& b = e.box;
       const int l = b.split;
       const double m = 0.5 * (b.lo[l] + b.hi[l]);
       if (!(b.hi[l] - b.lo[l] > 1e-12)) {
+        std::lock_guard<std::mutex> lock(mu);
         closed = std::max(closed, b.upper);
         continue;
       }
+      BoxBounder bound(f);
+      Entry kids[2] = {e, e};
       for (int half = 0; half < 2; ++half) {
-        Box c = b;
+        Box& c = kids[half].box;
         (half == 0 ? c.hi[l] : c.lo[l]) = m;
         bound(c);
-        ++boxes;
         offer(f, c);
-        if (c.upper <= threshold(best.load())) closed = std::max(closed, c.upper);
-        else open.push(c);
+      }
+      boxes += 2;
+      std::lock_guard<std::mutex> lock(mu);
+      for (const Entry& k : kids) {
+        if (k.box.upper <= threshold(best.load())) closed = std::max(closed, k.box.upper);
+        else open.push(k);
       }
     }
-    upper[k] = std::max(closed, open.empty() ? 0.0 : open.top().upper);
   };
-  const int threads = std::max(1, std::min<int>(o.threads, static_cast<int>(fs.size())));
-  auto worker = [&] {
-    for (std::size_t k; (k = next++) < fs.size();) {
-      if (timed_out.load()) {
-        upper[k] = fs[k].global;
-        continue;
-      }
-      search(k);
-    }
-  };
+  const int threads = std::max(1, std::min<int>(o.threads, 64));
   if (threads == 1) worker();
   else {
     std::vector<std::thread> pool;
     for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
     for (auto& t : pool) t.join();
   }
-  s.upper = std::max(best.load(), unprepared);
-  for (double u : upper) s.upper = std::max(s.upper, u);
-  if (setup_cut) timed_out.store(true);
+  s.upper = std::max({best.load(), unprepared, closed, open.empty() ? 0.0 : open.top().box.upper});
   s.boxes = boxes.load();
-  s.complete = !timed_out.load() && s.upper - s.attained <= o.tolerance * s.attained + floor;
+  s.complete = !timed_out && s.upper - s.attained <= o.tolerance * s.attained + floor;
   s.gap = s.attained > 0 ? (s.upper - s.attained) / s.attained : s.upper;
   s.seconds = std::chrono::duration<double>(clock::now() - start).count();
   return s;

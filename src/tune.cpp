@@ -280,7 +280,9 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
   CertifyOptions co;
   co.source = o.constants;
   co.bounds = o.bounds;
-  say("certifying the bound constants");
+  co.given_bounds = o.given_bounds;
+  co.bounds_file = o.bounds_file;
+  say(o.given_bounds ? "bound constants from " + o.bounds_file : "certifying the bound constants");
   SupNorm qd, qdd;
   std::vector<UsedConstant> constants = design_constants(c, co, &qd, &qdd);
   Certificate probe = certify_gains(constants, gain_scalars(c.gains), o.constants);
@@ -425,6 +427,7 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
   res.certificate = certify_gains(constants, gain_scalars(res.gains), o.constants);
   res.certificate.qd_dot = qd;
   res.certificate.qd_ddot = qdd;
+  res.certificate.bounds_file = o.given_bounds ? o.bounds_file : "";
   say("verifying in simulation");
   VerifyOptions vo;
   vo.check_agreement = o.verify_agreement;

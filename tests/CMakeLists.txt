@@ -20,6 +20,7 @@ add_executable(rcgain_tests
   test_case_loader.cpp
   test_soundness.cpp
   test_hardening.cpp
+  test_bounds_cli.cpp
 )
 target_compile_options(rcgain_tests PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_tests PRIVATE rcgain GTest::gtest_main mpfr ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})

@@ -24,6 +24,7 @@
 
 #include "rcgain/bounds.hpp"
 #include "rcgain/derivatives.hpp"
+#include "rcgain/error.hpp"
 #include "random_robots.hpp"
 #include "test_util.hpp"
 
@@ -47,6 +48,7 @@ class PaperBounds : public ::testing::Test {
   static void SetUpTestSuite() {
     BoundsOptions o;
     o.tolerance = 1e-6;
+    o.lambda_min_tolerance = 1e-6;
     report = new BoundsReport(compute_bounds(load_robot(test::data_path("robots/paper-3dof.json")), o));
   }
   static void TearDownTestSuite() { delete report; }
@@ -125,6 +127,7 @@ TEST_P(RandomRobotBounds, CertifiedBoundIsNeverBelowSampledMaxima) {
   Robot robot = random_robot(rng, rc.n);
   BoundsOptions o;
   o.tolerance = rc.tol;
+  o.lambda_min_tolerance = rc.tol;  // the λm{M} search itself is under test
   o.max_seconds = rc.max_seconds;
   // Each constant on its own: with a time limit a 6-joint λm{M} may stay ≤ 0 (sound but weak),
   // which compute_bounds rejects.
@@ -212,6 +215,7 @@ TEST_P(MethodAgreement, TrigonometricAndIntervalDynamicsSearchesAgree) {
   Robot robot = GetParam() == 0 ? load_robot(test::data_path("robots/paper-3dof.json")) : random_robot(rng, GetParam());
   BoundsOptions o;
   o.tolerance = 1e-5;
+  o.lambda_min_tolerance = 1e-5;  // both λm{M} searches, not just positivity
   for (const char* name : {"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"}) {
     o.method = BoundMethod::Trigonometric;
     BoundConstant t = compute_bound(robot, name, o);
@@ -231,6 +235,52 @@ TEST_P(MethodAgreement, TrigonometricAndIntervalDynamicsSearchesAgree) {
 
 INSTANTIATE_TEST_SUITE_P(Robots, MethodAgreement, ::testing::Values(0, 2, 3),
                          [](const auto& pinfo) { return pinfo.param == 0 ? std::string("paper") : "random_n" + std::to_string(pinfo.param); });
+
+
+// λm{M} enters none of (38)–(40) nor γ: by default only M(q) ≻ 0 is proven, by the pivot bound
+// (bounds.hpp), with no search. The pivots are each link's own moment of inertia about its joint
+// axis plus its reflected motor inertia: for the paper arm link 1's 0.35 about the vertical axis,
+// and the rods' m l²/3 (+ the load m l² on link 3) about their joints.
+TEST(MassMatrixPositivity, PivotBoundProvesPositivityWithoutASearch) {
+  Robot paper = load_robot(test::data_path("robots/paper-3dof.json"));
+  const PositivityProof p = mass_matrix_pivots(paper);
+  EXPECT_TRUE(p.proved);
+  const double rod3 = 4.8 * 0.4331 * 0.4331 / 3 + 0.5 * 0.4331 * 0.4331;
+  EXPECT_NEAR(p.min_pivot, std::min({0.35, 17.4 * 0.4318 * 0.4318 / 3, rod3}), 1e-12);
+  BoundsOptions o;
+  o.tolerance = 1e-6;
+  const BoundsReport r = compute_bounds(paper, o);
+  const BoundConstant& lm = r.get("lambda_min_M");
+  EXPECT_EQ(lm.target, "positivity");
+  EXPECT_TRUE(lm.complete);
+  EXPECT_EQ(lm.boxes, 0);
+  EXPECT_EQ(lm.bound, 0.0);  // no motors: M ⪰ diag(Jm G²) = 0 is all that is claimed
+  EXPECT_GT(lm.attained, 0.0);
+  EXPECT_TRUE(r.mass_matrix_positive());
+  // the pivot bound is a lower bound of every pivot: the LDLᵀ pivots of M (tip first) at random q
+  // are never below it
+  Model model = build_model(paper);
+  Data data(3);
+  std::mt19937 rng(3);
+  for (int t = 0; t < 200; ++t) {
+    std::vector<double> q = test::random_vector(rng, 3, -M_PI, M_PI);
+    const auto& M = mass_matrix(model, data, q.data());
+    Eigen::Matrix3d A = Eigen::Map<const Eigen::Matrix3d>(M.data());
+    // reverse order: pivot of joint i = Schur complement after eliminating joints > i
+    Eigen::Matrix3d B = A.reverse();  // joints in tip-to-base order
+    for (int k = 0; k < 3; ++k) {     // LDLᵀ without pivoting: B(k, k) is pivot k after elimination
+      EXPECT_GE(B(k, k), p.min_pivot * (1 - 1e-12)) << "joint " << 2 - k;
+      for (int i = k + 1; i < 3; ++i)
+        for (int j = k + 1; j < 3; ++j) B(i, j) -= B(i, k) * B(k, j) / B(k, k);
+    }
+  }
+  // a joint whose link has no inertia about its axis (a point mass on the axis) and no motor: the
+  // proof fails, and the search then decides
+  Robot bad = paper;
+  bad.joints[0].link.inertia = Inertia{};
+  EXPECT_FALSE(mass_matrix_pivots(bad).proved);
+  EXPECT_THROW(compute_bounds(bad, o), InputError);
+}
 
 }  // namespace
 }  // namespace rcgain

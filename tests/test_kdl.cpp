@@ -27,6 +27,23 @@ KDL::Chain chain_from_dh(const Robot& r) {
   return chain;
 }
 
+/// Modified DH (Craig): joint i's frame is Rx(α_{i−1}) Tx(a_{i−1}) Rz(θ_i) Tz(d_i) from the last;
+/// KDL applies a segment's joint first, so each joint segment carries Tz(d_i) and link i's inertia
+/// (in frame i, KDL's segment tip), and a fixed segment before it carries Rx(α_{i−1}) Tx(a_{i−1}).
+KDL::Chain chain_from_modified_dh(const Robot& r) {
+  KDL::Chain chain;
+  for (const auto& j : r.joints) {
+    EXPECT_EQ(j.dh.offset, 0.0);
+    chain.addSegment(KDL::Segment(j.name + "_pre", KDL::Joint(KDL::Joint::None),
+                                  KDL::Frame(KDL::Rotation::RotX(j.dh.alpha), KDL::Vector(j.dh.a, 0, 0))));
+    const auto& I = j.link.inertia;
+    KDL::RigidBodyInertia rbi(j.link.mass, KDL::Vector(j.link.com.x, j.link.com.y, j.link.com.z),
+                              KDL::RotationalInertia(I.xx, I.yy, I.zz, I.xy, I.xz, I.yz));
+    chain.addSegment(KDL::Segment(j.name, KDL::Joint(KDL::Joint::RotZ), KDL::Frame(KDL::Vector(0, 0, j.dh.d)), rbi));
+  }
+  return chain;
+}
+
 KDL::Chain chain_from_urdf(const std::string& file, const std::string& root, const std::string& tip) {
   KDL::Tree tree;
   EXPECT_TRUE(kdl_parser::treeFromString(read_file(file), tree));
@@ -102,6 +119,18 @@ TEST(Kdl, PaperArmUrdf) {
 TEST(Kdl, Ur5Urdf) {
   std::string file = test::data_path("robots/ur5.urdf");
   compare(load_robot(file), chain_from_urdf(file, "base_link", "tool0"), 1e-9);
+}
+
+TEST(Kdl, PandaFromModifiedDhTable) {
+  // Gaz et al.'s parameters in Franka's modified-DH frames: an independent composition of the frames
+  const Robot robot = load_robot(test::data_path("robots/panda.json"));
+  ASSERT_EQ(robot.convention, Convention::ModifiedDH);
+  compare(robot, chain_from_modified_dh(robot), 1e-9);
+}
+
+TEST(Kdl, Iiwa14Urdf) {
+  const std::string file = test::data_path("robots/iiwa14.urdf");
+  compare(load_robot(file), chain_from_urdf(file, "iiwa_link_0", "iiwa_link_7"), 1e-9);
 }
 
 }  // namespace

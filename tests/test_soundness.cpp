@@ -146,6 +146,7 @@ TEST(Soundness, CadExportAxisIsFiniteAndExact) {
     text.replace(k, std::string("<axis xyz=\"0 0 1\"/>").size(), "<axis xyz=\"0 -1.2246e-16 -1\"/>");
   BoundsOptions o;
   o.tolerance = 1e-6;
+  o.lambda_min_tolerance = 1e-6;
   const BoundsReport b = compute_bounds(parse_robot_urdf(text, "cad.urdf"), o);
   const BoundsReport ref = compute_bounds(parse_robot_urdf(paper_urdf_with_axes(0.0), "exact.urdf"), o);
   for (const auto& c : b.constants) {
@@ -250,6 +251,7 @@ TEST(Soundness, CompleteMeansTheRelativeToleranceIsMetAtAnyScale) {
   // scaled by 1e-10, λm was 3.3 % off at --tol 1e-3 and said complete; by 1e-160, λM 88×
   BoundsOptions o;
   o.tolerance = 1e-3;
+  o.lambda_min_tolerance = 1e-3;
   const BoundsReport ref = compute_bounds(scaled_paper_arm(1.0), o);
   for (double s : {1e-10, 1e-160}) {
     const BoundsReport b = compute_bounds(scaled_paper_arm(s), o);

@@ -22,7 +22,8 @@ inline std::string private_temp(const std::string& stem) {
 
 /// Every bundled robot file.
 inline std::vector<std::string> bundled_robots() {
-  return {"robots/paper-3dof.json", "robots/puma560.json", "robots/paper-3dof.urdf", "robots/ur5.urdf"};
+  return {"robots/paper-3dof.json", "robots/puma560.json", "robots/paper-3dof.urdf", "robots/ur5.urdf",
+          "robots/panda.json", "robots/iiwa14.urdf"};
 }
 
 inline std::vector<double> random_vector(std::mt19937& rng, int n, double lo, double hi) {

@@ -13,6 +13,7 @@
 
 #include <functional>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,12 @@ struct BoundsOptions {
   double max_seconds = std::numeric_limits<double>::infinity();
   int threads = 0;          ///< 0: all hardware threads
   BoundMethod method = BoundMethod::Trigonometric;
+  /// λm{M} enters none of (38)–(40) nor γ: the certificate needs only M(q) ≻ 0 for every q. By
+  /// default (empty) that is all that is established — by the pivot bound of mass_matrix_pivots,
+  /// or, where it fails, by a search stopped as soon as its lower bound is positive — and the
+  /// reported lower bound is the reflected motor inertia min_i Jm_i G_i² (M ⪰ diag(Jm G²)). Set it
+  /// to search λm{M} to this relative tolerance instead (the other constants keep `tolerance`).
+  std::optional<double> lambda_min_tolerance;
   /// Progress callback (constant name, current bound, attained, open boxes); may be empty.
   std::function<void(const std::string&, double, double, std::size_t)> progress;
 
@@ -62,18 +69,45 @@ struct BoundConstant {
   double seconds = 0;
   std::vector<int> free_joints;  ///< joints the search branched on (others provably irrelevant)
   std::string method;            ///< how this constant was bounded, in words (for reports and JSON)
+  /// "tolerance": searched to the relative tolerance; "positivity" (λm{M} only): only M(q) ≻ 0 was
+  /// asked for, and `complete` means it is proven.
+  std::string target = "tolerance";
 };
+
+/// M(q) ≻ 0 for every q, proven without a search. Eliminating the joints from the tip (the
+/// innovations factorization of Rodriguez, Jain and Kreutz-Delgado, 1991; the articulated-body
+/// recursion), q̇ᵀM(q)q̇ = Σ_i D_i(q) (q̇_i + e_i(q, q̇_1..q̇_{i−1}))² with e_i linear and pivots
+/// D_i = S_iᵀ P_i S_i + Jm_i G_i², P_i = I_i + Π_{i+1} the articulated inertia (Π_{i+1} ⪰ 0 the
+/// outboard chain's projected inertia). So D_i ≥ z_iᵀ I_i z_i + Jm_i G_i² — link i's own moment of
+/// inertia about joint i's axis plus its reflected motor inertia, which no joint angle changes —
+/// and all of them positive gives q̇ᵀMq̇ = 0 only for q̇ = 0 (q̇_1 = 0, then q̇_2 = 0, …).
+struct PositivityProof {
+  bool proved = false;
+  double min_pivot = 0;  ///< certified lower bound of min_i (z_iᵀ I_i z_i + Jm_i G_i²), kg·m²
+  int joint = -1;        ///< the joint attaining it
+};
+
+/// The pivot bound above, in interval arithmetic on the robot's model at its lightest payload
+/// (a payload only adds inertia).
+PositivityProof mass_matrix_pivots(const Robot& robot);
 
 struct BoundsReport {
   std::vector<BoundConstant> constants;  ///< kg, kM, kc1, kc2, lambda_max_M, lambda_min_M
   double tolerance = 0;
   BoundMethod method = BoundMethod::Trigonometric;
   double seconds = 0;
+  PositivityProof positivity;  ///< the pivot bound (mass_matrix_pivots)
   bool complete() const;
+  /// M(q) ≻ 0 proven: by the pivot bound or by a positive certified λm{M}.
+  bool mass_matrix_positive() const;
+  /// Names of the constants whose tolerance (or positivity target) was not met.
+  std::vector<std::string> incomplete() const;
   const BoundConstant& get(const std::string& name) const;
 };
 
-/// Computes all six constants. Throws InputError when λm{M} is not provably positive.
+/// Computes all six constants within options.max_seconds (a search stopped by it keeps a sound
+/// bound, complete = false). Throws InputError when M(q) is proven not positive definite: the pivot
+/// bound fails and a completed search finds λm{M} ≤ 0.
 BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options);
 
 /// One constant by name (for tests and benchmarks).

@@ -17,7 +17,14 @@ nlohmann::json bound_constant_json(const BoundConstant& c);
 /// (as intervals) and which are taken as the double-precision numbers rcgain computed from the file.
 std::string model_statement(const Robot& robot);
 
-/// The whole report: schema_version, tool, robot (name, file, sha256 of robot_text), constants, tolerance, complete, seconds.
+/// The whole report: schema_version, tool, robot (name, file, sha256 of robot_text), constants,
+/// tolerance, complete, incomplete (names), mass_matrix_positive (how M ≻ 0 was proven), seconds.
 nlohmann::json bounds_json(const Robot& robot, const std::string& robot_text, const BoundsReport& r);
+
+/// Reads a `rcgain bounds --json` file back for certify, design and tune (`--bounds FILE`). The
+/// file's robot SHA-256 must equal `robot_sha256` (the robot the case names, as it is now): bounds
+/// of another robot, or of this one before an edit, certify nothing. Throws InputError naming the
+/// file and the JSON pointer. Incomplete bounds are accepted (sound, looser); M ≻ 0 must be proven.
+BoundsReport load_bounds_file(const std::string& path, const std::string& robot_sha256);
 
 }  // namespace rcgain

@@ -46,6 +46,12 @@ struct Certificate {
   std::string failing;                  ///< first failing condition, when not certified
   std::optional<double> gamma, delta;
   std::array<double, 3> gamma_gradient{0, 0, 0};
+  std::string bounds_file;  ///< the `--bounds` file the certified constants came from ("" computed here)
+
+  /// Every certified constant met its tolerance (sound either way: an incomplete one is only looser).
+  bool bounds_complete() const;
+  /// Names of the certified constants that stopped before their tolerance.
+  std::vector<std::string> incomplete_bounds() const;
 
   double value(const std::string& name) const;
   const Condition& condition(const std::string& id) const;
@@ -54,7 +60,11 @@ struct Certificate {
 
 struct CertifyOptions {
   ConstantsSource source = ConstantsSource::Certified;
-  BoundsOptions bounds;
+  BoundsOptions bounds;  ///< for the bounds computed here (no `given_bounds`)
+  /// Certified constants computed before (`rcgain bounds --json`, read by load_bounds_file, which
+  /// checks the robot's SHA-256); used instead of a new search. `bounds_file` names it in reports.
+  std::optional<BoundsReport> given_bounds;
+  std::string bounds_file;
 };
 
 /// The constants for a case: certified by branch and bound, or as the case reports them (with c1,

@@ -13,7 +13,7 @@
 namespace rcgain {
 
 /// Most variables a bound search branches on (joints 2..n of a 7-joint arm, or all of 6).
-constexpr int kMaxGradient = 7;
+constexpr int kMaxGradient = 8;
 
 template <class T, int N>
 struct GradDual {

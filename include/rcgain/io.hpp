@@ -13,6 +13,11 @@ std::string read_file(const std::string& path);
 /// "-" writes to standard output.
 void write_file_atomic(const std::string& path, const std::string& content);
 
+/// Checks before any work that `path` can be written by write_file_atomic: not a directory, its
+/// directory exists and is writable ("-" always can). Throws InputError naming the path and why,
+/// so a long computation never ends in an unwritable output.
+void check_writable(const std::string& path);
+
 /// SHA-256 of `data` as 64 lower-case hex digits.
 std::string sha256_hex(const std::string& data);
 

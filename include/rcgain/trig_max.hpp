@@ -1,18 +1,24 @@
 // Certified max over the torus of |f| for a family of trigonometric polynomials (trig_poly.hpp).
 //
-// Per polynomial, a best-first branch and bound on boxes of its own variables (only those it
-// depends on). A box with centre c and half-widths r is bounded by the second-order Taylor form
-// at c with the exact remainder of a trigonometric polynomial:
-//   f(c + x) = f(c) + Σ J_l x_l + Σ_{l≤m} J_lm x_l x_m + R,  |R| ≤ (1/6) Σ_m |a_m| (Σ_l k_l(m) r_l)³,
+// One best-first branch and bound for the whole family: a single queue holds the boxes of every
+// polynomial (each on its own variables, only those it depends on), and the box with the largest
+// bound of any polynomial is split next, so the certified maximum falls as fast as it can and a
+// search stopped by the time limit is as tight as it can be everywhere. A box with centre c and
+// half-widths r is bounded by the third-order Taylor form at c with the exact remainder of a
+// trigonometric polynomial:
+//   f(c + x) = f(c) + Σ g_l x_l + Σ_{l≤m} h_lm x_l x_m + Σ t_lmn x_l x_m x_n + R,
+//   |R| ≤ (1/24) Σ_m |a_m| (Σ_l k_l(m) r_l)⁴,
 // (k_l(m) the frequency of term m in variable l; each basis product is a sum of exponentials of
-// unit total weight whose third directional derivative is bounded by (Σ k_l r_l)³). The quadratic
-// is bounded variable by variable (exact 1-D maxima) plus Σ_{l<m} |J_lm| r_l r_m. Near a maximum
-// the gap shrinks like r², not r: few boxes reach 1e-6.
+// unit total weight whose fourth directional derivative is bounded by (Σ k_l r_l)⁴). The cubic
+// part is bounded by Σ|t| r r r; the quadratic by the smaller of (a) variable by variable (exact
+// 1-D maxima) plus Σ_{l<m} |h_lm| r_l r_m and (b) the cross terms split into the diagonal by AM–GM.
+// A new best box centre is lifted to its local maximum (Newton steps), so the stopping threshold
+// attained·(1 + tol) starts near the true maximum.
 //
 // Soundness: the interval coefficients c_m = a_m ± ρ_m give |f − f_a| ≤ Σ ρ_m everywhere; the
 // Taylor data of f_a are computed in double precision, with a priori error bound
-// γ·Σ|a_m|·(1 + KΣr_l)²·4, γ = (terms + 3d + 16)·2⁻⁵² (each jet component is a sum of ≤ terms
-// products of ≤ d + 1 factors, each factor within 2 ulps: glibc's sin and cos are within 1 ulp);
+// γ·Σ|a_m|·(1 + KΣr_l)³·4, γ = (terms + 4d + 16)·2⁻⁵² (each jet component is a sum of ≤ terms
+// products of ≤ d + 1 factors, each factor within 3 ulps: glibc's sin and cos are within 1 ulp);
 // both are added to every box bound. The bound of a polynomial over the whole torus, Σ|a_m| + Σρ_m,
 // settles the polynomials that cannot reach the best value found.
 #pragma once
@@ -36,10 +42,16 @@ struct TaylorExpansion {
   double f0 = 0, remainder = 0;
   std::array<double, kMaxTaylorVars> g{};
   std::array<std::array<double, kMaxTaylorVars>, kMaxTaylorVars> h{};  ///< upper triangle (l ≤ m)
+  std::array<double, kMaxTaylorVars> share{};  ///< variable l's part of the remainder (to choose a split)
 };
 
-/// The second-order Taylor form of one trigonometric polynomial (on its own variables), by
-/// contracting the coefficient tensor with univariate second-order jets at the centre.
+/// The Taylor form of one trigonometric polynomial (on its own variables): the third-order jet at
+/// the centre by contracting the coefficient tensor with univariate third-order jets, one variable
+/// at a time. The expansion keeps the quadratic part; the cubic part is bounded by Σ|t_lmn| r_l r_m
+/// r_n and added to the remainder with the fourth-order term (1/24) Σ_m |a_m| (Σ_l k_l(m) r_l)⁴
+/// (each basis product is a sum of exponentials e^{iω·θ} of unit total weight, |ω·x| ≤ Σ k_l r_l).
+/// Against the bare third-order remainder (1/6) Σ|a_m|(Σ k r)³ this lets boxes be several times
+/// wider for the same gap, which in 6 or 7 variables is the difference between 10⁶ boxes and 10⁴.
 class TaylorForm {
  public:
   explicit TaylorForm(const TrigPoly& p);
@@ -52,12 +64,17 @@ class TaylorForm {
 
  private:
   std::vector<int> vars_;
-  int d_ = 0, K_ = 0, P_ = 0, jn_ = 1;
-  std::vector<double> a_, w3_;
+  int d_ = 0, K_ = 0, P_ = 0;
+  std::vector<double> a_;
   double radius_ = 0, a1_ = 0, global_ = 0, gamma_ = 0;
-  std::array<int, kMaxTaylorVars> lin_{};
-  std::array<std::array<int, kMaxTaylorVars>, kMaxTaylorVars> quad_{};
-  std::vector<double> buf_[2];
+  // the fourth-order remainder Σ_m |a_m| (k(m)·r)⁴ grouped by frequency vector k: weights A_k
+  std::vector<double> freq_weight_;
+  std::vector<std::array<unsigned char, kMaxTaylorVars>> freq_;
+  // jet layout: monomials of degree ≤ 3 in the variables contracted so far; contraction step q
+  // (variable d−1−q) maps monomial i of step q−1 and power e to next_[q][4 i + e] (−1: degree > 3)
+  std::vector<std::vector<int>> next_;
+  std::vector<int> count_;  ///< monomials after each step
+  std::vector<std::array<unsigned char, kMaxTaylorVars>> mono_;  ///< final monomials: power per variable
 };
 
 /// A sound upper bound of sign·f over |x_l| ≤ r_l from its expansion (sign = ±1): the quadratic

@@ -51,7 +51,9 @@ struct TuneOptions {
   std::optional<double> target_gamma, kp;  ///< the paper's form: fix Kp and γ, minimise λm{Kd}
   GainBox box;
   int max_outer = 20;
-  BoundsOptions bounds;
+  BoundsOptions bounds;                      ///< for bounds computed here
+  std::optional<BoundsReport> given_bounds;  ///< certified constants read from a bounds file instead
+  std::string bounds_file;                   ///< its path (reported in the certificate)
   bool verify_agreement = true;
   std::function<void(const std::string&)> progress;
 };

@@ -10,6 +10,9 @@
 
 #include <unistd.h>
 
+#include "rcgain/bounds_json.hpp"
+#include "rcgain/case.hpp"
+#include "rcgain/certificate.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/io.hpp"
 
@@ -51,6 +54,24 @@ BoundsOptions bounds_progress(bool quiet) {
 
 void end_progress(const BoundsOptions& o) {
   if (o.progress) std::fprintf(stderr, "\r%90s\r", "");
+}
+
+void add_bounds_source(CLI::App* sub, BoundsSource& s) {
+  sub->add_option("--bounds", s.file, "certified constants from this rcgain bounds --json file (checked against the robot's SHA-256) instead of a new search");
+  sub->add_option("--tol", s.tol, "tolerance of the bound search done here (default 1e-6)")->check(CLI::Range(1e-12, 1.0));
+  sub->add_option("--max-seconds", s.max_seconds, "time budget of the bound search done here (sound but looser when it runs out)")
+      ->check(CLI::PositiveNumber);
+}
+
+void apply_bounds_source(const BoundsSource& s, const Case& c, bool quiet, CertifyOptions& co) {
+  if (!s.file.empty()) {
+    co.given_bounds = load_bounds_file(s.file, c.sha256.at("robot"));
+    co.bounds_file = s.file;
+    return;
+  }
+  co.bounds = bounds_progress(quiet);
+  co.bounds.tolerance = s.tol;
+  co.bounds.max_seconds = s.max_seconds;
 }
 
 void forbid_non_finite(CLI::App& app) {

@@ -1,6 +1,7 @@
 // Shared helpers of the rcgain subcommands: option parsing, printing, JSON output.
 #pragma once
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -9,10 +10,17 @@
 
 #include "rcgain/bounds.hpp"
 
+namespace rcgain {
+struct Case;
+struct CertifyOptions;
+}  // namespace rcgain
+
 namespace rcgain::cli {
 
-/// Exit codes: 0 success, 1 a negative verdict (not certified, verification failed), 2 bad input.
-enum Exit { kOk = 0, kNegative = 1, kBadInput = 2, kInternal = 3 };
+/// Exit codes: 0 success, 1 a negative verdict (not certified, verification failed), 2 bad input,
+/// 3 sound but incomplete (`bounds` stopped by --max-seconds before a tolerance: every bound is
+/// still sound, the JSON is written), 4 internal error.
+enum Exit { kOk = 0, kNegative = 1, kBadInput = 2, kIncomplete = 3, kInternal = 4 };
 
 /// Parses "v1,v2,..." of finite numbers given to `option`; throws InputError naming the option.
 std::vector<double> parse_list(const std::string& text, const std::string& option);
@@ -27,6 +35,18 @@ bool progress_enabled(bool quiet);
 BoundsOptions bounds_progress(bool quiet);
 /// Clears that line.
 void end_progress(const BoundsOptions& o);
+
+/// Where certify, design and tune take their certified constants from: a bounds file
+/// (`--bounds FILE`, checked against the case's robot SHA-256) or a search here (`--tol`,
+/// `--max-seconds`, progress unless `--quiet`).
+struct BoundsSource {
+  std::string file;
+  double tol = 1e-6;
+  double max_seconds = std::numeric_limits<double>::infinity();
+};
+void add_bounds_source(CLI::App* sub, BoundsSource& s);
+/// Fills co.bounds (with progress unless quiet) or co.given_bounds from `s` for case `c`.
+void apply_bounds_source(const BoundsSource& s, const Case& c, bool quiet, CertifyOptions& co);
 
 /// Adds to every option of every subcommand that takes a value (file and output options aside) a
 /// check that any number in it is finite: "nan" and "inf" pass CLI11's range checks (every

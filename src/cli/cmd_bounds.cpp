@@ -20,6 +20,7 @@ struct BoundsCliOptions {
   double max_seconds = std::numeric_limits<double>::infinity();
   int threads = 0;
   std::string method = "trig";
+  double lambda_min_tol = 0;
   bool quiet = false;
 };
 
@@ -47,6 +48,9 @@ void add_bounds(CLI::App& app, int& exit_code) {
                   "trig (default: trigonometric-polynomial form, Taylor boxes) or dynamics (interval dynamics, mean-value "
                   "forms; slower, an independent check)")
       ->check(CLI::IsMember({"trig", "dynamics"}));
+  sub->add_option("--lambda-min-tol", o->lambda_min_tol,
+                  "search lambda_min(M) to this tolerance (default: only prove M(q) > 0, all the certificate needs)")
+      ->check(CLI::Range(1e-12, 1.0));
   sub->add_option("--json", o->json, "write the JSON report here ('-' for stdout)");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
   sub->callback([o, &exit_code] {
@@ -57,11 +61,21 @@ void add_bounds(CLI::App& app, int& exit_code) {
     bo.max_seconds = o->max_seconds;
     bo.threads = o->threads;
     bo.method = o->method == "dynamics" ? BoundMethod::IntervalDynamics : BoundMethod::Trigonometric;
+    if (o->lambda_min_tol > 0) bo.lambda_min_tolerance = o->lambda_min_tol;
+    if (!o->json.empty()) check_writable(o->json);
     BoundsReport r = compute_bounds(robot, bo);
     end_progress(bo);
     if (!o->json.empty()) write_json(o->json, bounds_json(robot, text, r));
     if (o->json != "-") print_bounds_table(r);
     exit_code = kOk;
+    if (!r.complete()) {
+      // sound but incomplete: the JSON is written, the exit code says so (README, exit codes)
+      std::string list;
+      for (const auto& c : r.constants)
+        if (!c.complete) list += " " + c.name + " (gap " + std::to_string(c.gap).substr(0, 8) + ")";
+      std::fprintf(stderr, "rcgain bounds: incomplete within --max-seconds:%s; every bound is sound (exit 3)\n", list.c_str());
+      exit_code = kIncomplete;
+    }
   });
 }
 

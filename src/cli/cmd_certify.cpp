@@ -18,11 +18,13 @@ namespace {
 
 struct CertifyCliOptions {
   std::string case_file, constants = "certified", json;
+  BoundsSource bounds;
   bool quiet = false;
 };
 
 struct ContourCliOptions {
   std::string case_file, constants = "certified", alpha, kd, csv, json;
+  BoundsSource bounds;
   double kp = 0;
   bool quiet = false;
 };
@@ -54,11 +56,11 @@ struct CertifiedCase {
   Case c;
   Certificate cert;
 };
-CertifiedCase certify_case(const std::string& file, const std::string& constants, bool quiet) {
+CertifiedCase certify_case(const std::string& file, const std::string& constants, const BoundsSource& bs, bool quiet) {
   CertifyOptions co;
   co.source = parse_source(constants);
   Case c = load_case(file);
-  co.bounds = bounds_progress(quiet);
+  apply_bounds_source(bs, c, quiet, co);
   Certificate cert = certify(c, co);
   end_progress(co.bounds);
   return {std::move(c), std::move(cert)};
@@ -73,8 +75,10 @@ void add_certify(CLI::App& app, int& exit_code) {
   sub->add_option("--constants", o->constants, "certified (interval bounds, default) or reported (the case's values)");
   sub->add_option("--json", o->json, "write the certificate JSON here ('-' for stdout)");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
+  add_bounds_source(sub, o->bounds);
   sub->callback([o, &exit_code] {
-    auto [c, cert] = certify_case(o->case_file, o->constants, o->quiet);
+    if (!o->json.empty()) check_writable(o->json);
+    auto [c, cert] = certify_case(o->case_file, o->constants, o->bounds, o->quiet);
     if (!o->json.empty()) write_json(o->json, certificate_json(c, cert));
     if (o->json != "-") std::cout << certificate_text(c, cert);
     exit_code = cert.certified ? kOk : kNegative;
@@ -92,10 +96,11 @@ void add_contour(CLI::App& app, int& exit_code) {
   sub->add_option("--csv", o->csv, "write alpha,kd,gamma rows here");
   sub->add_option("--json", o->json, "write the grid as JSON here ('-' for stdout)");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
+  add_bounds_source(sub, o->bounds);
   sub->callback([o, &exit_code] {
     parse_source(o->constants);
     GridAxis ax = parse_axis(o->alpha, "--alpha"), kx = parse_axis(o->kd, "--kd");
-    auto [c, design] = certify_case(o->case_file, o->constants, o->quiet);
+    auto [c, design] = certify_case(o->case_file, o->constants, o->bounds, o->quiet);
     GainScalars g = design.gains;
     if (o->kp > 0) g.kp = o->kp;
     ContourGrid grid = gamma_grid(design.design(), g, ax, kx);

@@ -26,6 +26,7 @@ namespace {
 struct TuneCliOptions {
   std::string case_file, solver = "ipopt", constants = "certified", out = "out";
   double margin = 0.01, torque_margin = -1, target_gamma = 0, kp = 0;
+  BoundsSource bounds;
   bool diagonal = false, no_plots = false, quiet = false;
 };
 
@@ -103,10 +104,18 @@ void add_tune(CLI::App& app, int& exit_code) {
   sub->add_option("--out", o->out, "output directory (default out/)");
   sub->add_flag("--no-plots", o->no_plots, "skip the contour and simulation figures");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
+  add_bounds_source(sub, o->bounds);
   sub->callback([o, &exit_code] {
     const std::string file = o->case_file.empty() ? default_case() : o->case_file;
     Case c = load_case(file);
     TuneOptions to;
+    {
+      CertifyOptions co;
+      apply_bounds_source(o->bounds, c, o->quiet, co);
+      to.bounds = co.bounds;
+      to.given_bounds = co.given_bounds;
+      to.bounds_file = co.bounds_file;
+    }
     to.solver = o->solver;
     to.diagonal = o->diagonal;
     to.margin = o->margin;
@@ -149,6 +158,7 @@ void add_design(CLI::App& app, int& exit_code) {
   struct Opts {
     std::string case_file, constants = "certified", solver = "ipopt", json;
     double kp = 0, gamma = 0, margin = 0;
+    BoundsSource bounds;
     bool quiet = false;
   };
   auto o = std::make_shared<Opts>();
@@ -161,17 +171,22 @@ void add_design(CLI::App& app, int& exit_code) {
   sub->add_option("--margin", o->margin, "relative margin on (40) (default 0, as in the paper)")->check(CLI::Range(0.0, 1.0));
   sub->add_option("--json", o->json, "write the result here ('-' for stdout)");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
+  add_bounds_source(sub, o->bounds);
   sub->callback([o, &exit_code] {
     Case c = load_case(o->case_file);
     CertifyOptions co;
     co.source = o->constants == "reported" ? ConstantsSource::Reported : ConstantsSource::Certified;
+    apply_bounds_source(o->bounds, c, o->quiet, co);
     Certificate base = certify(c, co);
+    end_progress(co.bounds);
     const double kp = o->kp > 0 ? o->kp : c.gains.lambda_min_Kp();
     SolverSummary s = minimize_kd(base.design(), kp, o->gamma, o->margin, GainBox{}, o->solver);
     Certificate at = certify_gains(base.constants, {s.x[0], kp, s.x[1], c.gains.kD1}, co.source);
     nlohmann::json j = {{"constants_source", o->constants}, {"lambda_min_Kp", kp}, {"target_gamma", o->gamma},
                         {"alpha", s.x[0]}, {"lambda_min_Kd", s.x[1]}, {"gamma", at.gamma ? nlohmann::json(*at.gamma) : nlohmann::json(nullptr)},
                         {"c1", base.value("c1")}, {"c2", base.value("c2")},
+                        {"bounds", {{"file", base.bounds_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(base.bounds_file)},
+                                    {"complete", base.bounds_complete()}, {"incomplete", base.incomplete_bounds()}}},
                         {"solver", {{"name", s.solver}, {"status", s.status}, {"iterations", s.iterations}, {"seconds", s.seconds}}}};
     if (!o->json.empty()) write_json(o->json, j);
     if (o->json != "-")
