@@ -602,8 +602,11 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
       for (int j : free) z[j] = qq[j];
       return gravity_torque(model, data, z.data());
     }, "g(q) (degree <= 1 per joint)");
+    // ∂g_i/∂q_j = ∂²U/∂q_i∂q_j = ∂g_j/∂q_i: of a pair of free joints only i ≤ j is searched
+    auto is_free = [&](int j) { return std::find(free.begin(), free.end(), j) != free.end(); };
     for (int i = 0; i < n; ++i)
-      for (int j : free) out.push_back(derivative(g[i], j));
+      for (int j : free)
+        if (!is_free(i) || i <= j) out.push_back(derivative(g[i], j));
     return out;
   }
   std::vector<int> vars;

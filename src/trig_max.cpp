@@ -163,17 +163,24 @@ void TaylorForm::expand(const double* c, const double* r, TaylorExpansion& t) {
       for (int w = 0; w < d; ++w) t.share[w] += v * m[w] / 3.0;
     }
   }
-  // fourth order: (1/24) Σ_k A_k (k·r)⁴
-  double r4 = 0, kr = 0;
+  // fourth order: (1/24) Σ_k A_k (k·r)⁴; and the third-order remainder (1/6) Σ_k A_k (k·r)³ of the
+  // quadratic alone, which is smaller on wide boxes (k·r > 4): both bound |f − quadratic|
+  double r4 = 0, r3 = 0, kr = 0;
   for (std::size_t f = 0; f < freq_.size(); ++f) {
     double s = 0;
     for (int v = 0; v < d; ++v) s += freq_[f][v] * r[v];
+    r3 += freq_weight_[f] * s * s * s;
     r4 += freq_weight_[f] * s * s * s * s;
   }
   for (int v = 0; v < d; ++v) kr += K_ * r[v];
   r4 /= 24.0;
-  for (int v = 0; v < d; ++v) t.share[v] += kr > 0 ? r4 * K_ * r[v] / kr : 0.0;
-  t.remainder = up((cubic + r4) * (1 + 1e-12) + radius_ + 4 * gamma_ * a1_ * (1 + kr) * (1 + kr) * (1 + kr));
+  r3 /= 6.0;
+  const double beyond = std::min(cubic + r4, r3);
+  if (r3 < cubic + r4)
+    for (int v = 0; v < d; ++v) t.share[v] = kr > 0 ? r3 * K_ * r[v] / kr : 0.0;
+  else
+    for (int v = 0; v < d; ++v) t.share[v] += kr > 0 ? r4 * K_ * r[v] / kr : 0.0;
+  t.remainder = up(beyond * (1 + 1e-12) + radius_ + 4 * gamma_ * a1_ * (1 + kr) * (1 + kr) * (1 + kr));
 }
 
 double TaylorForm::split_weight(const TaylorExpansion& t, const double* r, int l) const {

@@ -21,7 +21,7 @@
 
 namespace rcgain {
 
-/// How kg, kM, kc1, kc2 are searched (λM{M}, λm{M} always use the interval dynamics).
+/// How the constants are searched (both ways are sound; the second is the independent check).
 enum class BoundMethod {
   Trigonometric,     ///< exact trigonometric-polynomial form of M and g, Taylor-form boxes (fast)
   IntervalDynamics,  ///< the dynamics in interval-gradient arithmetic, mean-value forms (the second algorithm)
