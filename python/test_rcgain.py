@@ -20,7 +20,8 @@ assert b["lambda_min_M"]["lower"] > 0
 bd = rcgain.bounds(robot, 1e-5, method="dynamics")  # the independent search agrees
 assert kg <= bd["kg"]["upper"] <= kg * (1 + 1e-5), (kg, bd["kg"])
 # bad options are refused at once (tol = 0 or NaN used to search forever)
-for kw in ({"tol": 0.0}, {"tol": float("nan")}, {"tol": 1e-300}, {"max_seconds": float("nan")}, {"max_seconds": -1.0}):
+for kw in ({"tol": 0.0}, {"tol": float("nan")}, {"tol": 1e-300}, {"max_seconds": float("nan")}, {"max_seconds": -1.0},
+           {"lambda_min_tol": -1.0}, {"lambda_min_tol": 2.0}, {"lambda_min_tol": float("nan")}):
     try:
         rcgain.bounds(robot, **kw)
         raise SystemExit("no error for " + str(kw))

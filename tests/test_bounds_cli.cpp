@@ -93,6 +93,27 @@ TEST(BoundsCli, BoundsFileFeedsCertifyAndIsCheckedAgainstTheRobot) {
   fs::remove_all(dir);
 }
 
+TEST(BoundsCli, NewOptionsAreValidated) {
+  const fs::path dir = test::private_temp("bounds_cli_options");
+  fs::create_directories(dir);
+  const std::string robot = test::data_path("robots/paper-3dof.json"), kase = test::data_path("cases/paper.json");
+  for (const std::string& bad : {"--lambda-min-tol 0", "--lambda-min-tol 2", "--lambda-min-tol nan"}) {
+    const CliRun r = rcgain_cli("bounds --robot " + robot + " --quiet " + bad, dir);
+    EXPECT_EQ(r.code, 2) << bad;
+    EXPECT_NE(r.err.find("--lambda-min-tol"), std::string::npos) << r.err;
+  }
+  const CliRun missing = rcgain_cli("certify " + kase + " --quiet --bounds " + (dir / "none.json").string(), dir);
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_NE(missing.err.find("none.json"), std::string::npos) << missing.err;
+  std::ofstream((dir / "notjson.json").string()) << "{\"schema_version\": 1, \"robot\": 3}";
+  const CliRun wrong = rcgain_cli("certify " + kase + " --quiet --bounds " + (dir / "notjson.json").string(), dir);
+  EXPECT_EQ(wrong.code, 2);
+  EXPECT_NE(wrong.err.find("/robot"), std::string::npos) << wrong.err;
+  const CliRun tol = rcgain_cli("certify " + kase + " --quiet --tol 0", dir);
+  EXPECT_EQ(tol.code, 2);
+  fs::remove_all(dir);
+}
+
 TEST(BoundsCli, UnwritableOutputIsRefusedBeforeAnyWork) {
   const fs::path dir = test::private_temp("bounds_cli_unwritable");
   fs::create_directories(dir);
