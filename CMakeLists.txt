@@ -51,6 +51,8 @@ add_library(rcgain
   src/rosenbrock.cpp
   src/trig_poly.cpp
   src/trig_max.cpp
+  src/controller.cpp
+  src/l2_measure.cpp
   src/simulate.cpp
   src/simulate_case.cpp
   src/verify.cpp
@@ -83,6 +85,11 @@ set_target_properties(rcgain_cli PROPERTIES OUTPUT_NAME rcgain)
 target_compile_options(rcgain_cli PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_cli PRIVATE rcgain CLI11::CLI11)
 target_compile_definitions(rcgain_cli PRIVATE RCGAIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The embedding example: the controller in a 1 kHz loop against the simulated plant.
+add_executable(embed_controller examples/embed_controller.cpp)
+target_compile_options(embed_controller PRIVATE ${RCGAIN_WARNINGS})
+target_link_libraries(embed_controller PRIVATE rcgain)
 
 if(RCGAIN_BUILD_PYTHON)
   # Debian's numpy/matplotlib live with /usr/bin/python3, not the pyenv python3 on PATH.

@@ -1,6 +1,8 @@
 // Python module `rcgain` (for /usr/bin/python3): the library's main entry points, with results as
 // plain Python objects (lists, dicts parsed from the tool's JSON), so it embeds in design
 // scripts without any further dependency.
+#include <cmath>
+
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
@@ -8,6 +10,9 @@
 #include "rcgain/bounds_json.hpp"
 #include "rcgain/io.hpp"
 #include "rcgain/certificate.hpp"
+#include "rcgain/controller.hpp"
+#include "rcgain/gainset.hpp"
+#include "rcgain/verify.hpp"
 #include "rcgain/dynamics.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/simulate.hpp"
@@ -26,6 +31,12 @@ std::vector<std::vector<double>> square(const std::vector<double>& v, int n) {
   return m;
 }
 
+double checked_rate(const py::object& rate) {
+  const double r = rate.cast<double>();
+  if (!(r >= 0) || !(r <= 1e6)) throw py::value_error("rate must be in [0, 1e6] Hz (0: continuous)");
+  return r;
+}
+
 void check_size(const std::vector<double>& v, int n, const char* what) {
   if (static_cast<int>(v.size()) != n) throw py::value_error(std::string(what) + ": expected " + std::to_string(n) + " values");
 }
@@ -36,10 +47,33 @@ void emit_warnings(const rcgain::Robot& r) {
     if (PyErr_WarnEx(PyExc_UserWarning, w.message().c_str(), 1) != 0) throw py::error_already_set();
 }
 
-rcgain::Case read_case(const std::string& file, bool strict) {
-  rcgain::Case c = rcgain::load_case(file, {strict});
+/// A case given as a file path, or as a dict in the case schema (built in code: relative file
+/// names resolve against the working directory, errors point into the dict as "<dict>").
+rcgain::Case read_case(const py::object& spec, bool strict) {
+  rcgain::Case c;
+  if (py::isinstance<py::str>(spec)) {
+    c = rcgain::load_case(spec.cast<std::string>(), {strict});
+  } else if (py::isinstance<py::dict>(spec)) {
+    const std::string text = py::module_::import("json").attr("dumps")(spec).cast<std::string>();
+    c = rcgain::case_from_json(rcgain::parse_json(text, "<dict>"), "<dict>", "", {strict});
+  } else {
+    throw py::type_error("case must be a file path (str) or a dict in the case schema");
+  }
   emit_warnings(c.robot);
   return c;
+}
+
+/// A gain set or case file (its gains), or a case dict.
+rcgain::CaseAndGains read_case_or_gainset(const py::object& spec, bool strict) {
+  if (py::isinstance<py::str>(spec)) {
+    rcgain::CaseAndGains cg = rcgain::load_case_or_gainset(spec.cast<std::string>(), false, {strict});
+    emit_warnings(cg.c.robot);
+    return cg;
+  }
+  rcgain::CaseAndGains cg;
+  cg.c = read_case(spec, strict);
+  cg.gains = cg.c.gains;
+  return cg;
 }
 
 }  // namespace
@@ -47,6 +81,81 @@ rcgain::Case read_case(const std::string& file, bool strict) {
 PYBIND11_MODULE(rcgain, m) {
   m.doc() = "rcgain: certified gain tuning for passive finite-dimensional repetitive control (Kasac et al. 2008)";
   py::register_exception<rcgain::InputError>(m, "InputError", PyExc_ValueError);
+
+  py::class_<rcgain::RepetitiveController>(m, "Controller",
+                                           "The repetitive controller (11)-(13) at a fixed sample time, torque held "
+                                           "between samples (controller.hpp)")
+      .def(py::init([](const py::object& spec, py::object sample_time, const std::string& law, bool clamp, bool strict) {
+             rcgain::CaseAndGains cg = read_case_or_gainset(spec, strict);
+             rcgain::ControllerOptions o;
+             if (law != "rc" && law != "pid") throw py::value_error("law must be 'rc' or 'pid', not '" + law + "'");
+             o.law = law == "pid" ? rcgain::Law::PID : rcgain::Law::Repetitive;
+             if (!sample_time.is_none()) {
+               o.sample_time = sample_time.cast<double>();
+               if (!(o.sample_time > 0) || !std::isfinite(o.sample_time))
+                 throw py::value_error("sample_time must be positive and finite");
+             } else if (cg.c.control_rate > 0) {
+               o.sample_time = 1 / cg.c.control_rate;
+             } else {
+               throw rcgain::InputError(cg.c.file, "/control/rate", "no control rate: the case names none and no sample_time was given");
+             }
+             if (clamp)
+               for (const auto& j : cg.c.robot.joints) o.torque_limits.push_back(j.torque_limit ? *j.torque_limit : INFINITY);
+             return rcgain::RepetitiveController(cg.gains, cg.c.reference, o);
+           }),
+           py::arg("case"), py::arg("sample_time") = py::none(), py::arg("law") = "rc", py::arg("clamp") = false,
+           py::arg("strict") = false,
+           "case: a gain set or case file, or a case dict; sample_time: s (default: 1 / the case's control rate)")
+      .def(
+          "update",
+          [](rcgain::RepetitiveController& c, std::vector<double> q, std::vector<double> qd) {
+            check_size(q, c.dof(), "q");
+            check_size(qd, c.dof(), "qd");
+            const double* u = c.update(q.data(), qd.data());
+            return std::vector<double>(u, u + c.dof());
+          },
+          py::arg("q"), py::arg("qd"), "u for the measured q, qd at the next sample; advances one sample")
+      .def("reset", [](rcgain::RepetitiveController& c, double t0) { c.reset(t0); }, py::arg("t0") = 0.0)
+      .def_property_readonly("time", &rcgain::RepetitiveController::time)
+      .def_property_readonly("sample_time", &rcgain::RepetitiveController::sample_time)
+      .def_property_readonly("samples", &rcgain::RepetitiveController::samples)
+      .def_property_readonly("memory", &rcgain::RepetitiveController::memory)
+      .def_property_readonly("z0", &rcgain::RepetitiveController::z0)
+      .def_property_readonly("z", &rcgain::RepetitiveController::z)
+      .def_property_readonly("zd", &rcgain::RepetitiveController::zd);
+
+  m.def(
+      "verify",
+      [](const py::object& spec, py::object rate, bool agreement, bool l2, const std::string& constants, bool strict) {
+        rcgain::CaseAndGains cg = read_case_or_gainset(spec, strict);
+        rcgain::VerifyOptions vo;
+        vo.check_agreement = agreement;
+        if (!rate.is_none()) vo.control_rate = checked_rate(rate);
+        vo.measure_l2 = l2;
+        if (l2) {
+          if (constants != "reported" && constants != "certified")
+            throw py::value_error("constants must be 'certified' or 'reported'");
+          rcgain::CertifyOptions co;
+          co.source = constants == "reported" ? rcgain::ConstantsSource::Reported : rcgain::ConstantsSource::Certified;
+          rcgain::Case c = cg.c;
+          c.gains = cg.gains;
+          rcgain::Certificate cert = [&] {
+            py::gil_scoped_release release;
+            return rcgain::certify(c, co);
+          }();
+          vo.gamma = cert.certified && cert.gamma ? *cert.gamma : 0;
+          vo.gamma_constants = constants;
+        }
+        rcgain::VerifyReport r = [&] {
+          py::gil_scoped_release release;
+          return rcgain::verify(cg.c, cg.gains, vo);
+        }();
+        return to_python(rcgain::verify_json(r));
+      },
+      py::arg("case"), py::arg("rate") = py::none(), py::arg("agreement") = true, py::arg("l2") = true,
+      py::arg("constants") = "certified", py::arg("strict") = false,
+      "Verifies a case's gains (case: file path, gain set file, or dict) as rcgain verify --json reports it; rate in "
+      "Hz (0: continuous; None: the case's); l2: measure the L2 gain against the certificate's gamma.");
 
   py::class_<rcgain::Robot>(m, "Robot")
       .def_readonly("name", &rcgain::Robot::name)
@@ -113,7 +222,7 @@ PYBIND11_MODULE(rcgain, m) {
       "> 0: lambda_min_M searched to that tolerance.");
   m.def(
       "certify",
-      [](const std::string& case_file, const std::string& constants, bool strict) {
+      [](const py::object& case_file, const std::string& constants, bool strict) {
         rcgain::Case c = read_case(case_file, strict);
         rcgain::CertifyOptions o;
         if (constants == "reported") o.source = rcgain::ConstantsSource::Reported;
@@ -127,8 +236,8 @@ PYBIND11_MODULE(rcgain, m) {
       py::arg("case"), py::arg("constants") = "certified", py::arg("strict") = false, "The certificate of a case's gains, as rcgain certify --json writes it.");
   m.def(
       "simulate",
-      [](const std::string& case_file, const std::string& controller, const std::string& friction,
-         const std::string& integrator, bool strict) {
+      [](const py::object& case_file, const std::string& controller, const std::string& friction,
+         const std::string& integrator, bool strict, py::object rate) {
         rcgain::Case c = read_case(case_file, strict);
         rcgain::CaseSimulation cs = rcgain::case_simulation(c);
         if (controller != "rc" && controller != "pid" && controller != "ct")
@@ -146,6 +255,7 @@ PYBIND11_MODULE(rcgain, m) {
           if (!ig) throw py::value_error("integrator must be 'rosw', 'dopri5' or 'rk4', not '" + integrator + "'");
           cs.options.integrator = *ig;
         }
+        if (!rate.is_none()) cs.options.control_rate = checked_rate(rate);
         rcgain::SimulationResult r = [&] {
           py::gil_scoped_release release;
           return rcgain::simulate(cs.loop, cs.scenarios.front(), cs.options);
@@ -157,10 +267,12 @@ PYBIND11_MODULE(rcgain, m) {
         return d;
       },
       py::arg("case"), py::arg("controller") = "rc", py::arg("friction") = "on", py::arg("integrator") = "",
-      py::arg("strict") = false, "Simulates the case's first scenario: metrics as rcgain simulate --json writes them, plus t, error, u samples.");
+      py::arg("strict") = false, py::arg("rate") = py::none(),
+      "Simulates the case's first scenario (case: a file path or a dict): metrics as rcgain simulate --json writes "
+      "them, plus t, error, u samples. rate: the controller's sample rate in Hz (0: continuous; None: the case's).");
   m.def(
       "tune",
-      [](const std::string& case_file, const std::string& solver, bool strict) {
+      [](const py::object& case_file, const std::string& solver, bool strict) {
         rcgain::Case c = read_case(case_file, strict);
         rcgain::TuneOptions o;
         o.solver = solver;

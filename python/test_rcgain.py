@@ -59,4 +59,62 @@ try:
     raise SystemExit("strict=True accepted the published Puma560")
 except ValueError as e:
     assert "/joints/0/link/inertia" in str(e) and "triangle inequality" in str(e), str(e)
+
+# --- issue 13: cases built in code, the controller class, verify at a rate ---
+import json
+with open(case) as f:
+    doc = json.load(f)
+doc["robot"] = os.path.join(DATA, "robots/paper-3dof.json")  # relative names resolve against the working directory
+cd = rcgain.certify(doc, "reported")
+assert cd["certified"] and abs(cd["gamma"] - c["gamma"]) < 1e-15, (cd["gamma"], c["gamma"])
+bad = json.loads(json.dumps(doc))
+bad["gains"]["alpha"] = -1.0
+try:
+    rcgain.certify(bad, "reported")
+    raise SystemExit("a negative alpha in a dict was accepted")
+except ValueError as e:
+    assert "<dict>" in str(e) and "/gains/alpha" in str(e), str(e)
+try:
+    rcgain.certify(42)
+    raise SystemExit("a number accepted as a case")
+except TypeError as e:
+    assert "dict" in str(e)
+# the controller: u of (11) at rest on q_d(0) with zero velocity error is 0 at the first sample
+ctl = rcgain.Controller(doc, sample_time=1e-3)
+assert ctl.sample_time == 1e-3 and ctl.time == 0.0
+u = ctl.update([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+# states at rest: u = -Kp e - Kd ed - kD1 |ed| ed (11), q_d(0), qd_d(0) from the sine terms
+qd0 = [0.0] * 3
+vd0 = [0.0] * 3
+for t in doc["reference"]["terms"]:
+    qd0[t["joint"] - 1] += t["amplitude"] * math.sin(t["phase"])
+    vd0[t["joint"] - 1] += t["amplitude"] * t["k"] * math.cos(t["phase"])
+g = doc["gains"]
+nu = math.sqrt(sum(v * v for v in vd0))
+for i in range(3):
+    want = -g["Kp"] * (0 - qd0[i]) - g["Kd"] * (0 - vd0[i]) - g["kD1"] * nu * (0 - vd0[i])
+    assert abs(u[i] - want) < 1e-9 * abs(want), (u, want)
+assert len(u) == 3 and ctl.samples == 1 and abs(ctl.time - 1e-3) < 1e-18
+try:
+    rcgain.Controller(doc)  # the paper case names no rate
+    raise SystemExit("a controller without a rate")
+except ValueError as e:
+    assert "/control/rate" in str(e), str(e)
+for badt in (0.0, -1.0, float("nan")):
+    try:
+        rcgain.Controller(doc, sample_time=badt)
+        raise SystemExit("sample_time %r accepted" % badt)
+    except ValueError as e:
+        assert "sample_time" in str(e)
+# the paper's gains diverge under a 1 kHz controller and hold at 4 kHz (issue 13)
+s1 = rcgain.simulate(doc, rate=1000)
+assert s1["status"] == "diverged" and "unstable at this rate" in s1["message"], s1["message"]
+s4 = rcgain.simulate(doc, rate=4000)
+assert s4["status"] == "completed" and s4["timing"] == "sampled at 4000 Hz (zero-order hold)", s4["timing"]
+v = rcgain.verify(doc, rate=1000, agreement=False, l2=False)
+assert not v["pass"] and v["scenarios"][0]["status"] == "diverged"
+v0 = rcgain.verify(doc, rate=0, agreement=False, constants="reported")
+assert v0["timing"] == "continuous"
+l2 = v0["l2_gain_measured"]
+assert l2["ok"] and 0 < l2["max_ratio"] < l2["gamma"] and abs(l2["gamma"] - c["gamma"]) < 1e-15, l2
 print("python module: all checks passed")

@@ -14,18 +14,27 @@ std::string resolve_path(const std::string& file, const std::string& rel) {
 }
 
 Case load_case(const std::string& path, const RobotReadOptions& robot_options) {
-  Case c;
-  c.file = path;
   std::string text = read_file(path);
-  c.sha256["case"] = sha256_hex(text);
   nlohmann::json doc = parse_json(text, path);
-  Field root(doc, path);
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  Case c = case_from_json(doc, path, dir.empty() ? "." : dir, robot_options);
+  c.sha256["case"] = sha256_hex(text);
+  return c;
+}
+
+Case case_from_json(const nlohmann::json& doc, const std::string& origin, const std::string& base_dir,
+                    const RobotReadOptions& robot_options) {
+  Case c;
+  c.file = origin;
+  c.sha256["case"] = sha256_hex(doc.dump());
+  const std::string path = (std::filesystem::path(base_dir.empty() ? "." : base_dir) / "case.json").string();
+  Field root(doc, origin);
   root.allow_only({"schema_version", "description", "robot", "reference", "gains", "reported_constants", "simulation",
                    "ct_gains", "tuning", "control"});
   if (root.has("schema_version") && root.at("schema_version").integer() != 1)
     root.at("schema_version").fail("unsupported schema_version (this rcgain reads 1)");
 
-  c.robot_file = resolve_path(path, root.at("robot").string());
+  c.robot_file = resolve_path(path, root.at("robot").string());  // relative to base_dir
   std::string robot_text = read_file(c.robot_file);
   c.sha256["robot"] = sha256_hex(robot_text);
   c.robot = parse_robot(robot_text, c.robot_file);  // the bytes hashed are the bytes parsed

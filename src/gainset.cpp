@@ -22,6 +22,10 @@ CaseAndGains load_case_or_gainset(const std::string& path, bool accept_changed_i
         cert["inputs"]["sha256"].is_object())
       rec = &cert["inputs"]["sha256"];
     if (!rec) throw InputError(path, "/certificate/inputs/sha256", "a gain set must record the SHA-256 of its input files");
+    if (cert.contains("gamma") && cert["gamma"].is_number() && cert.value("certified", false)) {
+      out.gamma = cert["gamma"].get<double>();
+      out.gamma_constants = cert.value("constants_source", std::string("certified"));
+    }
     for (const auto& [role, actual] : out.c.sha256) {
       InputCheck chk;
       chk.role = role;

@@ -5,12 +5,15 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <sstream>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/LU>
 
+#include "rcgain/control_law.hpp"
+#include "rcgain/controller.hpp"
 #include "rcgain/dynamics.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/ode.hpp"
@@ -34,6 +37,12 @@ std::optional<Integrator> integrator_from_name(const std::string& s) {
     if (s == integrator_name(k)) return k;
   return std::nullopt;
 }
+std::string timing_name(const SimulationOptions& o) {
+  if (!(o.control_rate > 0)) return "continuous";
+  std::ostringstream s;
+  s << "sampled at " << o.control_rate << " Hz (zero-order hold)";
+  return s.str();
+}
 const char* friction_name(FrictionMode k) {
   return k == FrictionMode::On ? "on" : k == FrictionMode::Off ? "off" : "compensated";
 }
@@ -44,9 +53,10 @@ namespace {
 class ClosedLoopRhs {
  public:
   ClosedLoopRhs(const ClosedLoop& loop, const SimulationOptions& o)
-      : L_(loop), o_(o), n_(loop.plant_model.n), N_(o.controller == ControllerKind::RC ? loop.gains.N : 0),
-        plant_(n_), ctrl_(n_), M_(n_, n_), llt_(n_), tau_(n_), qref_(n_), vref_(n_), aref_(n_),
-        u_(n_), memory_(n_, 0.0), mode_(n_, 1), required_(n_, 0.0) {
+      : L_(loop), o_(o), n_(loop.plant_model.n), sampled_(o.control_rate > 0),
+        N_(o.controller == ControllerKind::RC && !sampled_ ? loop.gains.N : 0), plant_(n_), ctrl_(n_), M_(n_, n_),
+        llt_(n_), tau_(n_), qref_(n_), vref_(n_), aref_(n_), e_(n_), ed_(n_), u_(n_), memory_(n_, 0.0),
+        held_(n_, 0.0), held_memory_(n_, 0.0), mode_(n_, 1), required_(n_, 0.0) {
     if (o.friction == FrictionMode::Compensated && o.controller != ControllerKind::CT)
       throw InputError("", "--friction", "friction compensation is part of computed torque (--controller ct)");
     compensated_ = o.friction == FrictionMode::Compensated;
@@ -64,8 +74,37 @@ class ClosedLoopRhs {
   bool exact_coulomb() const { return o_.friction_smoothing <= 0 && !compensated_; }
   const std::vector<double>& Fc() const { return Fc_; }
 
-  /// The control torque u(t, x) (before saturation) into u_.
+  /// The control torque u(t, x) (before saturation) into u_: the continuous law, or under a
+  /// sampled controller the torque held since the last sample (set_held).
   const std::vector<double>& control(double t, const double* x) {
+    if (sampled_) {
+      L_.reference.eval(t, qref_.data(), vref_.data(), aref_.data());
+      u_ = held_;
+      memory_ = held_memory_;
+      return u_;
+    }
+    return law(t, x);
+  }
+  /// Sampled-data: the torque (and memory) to hold until the next sample.
+  void set_held(const double* u, const double* memory) {
+    std::copy(u, u + n_, held_.begin());
+    if (memory) std::copy(memory, memory + n_, held_memory_.begin());
+    else std::fill(held_memory_.begin(), held_memory_.end(), 0.0);
+  }
+  bool sampled() const { return sampled_; }
+  /// The friction and injected disturbance torque d at (t, x) (the last evaluation's modes).
+  double disturbance(int i, double t, const double* x) const {
+    const double qd = x[n_ + i];
+    double d = -Fv_[i] * qd;
+    if (!exact_coulomb() || mode_[i] != 0) d -= Fc_[i] * friction_sign(i, qd);
+    else d += std::max(-Fc_[i], std::min(Fc_[i], required_[i]));
+    for (const DisturbanceTerm& w : o_.disturbance)
+      if (w.joint == i) d += w.at(t, L_.reference.omega);
+    return d;
+  }
+
+  /// The continuous law at (t, x) into u_.
+  const std::vector<double>& law(double t, const double* x) {
     const int n = n_;
     const double* q = x;
     const double* qd = x + n;
@@ -76,24 +115,14 @@ class ClosedLoopRhs {
     switch (o_.controller) {
       case ControllerKind::None: std::fill(u_.begin(), u_.end(), 0.0); break;
       case ControllerKind::RC:
-      case ControllerKind::PID: {
-        double ev2 = 0;
-        for (int i = 0; i < n; ++i) ev2 += (qd[i] - vref_[i]) * (qd[i] - vref_[i]);
-        const double kd1 = o_.controller == ControllerKind::RC ? g.kD1 : 0.0;
-        const double nrm = std::sqrt(ev2);
+      case ControllerKind::PID:
         for (int i = 0; i < n; ++i) {
-          double e = q[i] - qref_[i], ed = qd[i] - vref_[i];
-          double u = -g.Kp[i] * e - g.Kd[i] * ed - kd1 * nrm * ed - g.KI[i] * z0[i];
-          double mem = g.KI[i] * z0[i];
-          for (int k = 0; k < N_; ++k) {
-            u -= g.Q[k][i] * zd[k * n + i];  // (11): Q_k ż_k
-            mem += g.Q[k][i] * zd[k * n + i];
-          }
-          u_[i] = u;
-          memory_[i] = mem;
+          e_[i] = q[i] - qref_[i];
+          ed_[i] = qd[i] - vref_[i];
         }
+        control_torque(g, o_.controller == ControllerKind::RC ? Law::Repetitive : Law::PID, n, e_.data(), ed_.data(), z0, zd,
+                       u_.data(), memory_.data());
         break;
-      }
       case ControllerKind::CT: {
         // u = M(q)(q̈_d − Kd q̃̇ − Kp q̃) + C(q, q̇)q̇ + g(q) on the controller's model
         const CtGains& c = *L_.ct_gains;
@@ -146,7 +175,7 @@ class ClosedLoopRhs {
       double d = -Fv_[i] * qd[i];
       if (!exact_coulomb() || mode_[i] != 0) d -= Fc_[i] * friction_sign(i, qd[i]);
       for (const DisturbanceTerm& w : o_.disturbance)
-        if (w.joint == i) d += w.amplitude * std::sin(w.k * L_.reference.omega * t + w.phase);
+        if (w.joint == i) d += w.at(t, L_.reference.omega);
       tau_[i] = applied(i, u[i]) + d - h[i];
       for (int j = 0; j < n; ++j) M_(i, j) = M[i * n + j];
     }
@@ -159,7 +188,7 @@ class ClosedLoopRhs {
     const double a = L_.gains.alpha;
     for (int i = 0; i < n; ++i) {
       double w2 = (qd[i] - vref_[i]) + a * (q[i] - qref_[i]);
-      dx[2 * n + i] = o_.controller == ControllerKind::RC || o_.controller == ControllerKind::PID ? w2 : 0.0;
+      dx[2 * n + i] = !sampled_ && (o_.controller == ControllerKind::RC || o_.controller == ControllerKind::PID) ? w2 : 0.0;
       for (int k = 0; k < N_; ++k) {
         double kw = (k + 1) * L_.reference.omega;
         dx[3 * n + k * n + i] = zd[k * n + i];
@@ -190,7 +219,8 @@ class ClosedLoopRhs {
     Dq_.setZero(n, n);
     Dv_.setZero(n, n);
     const Gains& g = L_.gains;
-    integrating_ = o_.controller == ControllerKind::RC || o_.controller == ControllerKind::PID;
+    // under a sampled controller the held torque does not depend on the state within a step
+    integrating_ = !sampled_ && (o_.controller == ControllerKind::RC || o_.controller == ControllerKind::PID);
     if (integrating_) {
       Eigen::VectorXd ed(n);
       for (int i = 0; i < n; ++i) ed[i] = qd[i] - vref_[i];
@@ -200,7 +230,7 @@ class ClosedLoopRhs {
         Dv_(i, i) = g.Kd[i] + kd1 * nrm;
       }
       if (nrm > 0) Dv_ += (kd1 / nrm) * ed * ed.transpose();
-    } else if (o_.controller == ControllerKind::CT) {
+    } else if (!sampled_ && o_.controller == ControllerKind::CT) {
       const CtGains& c = *L_.ct_gains;
       update_orientations(L_.controller_model, ctrl_, q);
       const auto& Mc = crba_oriented(L_.controller_model, ctrl_);
@@ -327,7 +357,9 @@ class ClosedLoopRhs {
  private:
   const ClosedLoop& L_;
   const SimulationOptions& o_;
-  int n_, N_;
+  int n_;
+  bool sampled_;
+  int N_;
   bool compensated_ = false;
   Model plant_model_;
   Data plant_, ctrl_;
@@ -342,7 +374,7 @@ class ClosedLoopRhs {
   std::vector<int> w_stuck_;
   double w_g_ = -1;
   bool integrating_ = false;
-  std::vector<double> Fv_, Fc_, tau_, qref_, vref_, aref_, u_, memory_;
+  std::vector<double> Fv_, Fc_, tau_, qref_, vref_, aref_, e_, ed_, u_, memory_, held_, held_memory_;
   std::vector<int> mode_, stuck_;
   std::vector<double> required_;
 };
@@ -469,6 +501,41 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
     x[i] = sc.q0[i];
     x[n + i] = sc.qd0[i];
   }
+  const bool bank = o.controller == ControllerKind::RC || o.controller == ControllerKind::PID;
+  const int Nb = o.controller == ControllerKind::RC ? loop.gains.N : 0;
+  const bool given_bank = !sc.z0.empty();
+  if (given_bank && (static_cast<int>(sc.z0.size()) != n || sc.z.size() != sc.zd.size() ||
+                     static_cast<int>(sc.z.size()) < Nb * n))
+    throw InputError("", "/simulation/scenarios", "the oscillator states of scenario \"" + sc.name + "\" have the wrong size");
+  if (given_bank && bank && !f.sampled()) {
+    std::copy(sc.z0.begin(), sc.z0.end(), x.begin() + 2 * n);
+    std::copy(sc.z.begin(), sc.z.begin() + Nb * n, x.begin() + 3 * n);
+    std::copy(sc.zd.begin(), sc.zd.begin() + Nb * n, x.begin() + 3 * n + Nb * n);
+  }
+  // sampled-data: the controller at its rate, the torque held between samples
+  const double T = f.sampled() ? 1 / o.control_rate : 0;
+  std::optional<RepetitiveController> sampler;
+  if (f.sampled() && bank) {
+    ControllerOptions co;
+    co.sample_time = T;
+    co.law = o.controller == ControllerKind::RC ? Law::Repetitive : Law::PID;
+    sampler.emplace(loop.gains, loop.reference, co);
+    if (given_bank) sampler->reset(0.0, sc.z0.data(), sc.z.data(), sc.zd.data());
+  }
+  long sample_index = 0;
+  auto take_sample = [&](double ts, const double* state) {
+    if (sampler) {
+      const double* u = sampler->update(state, state + n);
+      f.set_held(u, sampler->memory().data());
+    } else if (o.controller == ControllerKind::CT) {
+      f.set_held(f.law(ts, state).data(), nullptr);
+    } else {
+      std::vector<double> zero(n, 0.0);
+      f.set_held(zero.data(), nullptr);
+    }
+    ++sample_index;
+  };
+  if (f.sampled()) take_sample(0.0, x.data());
   // initial friction modes: the sign of q̇, or stuck when at rest and friction can hold it
   std::vector<int>& mode = f.modes();
   // At q̇_i = 0: stuck if the friction torque that holds the joint (q̈_i = 0) is within ±Fc;
@@ -535,6 +602,10 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
     r.u.push_back(us);
     r.error_rate.push_back(ed);
     r.u_memory.push_back(f.memory());
+    std::vector<double> d(n);
+    if (f.exact_coulomb() && std::count(mode.begin(), mode.end(), 0) > 0) f(t, state, peak_state.data());  // stuck joints' friction
+    for (int i = 0; i < n; ++i) d[i] = f.disturbance(i, t, state);
+    r.disturbance.push_back(d);
   };
 
   Stepper stepper(f, o);
@@ -604,6 +675,13 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
     }
     h = std::min(h, t_end - t);
     if (o.integrator == Integrator::RK4) h = std::min(o.dt, t_end - t);
+    // no step across a sample instant
+    const double t_next_sample = f.sampled() ? sample_index * T : std::numeric_limits<double>::infinity();
+    bool to_sample = false;
+    if (t + h >= t_next_sample - 1e-12 * T) {
+      h = t_next_sample - t;
+      to_sample = true;
+    }
     double h_next = h;
     if (!stepper.step(t, x, dx, h, x1, f1, &h_next)) {
       ++r.rejected;
@@ -654,13 +732,14 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
           stepper.at(theta_cut, x1.data());
         }
         h = hc;
+        to_sample = false;
         x1[n + joint] = 0.0;
         ++r.events;
         settle_mode(joint, t + h, x1);
         f(t + h, x1.data(), f1.data());
       }
     }
-    scan_step(t, h, h_interp, x.data(), x1.data());
+    if (!f.sampled()) scan_step(t, h, h_interp, x.data(), x1.data());
     // samples in (t, t + h]
     while (next_sample < total_samples && next_sample * ds <= t + h * (1 + 1e-12)) {
       double ts = next_sample * ds;
@@ -670,10 +749,18 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       record(ts, tmp.data());
       ++next_sample;
     }
-    t += h;
+    t = to_sample ? t_next_sample : t + h;
     x.swap(x1);
     dx.swap(f1);
     ++r.steps;
+    if (to_sample && t < t_end) {
+      // the controller samples the state; the integrator restarts with the new torque
+      take_sample(t, x.data());
+      const std::vector<double>& u = f.control(t, x.data());
+      for (int i = 0; i < n; ++i)
+        if (std::fabs(u[i]) > r.peak_torque[i]) note_peak(i, t, std::fabs(u[i]), x.data());
+      f(t, x.data(), dx.data());
+    }
     // stuck joints break away when holding them needs more than Fc
     if (f.exact_coulomb())
       for (int i = 0; i < n; ++i)
@@ -691,12 +778,22 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       r.status = "diverged";
       std::ostringstream m;
       m << "the state left |x| <= " << o.divergence_limit << " at t = " << t << " s";
+      if (f.sampled() && bank) {
+        // the velocity loop of the sampled controller: q̃̇⁺ ≈ (1 − Kd T/μ) q̃̇ is stable only for Kd T/μ < 2
+        const double mu = min_inertia_along(loop.plant_model, loop.reference, 64);
+        const double kd = *std::max_element(loop.gains.Kd.begin(), loop.gains.Kd.end());
+        m << " under the controller sampled at " << o.control_rate << " Hz: max Kd T / min lambda_min(M) on the path = "
+          << kd * T / mu << (kd * T / mu >= 2 ? " >= 2, the sampled velocity loop is unstable at this rate"
+                                                : " (< 2; another mode or the torque limits)");
+      }
       r.message = m.str();
       break;
     }
     h = h_next;
   }
   r.t_final = t;
+  r.control_rate = o.control_rate;
+  r.control_samples = sample_index;
   r.final_state.assign(x.begin(), x.begin() + 2 * n);
 
   // metrics per full period

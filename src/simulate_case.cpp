@@ -50,6 +50,7 @@ CaseSimulation case_simulation(const Case& c) {
   for (const auto& j : c.robot.joints)
     cs.loop.torque_limits.push_back(j.torque_limit ? *j.torque_limit : std::numeric_limits<double>::infinity());
   SimulationOptions& o = cs.options;
+  o.control_rate = c.control_rate;  // sampled-data when the case names the rate it runs at
   for (const auto& j : c.robot.joints) {
     o.Fv.push_back(j.viscous);
     o.Fc.push_back(j.coulomb);
@@ -148,6 +149,9 @@ nlohmann::json simulation_json(const SimulationResult& r, const SimulationOption
   if (o.integrator == Integrator::RK4) j["dt"] = o.dt;
   else j["tolerances"] = {{"rtol", o.rtol}, {"atol", o.atol}};
   j["saturate"] = o.saturate;
+  j["timing"] = timing_name(o);
+  j["control_rate"] = o.control_rate > 0 ? nlohmann::json(o.control_rate) : nlohmann::json(nullptr);
+  j["control_samples"] = r.control_samples;
   j["t_final"] = r.t_final;
   json per = json::array();
   for (const auto& p : r.periods)

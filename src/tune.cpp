@@ -509,6 +509,12 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
   VerifyOptions vo;
   vo.check_agreement = o.verify_agreement;
   vo.torque_margin = tm;
+  // the certificate's γ, held to the L2 gain measured from the equilibrium (Proposition 4)
+  vo.measure_l2 = o.verify_agreement && res.certificate.certified && res.certificate.gamma;
+  if (vo.measure_l2) {
+    vo.gamma = *res.certificate.gamma;
+    vo.gamma_constants = o.constants == ConstantsSource::Certified ? "certified" : "reported";
+  }
   res.verification = verify(c, res.gains, vo);
   res.peak_torque = res.verification->scenarios.front().peak_torque;
   const bool margins_ok = res.certificate.certified && short_of_margin(res.certificate, o.margin).empty();
@@ -521,7 +527,12 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
       for (const auto& cd : res.certificate.conditions) m << " (" << cd.id << ") ratio " << cd.ratio();
       m << "; ";
     }
-    if (!res.verification->pass()) m << "the result failed verification in simulation";
+    if (!res.verification->pass()) {
+      m << "the result failed verification in simulation";
+      if (res.verification->l2 && !res.verification->l2->ok())
+        m << " (the measured L2 gain " << res.verification->l2->max_ratio() << " exceeds the certificate's gamma "
+          << res.verification->l2->gamma << ": a failed certificate)";
+    }
     res.message = m.str();
   }
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

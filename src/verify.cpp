@@ -12,7 +12,7 @@ bool VerifyReport::pass() const {
   if (scenarios.empty()) return false;
   for (const auto& s : scenarios)
     if (!s.pass()) return false;
-  return true;
+  return !l2 || l2->ok();
 }
 
 double rk4_step(const CaseSimulation& cs, const Gains& g, const Scenario& sc) {
@@ -33,8 +33,18 @@ double rk4_step(const CaseSimulation& cs, const Gains& g, const Scenario& sc) {
 VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) {
   CaseSimulation cs = case_simulation(c);
   cs.loop.gains = gains;
+  if (vo.control_rate >= 0) cs.options.control_rate = vo.control_rate;
+  if (!vo.initial.empty()) cs.scenarios = {scenario_state(vo.initial, vo.initial, cs.loop.reference)};
   const double margin = vo.torque_margin >= 0 ? vo.torque_margin : cs.torque_margin;
   VerifyReport rep;
+  rep.timing = timing_name(cs.options);
+  rep.control_rate = cs.options.control_rate;
+  rep.path_min_inertia = min_inertia_along(cs.loop.plant_model, cs.loop.reference, 64);
+  rep.velocity_loop_min_rate = *std::max_element(gains.Kd.begin(), gains.Kd.end()) / (2 * rep.path_min_inertia);
+  if (vo.measure_l2) {
+    rep.l2 = measure_l2_gain(cs, vo.gamma);
+    rep.l2->constants = vo.gamma_constants;
+  }
   for (const Scenario& sc : cs.scenarios) {
     ScenarioVerdict v;
     v.name = sc.name;
@@ -77,6 +87,67 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
   return rep;
 }
 
+LowestRate lowest_passing_rate(const Case& c, const Gains& gains, const VerifyOptions& options, double lo, double hi,
+                               double rel_tol) {
+  VerifyOptions vo = options;
+  vo.check_agreement = false;
+  vo.measure_l2 = false;
+  LowestRate out;
+  auto why = [](const VerifyReport& r) {
+    for (const auto& s : r.scenarios) {
+      if (s.status != "completed") return s.name + ": " + s.status;
+      if (!s.torque_ok) return s.name + ": torque limit exceeded";
+      if (!s.error_ok) return s.name + ": tracking error tolerance missed";
+    }
+    return std::string();
+  };
+  auto passes = [&](double rate, std::string* reason) {
+    vo.control_rate = rate;
+    VerifyReport r = verify(c, gains, vo);
+    ++out.evaluations;
+    if (reason) *reason = why(r);
+    return r.pass();
+  };
+  std::string reason;
+  if (!passes(hi, &reason)) {
+    out.fail_rate = hi;
+    out.fail_reason = reason;
+    return out;
+  }
+  out.found = true;
+  if (passes(lo, &reason)) {
+    out.pass_rate = lo;
+    out.lo_passes = true;
+    return out;
+  }
+  out.fail_reason = reason;
+  double a = lo, b = hi;  // a fails, b passes
+  while (b / a > 1 + rel_tol) {
+    const double mid = std::sqrt(a * b);
+    std::string rs;
+    if (passes(mid, &rs)) b = mid;
+    else {
+      a = mid;
+      out.fail_reason = rs;
+    }
+  }
+  out.pass_rate = b;
+  out.fail_rate = a;
+  return out;
+}
+
+nlohmann::json lowest_rate_json(const LowestRate& r, double lo, double hi, double rel_tol) {
+  using nlohmann::json;
+  return {{"found", r.found},
+          {"lowest_passing_rate", r.found ? json(r.pass_rate) : json(nullptr)},
+          {"fails_at", r.lo_passes ? json(nullptr) : json(r.fail_rate)},
+          {"fail_reason", r.fail_reason},
+          {"range", {lo, hi}},
+          {"relative_tolerance", rel_tol},
+          {"evaluations", r.evaluations},
+          {"method", "bisection on log(rate); verify without the agreement run at each rate"}};
+}
+
 nlohmann::json verify_json(const VerifyReport& r) {
   using nlohmann::json;
   json sc = json::array();
@@ -105,7 +176,12 @@ nlohmann::json verify_json(const VerifyReport& r) {
                   {"agreement_tolerance", s.agreement_tolerance},
                   {"agreement_ok", s.agreement_ok}});
   }
-  json j = {{"pass", r.pass()}, {"scenarios", sc}};
+  json j = {{"pass", r.pass()}, {"timing", r.timing},
+            {"control_rate", r.control_rate > 0 ? json(r.control_rate) : json(nullptr)},
+            {"path_min_inertia", r.path_min_inertia},
+            {"velocity_loop_min_rate", r.velocity_loop_min_rate},
+            {"scenarios", sc}};
+  if (r.l2) j["l2_gain_measured"] = l2_measurement_json(*r.l2);
   json in = json::array();
   for (const auto& c : r.inputs)
     in.push_back({{"role", c.role}, {"file", c.file}, {"sha256_recorded", c.recorded}, {"sha256", c.actual},
@@ -124,6 +200,12 @@ std::string verify_text(const VerifyReport& r) {
   for (const auto& c : r.inputs)
     o << "input " << c.role << " " << c.file << ": "
       << (c.changed() ? "CHANGED since the gain set was written (accepted by --accept-changed-inputs)" : "sha256 unchanged") << "\n";
+  o << "controller " << r.timing << "\n";
+  std::snprintf(buf, sizeof buf,
+                "  a sampled controller needs a rate above max Kd / (2 mu) = %.4g Hz (mu = %.4g kg m^2, the least "
+                "inertia on the path): Kd T / mu < 2\n",
+                r.velocity_loop_min_rate, r.path_min_inertia);
+  o << buf;
   for (const auto& s : r.scenarios) {
     o << "scenario " << s.name << ": " << (s.pass() ? "PASS" : "FAIL") << " (" << s.status << ")\n";
     for (std::size_t i = 0; i < s.peak_torque.size(); ++i) {
@@ -147,6 +229,7 @@ std::string verify_text(const VerifyReport& r) {
       o << "  RK4 vs Dormand-Prince: not checked (--no-agreement)\n";
     }
   }
+  if (r.l2) o << l2_measurement_text(*r.l2);
   o << "verdict: " << (r.pass() ? "PASS" : "FAIL") << "\n";
   return o.str();
 }

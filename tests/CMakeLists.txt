@@ -22,6 +22,7 @@ add_executable(rcgain_tests
   test_soundness.cpp
   test_hardening.cpp
   test_bounds_cli.cpp
+  test_controller.cpp
 )
 target_compile_options(rcgain_tests PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_tests PRIVATE rcgain GTest::gtest_main mpfr ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
@@ -43,3 +44,15 @@ add_test(NAME soundness_campaign
          COMMAND rcgain_soundness --small 48 --large 6 --seed 7 --tol 1e-3 --max-seconds 0.5 --samples 1000 --quiet)
 
 add_test(NAME schemas COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/schema_check.sh $<TARGET_FILE:rcgain_cli> ${PROJECT_SOURCE_DIR})
+
+# update() of the controller allocates nothing: a binary of its own, since it replaces operator new.
+add_executable(rcgain_controller_alloc test_controller_alloc.cpp)
+target_compile_options(rcgain_controller_alloc PRIVATE ${RCGAIN_WARNINGS})
+target_link_libraries(rcgain_controller_alloc PRIVATE rcgain GTest::gtest_main)
+target_compile_definitions(rcgain_controller_alloc PRIVATE RCGAIN_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+gtest_discover_tests(rcgain_controller_alloc DISCOVERY_TIMEOUT 60)
+
+# The embedding example (examples/), run the way a user would.
+# Six periods of the Puma560 case at its 1 kHz rate: the error falls (measured 3.1e-2 to 2.6e-3 rad).
+add_test(NAME example_embed_controller COMMAND embed_controller ${PROJECT_SOURCE_DIR}/data/cases/puma560.json 63)
+set_tests_properties(example_embed_controller PROPERTIES PASS_REGULAR_EXPRESSION "period 6: max \\|q - q_d\\| = [0-9.]+e-0[3-9]")

@@ -31,6 +31,13 @@ PY
 "$rc" design "$case_file" --kp 1200 --target-gamma 0.04 --constants certified --json "$w/design-certified.json" $q >/dev/null
 "$rc" verify "$case_file" --json "$w/verify-paper-gains.json" >/dev/null || true
 "$rc" tune "$case_file" --no-plots --quiet --out "$w/tuned" >/dev/null || true
+# the lowest controller rate at which each gain set still passes (bisection), and the L2 gain measured
+"$rc" verify "$case_file" --initial moving --constants reported --no-agreement --lowest-rate --rate-range 100:20000 \
+  --json "$w/verify-paper-rate.json" $q >/dev/null || true
+"$rc" verify "$case_file" --initial rest --constants reported --no-agreement --lowest-rate --rate-range 100:20000 \
+  --json "$w/verify-paper-rate-rest.json" $q >/dev/null || true
+"$rc" verify "$w/tuned/certified_gains.json" --no-agreement --lowest-rate --rate-range 100:20000 \
+  --json "$w/verify-tuned-rate.json" $q >/dev/null || true
 "$rc" contour "$case_file" --constants reported --alpha 0.5:3.3:300 --kd 700:1400:300 --kp 1200 --json "$w/contour-reported.json" $q >/dev/null
 for ctl in rc pid ct; do "$rc" simulate "$case_file" --controller $ctl --json "$w/sim-$ctl.json" >/dev/null || true; done
 "$rc" simulate "$case_file" --controller ct --friction compensated --json "$w/sim-ct-comp.json" >/dev/null || true

@@ -116,6 +116,7 @@ def main(w):
          all(ctc["convergence_rate"] > s["convergence_rate"] for s in (rc, pid, ct)), f"{ctc['convergence_rate']:.3g} 1/s"),
     ]
     out += [""] + [f"- {name}: {'reproduced' if ok else 'NOT reproduced'} ({num})." for name, ok, num in checks]
+    out += sampled_section(J("verify-paper-rate.json"), J("verify-paper-rate-rest.json"), J("verify-tuned-rate.json"), tuned)
     out += ["", "Friction model: exact Coulomb sign with sticking (event-driven); in computed torque with compensation the "
             "controller applies the plant's own friction law, so the two cancel, static part included (the paper's "
             "idealisation). With exact-sign compensation that cannot cancel stiction, computed torque would stall at "
@@ -125,6 +126,64 @@ def main(w):
             "- Fig. 2: ![](figures/fig2-tracking.png)", "- Fig. 3a: ![](figures/fig3a-compensated.png)",
             "- Fig. 3b: ![](figures/fig3b-uncompensated.png)", "- Fig. 4: ![](figures/fig4-oscillators.png)"]
     print("\n".join(out))
+
+
+def sampled_section(paper, paper_rest, tuned_v, tuned):
+    """The controller at a sample rate (zero-order hold) and the L2 gain of Proposition 4 measured."""
+    out = ["", "## The controller at its sample rate, and the L2 gain measured", "",
+           "Every simulation above is continuous in time, as the paper's analysis is. A real controller runs (11)-(13) at "
+           "a fixed rate with the torque held between samples (`rcgain simulate --rate`, `rcgain verify --rate`; the "
+           "oscillator bank discretised exactly for the hold). The lowest rate at which each gain set still passes "
+           "verification (torque limits, tracking tolerance; no agreement run) was found by bisection on log(rate) in "
+           "100-20000 Hz to 1 %:", "",
+           "| gains | start | lowest passing rate [Hz] | fails at [Hz] | why it fails there |", "| --- | --- | --- | --- | --- |"]
+    def row(label, start, v):
+        if not v or "lowest_rate" not in v:
+            return f"| {label} | {start} | — | — | not run |"
+        lr = v["lowest_rate"]
+        if not lr["found"]:
+            return f"| {label} | {start} | none in the range | {lr['fails_at']:.5g} | {lr['fail_reason']} |"
+        fails = "—" if lr["fails_at"] is None else f"{lr['fails_at']:.5g}"
+        return f"| {label} | {start} | {lr['lowest_passing_rate']:.5g} | {fails} | {lr['fail_reason']} |"
+    out.append(row("the paper's (Kd 982.98)", "on the trajectory", paper))
+    out.append(row("the paper's (Kd 982.98)", "at rest on q_d(0)", paper_rest))
+    if tuned:
+        out.append(row(f"tuned (Kd {tuned['gains']['Kd'][0]:.5g})", "at rest on q_d(0)", tuned_v))
+    need = lambda v: f"{v['velocity_loop_min_rate']:.5g} Hz" if v else "—"  # noqa: E731
+    out += ["", "A diverging run names the cause: the sampled velocity loop q̃̇⁺ ≈ (1 − Kd T/μ) q̃̇ is unstable for "
+            f"Kd T/μ ≥ 2 (μ = {paper['path_min_inertia']:.4g} kg m² the smallest inertia on the path), a necessary "
+            f"condition met above max Kd/(2μ): {need(paper)} for the paper's gains"
+            + (f", {need(tuned_v)} for the tuned ones" if tuned_v else "") + ". Where the bisection's rate sits above "
+            "it, the torque limits or the tracking tolerance bind first.", ""]
+    out += ["Proposition 4 bounds the L2 gain from the disturbance w to y1 = q̃̇ + αq̃ by γ. `rcgain verify` measures "
+            "it from the loop's equilibrium (on the reference, the oscillator bank producing the plant's feedforward "
+            "harmonics 0..N, so the storage is zero), continuous controller, with w = d − (τ_d − τ_d,N): friction alone, "
+            "sines on every joint over a band of frequencies (refined around the largest ratio), and a step.", "",
+            "| gains | γ (constants) | largest measured ‖y1‖₂/‖w‖₂ | at | γ / largest | friction alone | step |",
+            "| --- | --- | --- | --- | --- | --- | --- |"]
+    def l2row(label, v):
+        if not v or "l2_gain_measured" not in v:
+            return f"| {label} | — | — | — | — | — | — |"
+        m = v["l2_gain_measured"]
+        ex = m["experiments"]
+        top = max(ex, key=lambda e: e["ratio"])
+        fr = next(e for e in ex if e["name"] == "friction")
+        st = next(e for e in ex if e["name"] == "step")
+        g = m["gamma"]
+        return (f"| {label} | {g:.5g} ({m['constants']}) | {top['ratio']:.4g} | {top['name']} | "
+                f"{g / top['ratio']:.3g} | {fr['ratio']:.3g} | {st['ratio']:.3g} |")
+    out.append(l2row("the paper's", paper))
+    if tuned:
+        out.append(l2row("tuned", tuned_v))
+    verdict = []
+    for label, v in (("the paper's", paper), ("tuned", tuned_v)):
+        if v and "l2_gain_measured" in v:
+            m = v["l2_gain_measured"]
+            verdict.append(f"{label}: every measured ratio {'is below' if m['ok'] else 'is NOT below'} γ "
+                           f"(γ is {m['gamma'] / m['max_ratio']:.3g}× the largest)")
+    out += ["", "- " + "; ".join(verdict) + ". The theorem is conservative by that factor: its constants bound the "
+            "worst case over the whole joint space and every velocity, the measured loop sees one path."]
+    return out
 
 
 if __name__ == "__main__":

@@ -47,6 +47,12 @@ struct Case {
 /// refuses what the robot reader would accept with a warning.
 Case load_case(const std::string& path, const RobotReadOptions& robot_options = {});
 
+/// A case built in code: `doc` in the case schema; `origin` names it in errors (JSON pointers
+/// point into `doc`), relative file names resolve against `base_dir` ("" or "." the working
+/// directory). Same validation and messages as load_case.
+Case case_from_json(const nlohmann::json& doc, const std::string& origin = "<case>", const std::string& base_dir = "",
+                    const RobotReadOptions& robot_options = {});
+
 /// `rel` relative to the directory of `file` (absolute paths unchanged).
 std::string resolve_path(const std::string& file, const std::string& rel);
 

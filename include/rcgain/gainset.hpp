@@ -2,6 +2,7 @@
 // summary and the verification, as rcgain tune writes them.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,9 @@ struct CaseAndGains {
   Gains gains;
   bool from_gainset = false;
   std::vector<InputCheck> inputs;  ///< for a gain set: every input file, checked against its hash
+  /// For a gain set: the γ its certificate recorded, and where its constants came from.
+  std::optional<double> gamma;
+  std::string gamma_constants;
 };
 
 /// Reads a case file, or a gain set (which names its case in "case"). A gain set was certified

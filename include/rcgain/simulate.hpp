@@ -11,6 +11,7 @@
 // sign chattering, no step-size collapse. A smooth tanh(q̇/ε) law is available instead.
 #pragma once
 
+#include <cmath>
 #include <optional>
 #include <string>
 #include <vector>
@@ -35,6 +36,9 @@ struct DisturbanceTerm {
   int joint = 0;  ///< 0-based
   int k = 1;
   double amplitude = 0, phase = 0;
+  /// rad/s; < 0: kω. With 0 and phase π/2 the term is a step of `amplitude` at t = 0.
+  double frequency = -1;
+  double at(double t, double omega) const { return amplitude * std::sin((frequency < 0 ? k * omega : frequency) * t + phase); }
 };
 
 /// An initial state: q(0), q̇(0); integrator and oscillators start at rest.
@@ -43,6 +47,9 @@ struct Scenario {
   std::string initial = "rest";  ///< "rest" (q_d(0), 0), "moving" (q_d(0), q̇_d(0)) or "state" (given q0, qd0)
   std::vector<double> q0, qd0;
   double t_end = 0;  ///< 0: the simulation's t_end
+  /// Oscillator-bank states at t = 0 (z0: n; z, ż: N·n, oscillator k's joint i at [k·n + i]);
+  /// empty: at rest. verify's L2-gain runs start the bank on its equilibrium (l2_measure.hpp).
+  std::vector<double> z0, z, zd;
 };
 
 struct SimulationOptions {
@@ -62,7 +69,15 @@ struct SimulationOptions {
   int samples_per_period = 1000;  ///< metric grid (dense output)
   long max_steps = 20'000'000;
   double divergence_limit = 1e6;  ///< |state| beyond this: diverged
+  /// Hz. 0: the controller is continuous in time (the paper's analysis). > 0: sampled-data: the
+  /// controller (controller.hpp for RC and PID; computed torque evaluated at the sample) runs at
+  /// this rate with the torque held between samples; the plant is integrated as before, the
+  /// integrator restarted at every sample.
+  double control_rate = 0;
 };
+
+/// "continuous" or "sampled at R Hz (zero-order hold)": how every report names the controller's timing.
+std::string timing_name(const SimulationOptions& o);
 
 /// Everything a simulation needs beyond the options.
 struct ClosedLoop {
@@ -104,6 +119,11 @@ struct SimulationResult {
   std::vector<double> saturation_fraction;  ///< fraction of time |u_i| ≥ τmax_i
   double convergence_rate = 0;              ///< fitted λ in ‖q̃‖_period ≈ C e^{−λ t}, 1/s
   std::vector<double> final_state;
+  /// On the metric grid: the torque d the plant received besides u (friction and injected
+  /// disturbances), [sample][joint].
+  std::vector<std::vector<double>> disturbance;
+  double control_rate = 0;  ///< the run's (0: continuous)
+  long control_samples = 0;
 
   bool ok() const { return status == "completed"; }
 };

@@ -5,6 +5,7 @@
 // artefact).
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,7 @@
 
 #include "rcgain/case.hpp"
 #include "rcgain/gainset.hpp"
+#include "rcgain/l2_measure.hpp"
 #include "rcgain/simulate.hpp"
 
 namespace rcgain {
@@ -34,14 +36,43 @@ struct ScenarioVerdict {
 struct VerifyOptions {
   bool check_agreement = true;  ///< the RK4 run (the slow part)
   double torque_margin = -1;    ///< < 0: the case's
+  /// Hz; < 0: the case's "control": {"rate"} (sampled-data when it names one); 0: continuous.
+  double control_rate = -1;
+  /// Measure the L2 gain from the equilibrium (l2_measure.hpp) against `gamma` (0: report only).
+  bool measure_l2 = false;
+  double gamma = 0;
+  std::string gamma_constants;  ///< "certified" or "reported", for the report
+  /// "rest" or "moving": one scenario of that start instead of the case's ("" the case's).
+  std::string initial;
 };
 
 struct VerifyReport {
   std::vector<ScenarioVerdict> scenarios;
   /// The input files checked against the gain set's SHA-256 (empty when verifying a case's own gains).
   std::vector<InputCheck> inputs;
+  std::string timing;  ///< "continuous" or "sampled at R Hz (zero-order hold)"
+  double control_rate = 0;
+  /// μ = min over the path of λmin(M(q_d(t))) (64 samples), and the rate below which the sampled
+  /// velocity loop breaks Kd T/μ < 2 (a necessary condition: rate > λM{Kd}/(2μ)).
+  double path_min_inertia = 0, velocity_loop_min_rate = 0;
+  std::optional<L2Measurement> l2;  ///< when measured: a ratio above a certified γ fails the verification
   bool pass() const;
 };
+
+/// The lowest controller rate at which `gains` still pass verify (agreement run off), found by
+/// bisection on log(rate) in [lo, hi] to a relative width `rel_tol`. Verification need not be
+/// monotone in the rate; the bisection keeps a passing upper and a failing lower end.
+struct LowestRate {
+  bool found = false;      ///< hi passed (else `pass_rate` is 0)
+  double pass_rate = 0;    ///< the lowest rate seen to pass
+  double fail_rate = 0;    ///< the highest rate seen to fail below it (lo when lo passes)
+  bool lo_passes = false;  ///< the whole range passes
+  std::string fail_reason;  ///< why fail_rate fails
+  int evaluations = 0;
+};
+LowestRate lowest_passing_rate(const Case& c, const Gains& gains, const VerifyOptions& options, double lo = 50,
+                               double hi = 1e5, double rel_tol = 0.01);
+nlohmann::json lowest_rate_json(const LowestRate& r, double lo, double hi, double rel_tol);
 
 /// The RK4 step of the agreement run: the case's rk4_dt, shortened to 1/ρ where ρ estimates the
 /// closed loop's fastest rate along the reference, ρ = (λM{Kd} + kD1 v)/μ + √(λM{Kp}/μ) + Nω (μ the

@@ -133,6 +133,13 @@ RobotReadOptions g_robot_read_options;  // the parsed --strict; one parse per pr
 
 const RobotReadOptions& robot_read_options() { return g_robot_read_options; }
 
+void add_rate_option(CLI::App* sub, double& rate) {
+  sub->add_option("--rate", rate,
+                  "controller sample rate, Hz, torque held between samples (0: continuous; default: the case's control.rate, "
+                  "else continuous)")
+      ->check(CLI::Range(0.0, 1e6));
+}
+
 void add_strict_flag(CLI::App& app) {
   app.add_flag("--strict", g_robot_read_options.strict,
                "Refuse what the robot reader otherwise accepts with a warning (an inertia that violates the triangle "

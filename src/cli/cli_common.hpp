@@ -69,6 +69,10 @@ void print_warnings(const Robot& robot);
 Robot read_robot(const std::string& path);
 Case read_case(const std::string& path);
 
+/// `--rate HZ`: the controller's sample rate for the simulations (0: continuous; unset, left < 0:
+/// the case's "control": {"rate"}).
+void add_rate_option(CLI::App* sub, double& rate);
+
 /// Each subcommand adds itself to the app; its callback sets `exit_code`.
 void add_dynamics(CLI::App& app, int& exit_code);
 void add_bounds(CLI::App& app, int& exit_code);

@@ -1,12 +1,16 @@
 // rcgain simulate CASE [--controller rc|pid|ct] [--friction on|off|compensated] [--N k] [--t-end s]
 //   [--integrator rk4|dopri5|rosw] [--dt h | --rtol r --atol a] [--saturate] [--scenario NAME]
 //   [--samples K] [--csv OUT] [--json OUT]
-// rcgain verify CASE_OR_GAINSET [--json OUT] [--no-agreement]
+// rcgain verify CASE_OR_GAINSET [--json OUT] [--no-agreement] [--rate HZ] [--no-l2] [--constants certified|reported]
+//   [--bounds FILE] [--lowest-rate [--rate-range LO:HI]]
 #include <cstdio>
 #include <iostream>
+#include <optional>
+#include <utility>
 
 #include "cli_common.hpp"
 #include "rcgain/case.hpp"
+#include "rcgain/certificate.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/gainset.hpp"
 #include "rcgain/io.hpp"
@@ -20,7 +24,7 @@ namespace {
 struct SimulateCliOptions {
   std::string case_file, controller = "rc", friction = "on", integrator, scenario, csv, json;
   int N = -1, samples = 2000;
-  double t_end = 0, dt = 0, rtol = 0, atol = 0, smoothing = -1;
+  double t_end = 0, dt = 0, rtol = 0, atol = 0, smoothing = -1, rate = -1;
   bool saturate = false;
 };
 
@@ -42,6 +46,7 @@ void add_simulate(CLI::App& app, int& exit_code) {
   sub->add_option("--rtol", o->rtol, "adaptive integrators' relative tolerance")->check(CLI::PositiveNumber);
   sub->add_option("--atol", o->atol, "adaptive integrators' absolute tolerance")->check(CLI::PositiveNumber);
   sub->add_flag("--saturate", o->saturate, "clip the torques at the robot's limits");
+  add_rate_option(sub, o->rate);
   sub->add_option("--scenario", o->scenario, "scenario name (default: the case's first)");
   sub->add_option("--samples", o->samples, "CSV rows (decimated)")->check(CLI::PositiveNumber);
   sub->add_option("--csv", o->csv, "write t, q, q_d, error, u per joint here");
@@ -59,6 +64,7 @@ void add_simulate(CLI::App& app, int& exit_code) {
     if (o->rtol > 0) so.rtol = o->rtol;
     if (o->atol > 0) so.atol = o->atol;
     if (o->saturate) so.saturate = true;
+    if (o->rate >= 0) so.control_rate = o->rate;
     if (o->N >= 0) {
       Gains& g = cs.loop.gains;
       if (o->N > g.N && !g.Q.empty() && g.Q.size() > 1 && g.Q.front() != g.Q.back())
@@ -82,8 +88,9 @@ void add_simulate(CLI::App& app, int& exit_code) {
     if (!o->csv.empty()) write_file_atomic(o->csv, simulation_csv(r, o->samples));
     if (!o->json.empty()) write_json(o->json, j);
     if (o->json != "-" && o->csv != "-") {
-      std::printf("%s, %s controller, friction %s, %s: %s at t = %.4g s\n", sc->name.c_str(), controller_name(so.controller),
-                  friction_name(so.friction), integrator_name(so.integrator), r.status.c_str(), r.t_final);
+      std::printf("%s, %s controller %s, friction %s, %s: %s at t = %.4g s\n", sc->name.c_str(), controller_name(so.controller),
+                  timing_name(so).c_str(), friction_name(so.friction), integrator_name(so.integrator), r.status.c_str(),
+                  r.t_final);
       if (!r.message.empty()) std::printf("  %s\n", r.message.c_str());
       std::printf("  final-period max error %.4e rad, convergence rate %.4g 1/s\n", r.final_period_max_error, r.convergence_rate);
       for (std::size_t i = 0; i < r.peak_torque.size(); ++i)
@@ -95,26 +102,100 @@ void add_simulate(CLI::App& app, int& exit_code) {
   });
 }
 
+namespace {
+
+struct VerifyCliOptions {
+  std::string file, json, constants, rate_range = "50:100000", initial;
+  BoundsSource bounds;
+  double rate = -1;
+  bool no_agreement = false, accept_changed = false, no_l2 = false, lowest_rate = false, quiet = false;
+};
+
+/// LO:HI with 0 < LO < HI <= 1e6.
+std::pair<double, double> parse_rate_range(const std::string& text) {
+  const auto colon = text.find(':');
+  char* e1 = nullptr;
+  char* e2 = nullptr;
+  const std::string a = text.substr(0, colon), b = colon == std::string::npos ? "" : text.substr(colon + 1);
+  const double lo = std::strtod(a.c_str(), &e1), hi = std::strtod(b.c_str(), &e2);
+  if (colon == std::string::npos || a.empty() || b.empty() || *e1 || *e2 || !(lo > 0) || !(hi > lo) || !(hi <= 1e6))
+    throw InputError("", "--rate-range", "expected LO:HI with 0 < LO < HI <= 1e6 (Hz), got \"" + text + "\"");
+  return {lo, hi};
+}
+
+}  // namespace
+
 void add_verify(CLI::App& app, int& exit_code) {
-  auto file = std::make_shared<std::string>();
-  auto json = std::make_shared<std::string>();
-  auto no_agreement = std::make_shared<bool>(false);
-  auto accept_changed = std::make_shared<bool>(false);
+  auto o = std::make_shared<VerifyCliOptions>();
   CLI::App* sub = app.add_subcommand("verify", "verify a case's gains (or a certified gain set) in simulation");
-  sub->add_option("input", *file, "case file, or a gain set written by rcgain tune")->required();
-  sub->add_option("--json", *json, "write the verification JSON here ('-' for stdout)");
-  sub->add_flag("--no-agreement", *no_agreement, "skip the RK4 / Dormand-Prince agreement run");
-  sub->add_flag("--accept-changed-inputs", *accept_changed,
+  sub->add_option("input", o->file, "case file, or a gain set written by rcgain tune")->required();
+  sub->add_option("--json", o->json, "write the verification JSON here ('-' for stdout)");
+  sub->add_flag("--no-agreement", o->no_agreement, "skip the RK4 / Dormand-Prince agreement run");
+  sub->add_flag("--accept-changed-inputs", o->accept_changed,
                 "verify a gain set even when its case, robot or reference file changed since it was written");
-  sub->callback([=, &exit_code] {
-    CaseAndGains cg = load_case_or_gainset(*file, *accept_changed, robot_read_options());
+  add_rate_option(sub, o->rate);
+  sub->add_flag("--no-l2", o->no_l2, "skip the L2-gain measurement (Proposition 4) from the equilibrium");
+  sub->add_option("--constants", o->constants,
+                  "constants of the gamma the measured L2 gain is held to: certified or reported (default: a gain "
+                  "set's recorded certificate; a case: certified)")
+      ->check(CLI::IsMember({"certified", "reported"}));
+  add_bounds_source(sub, o->bounds);
+  sub->add_flag("--lowest-rate", o->lowest_rate, "also find by bisection the lowest controller rate at which the gains pass");
+  sub->add_option("--rate-range", o->rate_range, "with --lowest-rate: LO:HI, Hz (default 50:100000)");
+  sub->add_option("--initial", o->initial, "rest or moving: verify from that start instead of the case's scenarios")
+      ->check(CLI::IsMember({"rest", "moving"}));
+  sub->add_flag("--quiet", o->quiet, "no progress on stderr");
+  sub->callback([o, &exit_code] {
+    std::pair<double, double> range{0, 0};
+    if (o->lowest_rate) range = parse_rate_range(o->rate_range);
+    CaseAndGains cg = load_case_or_gainset(o->file, o->accept_changed, robot_read_options());
     print_warnings(cg.c.robot);
     VerifyOptions vo;
-    vo.check_agreement = !*no_agreement;
+    vo.check_agreement = !o->no_agreement;
+    vo.control_rate = o->rate;
+    vo.measure_l2 = !o->no_l2;
+    vo.initial = o->initial;
+    if (vo.measure_l2) {
+      if (cg.gamma && o->constants.empty()) {
+        vo.gamma = *cg.gamma;
+        vo.gamma_constants = cg.gamma_constants + ", from the gain set's certificate";
+      } else {
+        CertifyOptions co;
+        co.source = o->constants == "reported" ? ConstantsSource::Reported : ConstantsSource::Certified;
+        apply_bounds_source(o->bounds, cg.c, o->quiet, co);
+        Case c = cg.c;
+        c.gains = cg.gains;
+        Certificate cert = certify(c, co);
+        end_progress(co.bounds);
+        vo.gamma = cert.gamma && cert.certified ? *cert.gamma : 0;
+        vo.gamma_constants = o->constants.empty() ? "certified" : o->constants;
+        if (!cert.certified)
+          std::cerr << "rcgain: note: the gains are not certified (" << cert.failing
+                    << " fails); the L2 gain is measured without a gamma to hold it to\n";
+      }
+    }
     VerifyReport r = verify(cg.c, cg.gains, vo);
     r.inputs = cg.inputs;
-    if (!json->empty()) write_json(*json, verify_json(r));
-    if (*json != "-") std::cout << verify_text(r);
+    nlohmann::json j = verify_json(r);
+    std::optional<LowestRate> low;
+    if (o->lowest_rate) {
+      low = lowest_passing_rate(cg.c, cg.gains, vo, range.first, range.second);
+      j["lowest_rate"] = lowest_rate_json(*low, range.first, range.second, 0.01);
+    }
+    if (!o->json.empty()) write_json(o->json, j);
+    if (o->json != "-") {
+      std::cout << verify_text(r);
+      if (low) {
+        if (!low->found)
+          std::printf("lowest rate: none in [%g, %g] Hz (fails at %g Hz: %s)\n", range.first, range.second, low->fail_rate,
+                      low->fail_reason.c_str());
+        else if (low->lo_passes)
+          std::printf("lowest rate: passes already at %g Hz, the range's lower end\n", range.first);
+        else
+          std::printf("lowest rate: passes at %.4g Hz, fails at %.4g Hz (%s); bisection, %d runs\n", low->pass_rate,
+                      low->fail_rate, low->fail_reason.c_str(), low->evaluations);
+      }
+    }
     exit_code = r.pass() ? kOk : kNegative;
   });
 }

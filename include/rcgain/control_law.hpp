@@ -1,0 +1,50 @@
+// The control law (11) of the repetitive controller, the one definition every user of it calls:
+// the continuous-time simulator, the sampled controller class (controller.hpp) and tune's torque
+// cuts (which use that it is affine in Kp, Kd and kD1).
+//
+//   u = −Kp q̃ − Kd q̃̇ − kD1 ‖q̃̇‖ q̃̇ − y2,    y2 = KI z0 + Σ_k Qk ż_k        (11)
+//
+// PID is the special case kD1 = 0, Qk = 0 (PAPER.md).
+#pragma once
+
+#include <cmath>
+
+#include "rcgain/gains.hpp"
+
+namespace rcgain {
+
+/// Which law: the repetitive controller (11)–(13), or its PID special case (kD1 = 0, no oscillators).
+enum class Law { Repetitive, PID };
+
+/// Joint i of (11): −kp q̃_i − kd q̃̇_i − kD1 ν q̃̇_i − y2_i, with ν = ‖q̃̇‖ and y2_i the memory.
+/// Templated so that tune evaluates it on its gain variables.
+template <class S>
+S joint_torque(const S& kp, const S& kd, const S& kd1, double e, double ed, double nu, double memory) {
+  return -kp * e - kd * ed - kd1 * (nu * ed) - memory;
+}
+
+/// y2_i = KI_i z0_i + Σ_k Q_k,i ż_k,i: the oscillator bank's output on joint i, (11)–(13). `zd` holds
+/// ż_k,i at zd[k·n + i].
+inline double oscillator_output(const Gains& g, int i, int n, int N, double z0_i, const double* zd) {
+  double y = g.KI[i] * z0_i;
+  for (int k = 0; k < N; ++k) y += g.Q[k][i] * zd[k * n + i];
+  return y;
+}
+
+/// u of (11) for all n joints into u (and y2 into memory when not null), from q̃, q̃̇ and the
+/// oscillator states z0 and ż_k (zd[k·n + i]). No allocation.
+inline void control_torque(const Gains& g, Law law, int n, const double* e, const double* ed, const double* z0,
+                           const double* zd, double* u, double* memory = nullptr) {
+  const int N = law == Law::Repetitive ? g.N : 0;
+  const double kd1 = law == Law::Repetitive ? g.kD1 : 0.0;
+  double nu2 = 0;
+  for (int i = 0; i < n; ++i) nu2 += ed[i] * ed[i];
+  const double nu = std::sqrt(nu2);
+  for (int i = 0; i < n; ++i) {
+    const double y2 = oscillator_output(g, i, n, N, z0[i], zd);
+    u[i] = joint_torque(g.Kp[i], g.Kd[i], kd1, e[i], ed[i], nu, y2);
+    if (memory) memory[i] = y2;
+  }
+}
+
+}  // namespace rcgain

@@ -1,0 +1,268 @@
+// The L2 gain measured in simulation (l2_measure.hpp).
+#include "rcgain/l2_measure.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+#include <thread>
+
+#include "rcgain/dynamics.hpp"
+
+namespace rcgain {
+
+double L2Measurement::max_ratio() const {
+  double m = 0;
+  for (const auto& e : experiments) m = std::max(m, e.ratio);
+  return m;
+}
+
+bool L2Measurement::ok() const {
+  if (experiments.empty()) return false;
+  for (const auto& e : experiments)
+    if (e.status != "completed" || (gamma > 0 && !(e.ratio <= gamma))) return false;
+  return true;
+}
+
+FeedforwardHarmonics feedforward_harmonics(const Model& plant, const Reference& ref, int N) {
+  constexpr int K = 4096;
+  const int n = plant.n;
+  FeedforwardHarmonics h;
+  h.A.assign(N + 1, std::vector<double>(n, 0.0));
+  h.B = h.A;
+  Data data(n);
+  std::vector<double> q(n), qd(n), qdd(n);
+  for (int j = 0; j < K; ++j) {
+    const double t = ref.period() * j / K;
+    ref.eval(t, q.data(), qd.data(), qdd.data());
+    const std::vector<double>& tau = rnea(plant, data, q.data(), qd.data(), qdd.data());
+    for (int k = 0; k <= N; ++k) {
+      // the DFT of samples at kωt_j = 2πkj/K (exact for harmonics below K/2)
+      const double c = std::cos(2 * M_PI * k * j / K), s = std::sin(2 * M_PI * k * j / K);
+      const double f = k == 0 ? 1.0 / K : 2.0 / K;
+      for (int i = 0; i < n; ++i) {
+        h.A[k][i] += f * tau[i] * c;
+        h.B[k][i] += f * tau[i] * s;
+      }
+    }
+  }
+  for (int i = 0; i < n; ++i) h.B[0][i] = 0;
+  return h;
+}
+
+namespace {
+
+/// Harmonic k of joint i is produced by the bank (its gain is not zero); else it stays in r.
+bool represented(const Gains& g, int k, int i) { return k == 0 ? g.KI[i] != 0 : g.Q[k - 1][i] != 0; }
+
+}  // namespace
+
+Scenario equilibrium_scenario(const ClosedLoop& loop, const FeedforwardHarmonics& h) {
+  const Reference& ref = loop.reference;
+  const Gains& g = loop.gains;
+  const int n = ref.dof(), N = g.N;
+  Scenario s = scenario_state("equilibrium", "moving", ref);
+  s.initial = "equilibrium";
+  s.z0.assign(n, 0.0);
+  s.z.assign(static_cast<std::size_t>(N) * n, 0.0);
+  s.zd = s.z;
+  for (int i = 0; i < n; ++i) {
+    if (represented(g, 0, i)) s.z0[i] = -h.A[0][i] / g.KI[i];
+    for (int k = 1; k <= N; ++k)
+      if (represented(g, k, i)) {
+        s.z[(k - 1) * n + i] = h.B[k][i] / (g.Q[k - 1][i] * k * ref.omega);
+        s.zd[(k - 1) * n + i] = -h.A[k][i] / g.Q[k - 1][i];
+      }
+  }
+  return s;
+}
+
+L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2MeasureOptions& mo) {
+  L2Measurement m;
+  m.gamma = gamma;
+  const ClosedLoop& loop = cs.loop;
+  const Reference& ref = loop.reference;
+  const Gains& g = loop.gains;
+  const int n = ref.dof(), N = g.N;
+  const FeedforwardHarmonics h = feedforward_harmonics(loop.plant_model, ref, N);
+  const Scenario eq = equilibrium_scenario(loop, h);
+
+  std::vector<double> freqs = mo.frequencies;
+  if (freqs.empty()) {
+    const double mu = min_inertia_along(loop.plant_model, ref, 64);
+    const double hi = 4 * std::sqrt(*std::max_element(g.Kp.begin(), g.Kp.end()) / mu), lo = ref.omega / 4;
+    for (int j = 0; j < 12; ++j) freqs.push_back(lo * std::pow(hi / lo, j / 11.0));
+  }
+  double amplitude = mo.amplitude;
+  if (!(amplitude > 0)) {
+    double lim = std::numeric_limits<double>::infinity();
+    for (double l : loop.torque_limits) lim = std::min(lim, l);
+    amplitude = std::isfinite(lim) ? 0.05 * lim : 1.0;
+  }
+  // r(t) = τ_d(t) − τ_d,N(t) on joint i, evaluated inside each run
+  // residual() and the simulation's workspace are per call: runs may go side by side
+  auto run = [&](const std::string& name, bool friction, const std::vector<DisturbanceTerm>& terms, double nu) {
+    Data data(n);
+    std::vector<double> q(n), qd(n), qdd(n);
+    auto residual = [&](double t, std::vector<double>& r) {
+      ref.eval(t, q.data(), qd.data(), qdd.data());
+      const std::vector<double>& tau = rnea(loop.plant_model, data, q.data(), qd.data(), qdd.data());
+      r.assign(tau.begin(), tau.end());
+      for (int k = 0; k <= N; ++k) {
+        const double c = std::cos(k * ref.omega * t), s = std::sin(k * ref.omega * t);
+        for (int i = 0; i < n; ++i)
+          if (represented(g, k, i)) r[i] -= h.A[k][i] * c + h.B[k][i] * s;
+      }
+    };
+    SimulationOptions o = cs.options;
+    o.controller = ControllerKind::RC;
+    o.control_rate = 0;  // the theorem's continuous loop
+    o.friction = friction ? FrictionMode::On : FrictionMode::Off;
+    o.saturate = false;
+    o.disturbance = terms;
+    double horizon = mo.horizon > 0 ? mo.horizon : ref.period();
+    if (mo.horizon <= 0 && nu > 0) horizon = std::max(horizon, std::min(20 * 2 * M_PI / nu, 4 * ref.period()));
+    o.t_end = horizon;
+    // at least 40 samples per cycle of the sine, 1000 per reference period
+    o.samples_per_period = std::max(1000, static_cast<int>(std::ceil(40 * nu / ref.omega)));
+    Scenario sc = eq;
+    sc.t_end = horizon;
+    SimulationResult r = simulate(loop, sc, o);
+    L2Experiment e;
+    e.name = name;
+    e.status = r.status;
+    e.horizon = horizon;
+    double yy = 0, ww = 0, rr = 0;
+    std::vector<double> res;
+    double prev_y = 0, prev_w = 0, prev_r = 0;
+    for (std::size_t s = 0; s < r.t.size(); ++s) {
+      residual(r.t[s], res);
+      double y2 = 0, w2 = 0, r2 = 0;
+      for (int i = 0; i < n; ++i) {
+        const double y = r.error_rate[s][i] + g.alpha * r.error[s][i], w = r.disturbance[s][i] - res[i];
+        y2 += y * y;
+        w2 += w * w;
+        r2 += res[i] * res[i];
+      }
+      if (s > 0) {
+        const double dt = r.t[s] - r.t[s - 1];
+        yy += 0.5 * dt * (y2 + prev_y);
+        ww += 0.5 * dt * (w2 + prev_w);
+        rr += 0.5 * dt * (r2 + prev_r);
+      }
+      prev_y = y2;
+      prev_w = w2;
+      prev_r = r2;
+    }
+    e.y1_norm = std::sqrt(yy);
+    e.w_norm = std::sqrt(ww);
+    e.residual_norm = std::sqrt(rr);
+    e.ratio = e.w_norm > 0 ? e.y1_norm / e.w_norm : 0;
+    return e;
+  };
+  auto sine_terms = [&](double nu) {
+    std::vector<DisturbanceTerm> terms;
+    for (int i = 0; i < n; ++i) terms.push_back({i, 1, amplitude, 0.0, nu});
+    return terms;
+  };
+  auto sine_name = [](double nu) {
+    char name[64];
+    std::snprintf(name, sizeof name, "sine %.4g rad/s", nu);
+    return std::string(name);
+  };
+  std::vector<DisturbanceTerm> step;
+  for (int i = 0; i < n; ++i) step.push_back({i, 1, amplitude, M_PI / 2, 0.0});
+  // friction, the sweep and the step are independent runs: two at a time
+  const std::size_t count = freqs.size() + 2;
+  m.experiments.resize(count);
+  auto one = [&](std::size_t j) {
+    if (j == 0) m.experiments[j] = run("friction", true, {}, 0);
+    else if (j == count - 1) m.experiments[j] = run("step", false, step, 0);
+    else m.experiments[j] = run(sine_name(freqs[j - 1]), false, sine_terms(freqs[j - 1]), freqs[j - 1]);
+  };
+  std::thread other([&] {
+    for (std::size_t j = 1; j < count; j += 2) one(j);
+  });
+  for (std::size_t j = 0; j < count; j += 2) one(j);
+  other.join();
+  auto sine = [&](double nu) {
+    m.experiments.push_back(run(sine_name(nu), false, sine_terms(nu), nu));
+    return m.experiments.back().ratio;
+  };
+  std::vector<double> ratio;
+  for (std::size_t k = 0; k < freqs.size(); ++k) ratio.push_back(m.experiments[1 + k].ratio);
+  // around the largest ratio of the sweep, golden-section search in log ν between its neighbours
+  if (mo.frequencies.empty() && freqs.size() >= 3) {
+    const std::size_t b = std::max_element(ratio.begin(), ratio.end()) - ratio.begin();
+    double lo = std::log(freqs[b == 0 ? 0 : b - 1]), hi = std::log(freqs[std::min(b + 1, freqs.size() - 1)]);
+    const double phi = (std::sqrt(5.0) - 1) / 2;
+    double x1 = hi - phi * (hi - lo), x2 = lo + phi * (hi - lo);
+    double f1 = sine(std::exp(x1)), f2 = sine(std::exp(x2));
+    for (int it = 0; it < 4; ++it) {
+      if (f1 > f2) {
+        hi = x2;
+        x2 = x1;
+        f2 = f1;
+        x1 = hi - phi * (hi - lo);
+        f1 = sine(std::exp(x1));
+      } else {
+        lo = x1;
+        x1 = x2;
+        f1 = f2;
+        x2 = lo + phi * (hi - lo);
+        f2 = sine(std::exp(x2));
+      }
+    }
+  }
+  return m;
+}
+
+nlohmann::json l2_measurement_json(const L2Measurement& m) {
+  using nlohmann::json;
+  json ex = json::array();
+  for (const auto& e : m.experiments)
+    ex.push_back({{"name", e.name},
+                  {"status", e.status},
+                  {"horizon", e.horizon},
+                  {"y1_norm", e.y1_norm},
+                  {"w_norm", e.w_norm},
+                  {"residual_norm", e.residual_norm},
+                  {"ratio", e.ratio},
+                  {"within_gamma", m.gamma > 0 ? json(e.ratio <= m.gamma) : json(nullptr)}});
+  return {{"gamma", m.gamma > 0 ? json(m.gamma) : json(nullptr)},
+          {"constants", m.constants},
+          {"max_ratio", m.max_ratio()},
+          {"gamma_over_max_ratio", m.max_ratio() > 0 && m.gamma > 0 ? json(m.gamma / m.max_ratio()) : json(nullptr)},
+          {"ok", m.ok()},
+          {"experiments", ex},
+          {"method", "from the equilibrium on the reference (oscillator bank producing the plant's feedforward "
+                     "harmonics 0..N), continuous controller; w = d - (tau_d - tau_d,N); ratio = |y1|_2 / |w|_2, "
+                     "y1 = qdot_err + alpha q_err, trapezoidal rule on the sample grid"}};
+}
+
+std::string l2_measurement_text(const L2Measurement& m) {
+  std::ostringstream o;
+  char buf[256];
+  o << "L2 gain measured from the equilibrium (continuous controller; w = d - (tau_d - tau_d,N))";
+  if (m.gamma > 0) {
+    std::snprintf(buf, sizeof buf, ", against gamma <= %.6g (constants: %s)", m.gamma, m.constants.c_str());
+    o << buf;
+  }
+  o << ":\n";
+  for (const auto& e : m.experiments) {
+    std::snprintf(buf, sizeof buf, "  %-22s |y1| %.4e  |w| %.4e (|r| %.3e)  ratio %.4e  over %.3g s%s%s\n", e.name.c_str(),
+                  e.y1_norm, e.w_norm, e.residual_norm, e.ratio, e.horizon,
+                  e.status == "completed" ? "" : ("  " + e.status).c_str(),
+                  m.gamma > 0 && !(e.ratio <= m.gamma) ? "  ABOVE GAMMA: the certificate failed" : "");
+    o << buf;
+  }
+  if (m.gamma > 0 && m.max_ratio() > 0) {
+    std::snprintf(buf, sizeof buf, "  largest ratio %.4e: gamma is %.3g times it%s\n", m.max_ratio(), m.gamma / m.max_ratio(),
+                  m.gamma / m.max_ratio() > 10 ? " (the theorem is conservative)" : "");
+    o << buf;
+  }
+  return o.str();
+}
+
+}  // namespace rcgain

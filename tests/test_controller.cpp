@@ -1,0 +1,280 @@
+// The sampled controller class (controller.hpp), the sampled-data simulation and verification
+// at a control rate (issue 13).
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <cstdio>
+#include <limits>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include "rcgain/control_law.hpp"
+#include "rcgain/controller.hpp"
+#include "rcgain/io.hpp"
+#include "rcgain/l2_measure.hpp"
+#include "rcgain/simulate.hpp"
+#include "rcgain/verify.hpp"
+#include "test_paper_case.hpp"
+
+namespace rcgain {
+namespace {
+
+ControllerOptions every(double T) {
+  ControllerOptions o;
+  o.sample_time = T;
+  return o;
+}
+
+Reference constant_reference(int n, double omega) {
+  Reference r;
+  r.omega = omega;
+  r.a0.assign(n, 0.1);
+  return r;
+}
+
+Gains bank_gains(int n, int N) {
+  Gains g;
+  g.alpha = 1.7;
+  g.Kp.assign(n, 30);
+  g.Kd.assign(n, 4);
+  g.kD1 = 0.5;
+  g.KI.assign(n, 2);
+  g.N = N;
+  for (int k = 0; k < N; ++k) g.Q.push_back(std::vector<double>(n, 1.5 + 0.25 * k));
+  return g;
+}
+
+// With q fixed off a constant reference, w2 = α q̃ is constant and (12)–(13) have the closed form
+// z0 = w t, z_k = Qk w (1 − cos Ωt)/Ω², ż_k = Qk w sin(Ωt)/Ω; u follows (11) at each sample.
+TEST(Controller, OscillatorBankIsExactForAHeldInput) {
+  const int n = 2, N = 3;
+  const double omega = 2.3, T = 1e-3;
+  Gains g = bank_gains(n, N);
+  RepetitiveController ctl(g, constant_reference(n, omega), every(T));
+  const std::vector<double> q{0.4, -0.3}, qd{0, 0};
+  const long J = 2500;
+  const double* u = nullptr;
+  for (long j = 0; j < J; ++j) u = ctl.update(q.data(), qd.data());
+  // u was computed from the states at t = (J − 1)T; the states are now at JT
+  for (int i = 0; i < n; ++i) {
+    const double e = q[i] - 0.1, w = g.alpha * e;
+    double mem = g.KI[i] * w * (J - 1) * T;
+    for (int k = 0; k < N; ++k) {
+      const double W = (k + 1) * omega, t = J * T, tm = (J - 1) * T;
+      EXPECT_NEAR(ctl.z()[k * n + i], g.Q[k][i] * w * (1 - std::cos(W * t)) / (W * W), 1e-12);
+      EXPECT_NEAR(ctl.zd()[k * n + i], g.Q[k][i] * w * std::sin(W * t) / W, 1e-12);
+      mem += g.Q[k][i] * g.Q[k][i] * w * std::sin(W * tm) / W;
+    }
+    EXPECT_NEAR(ctl.z0()[i], w * J * T, 1e-12);
+    EXPECT_NEAR(u[i], -g.Kp[i] * e - mem, 1e-10);
+  }
+  EXPECT_NEAR(ctl.time(), J * T, 1e-15);
+}
+
+// A second algorithm: the zero-order-hold discretisation by the matrix exponential of the
+// augmented system [[A, B], [0, 0]]·T (Van Loan), applied to a random input sequence.
+TEST(Controller, OscillatorBankMatchesTheMatrixExponential) {
+  const int n = 1, N = 4;
+  const double omega = 1.3, T = 2e-3;
+  Gains g = bank_gains(n, N);
+  Reference ref = constant_reference(n, omega);
+  RepetitiveController ctl(g, ref, every(T));
+  // state s = [z0, z_1, ż_1, ..., z_N, ż_N], input w2
+  const int m = 1 + 2 * N;
+  Eigen::MatrixXd aug = Eigen::MatrixXd::Zero(m + 1, m + 1);
+  aug(0, m) = 1;
+  for (int k = 0; k < N; ++k) {
+    const double W = (k + 1) * omega;
+    aug(1 + 2 * k, 2 + 2 * k) = 1;
+    aug(2 + 2 * k, 1 + 2 * k) = -W * W;
+    aug(2 + 2 * k, m) = g.Q[k][0];
+  }
+  const Eigen::MatrixXd Phi = (aug * T).exp();
+  Eigen::VectorXd s = Eigen::VectorXd::Zero(m);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> U(-1, 1);
+  double worst = 0;
+  for (int j = 0; j < 400; ++j) {
+    const double q = 0.1 + U(rng), qd = U(rng);
+    const double w2 = qd + g.alpha * (q - 0.1);
+    ctl.update(&q, &qd);
+    s = Phi.topLeftCorner(m, m) * s + Phi.topRightCorner(m, 1) * w2;
+    worst = std::max(worst, std::fabs(ctl.z0()[0] - s[0]));
+    for (int k = 0; k < N; ++k) {
+      worst = std::max(worst, std::fabs(ctl.z()[k] - s[1 + 2 * k]));
+      worst = std::max(worst, std::fabs(ctl.zd()[k] - s[2 + 2 * k]));
+    }
+  }
+  EXPECT_LT(worst, 1e-12);
+}
+
+TEST(Controller, ClampPidResetAndBadSampleTime) {
+  const int n = 2;
+  Gains g = bank_gains(n, 2);
+  ControllerOptions o;
+  o.torque_limits = {1.0, 100.0};
+  RepetitiveController ctl(g, constant_reference(n, 1.0), o);
+  const std::vector<double> q{0.5, 0.2}, qd{0.3, -0.1};
+  const double* u = ctl.update(q.data(), qd.data());
+  // at rest: u = −Kp e − Kd ė − kD1‖ė‖ė (11)
+  const double nu = std::hypot(qd[0], qd[1]);
+  const double raw1 = -30 * 0.1 - 4 * -0.1 - 0.5 * nu * -0.1;
+  EXPECT_DOUBLE_EQ(u[0], -1.0);
+  EXPECT_TRUE(ctl.clamped(0));
+  EXPECT_NEAR(u[1], raw1, 1e-14);
+  EXPECT_FALSE(ctl.clamped(1));
+  ctl.reset(0.0);
+  EXPECT_EQ(ctl.samples(), 0);
+  EXPECT_EQ(ctl.z0()[0], 0.0);
+  o.law = Law::PID;
+  o.torque_limits.clear();
+  RepetitiveController pid(g, constant_reference(n, 1.0), o);
+  EXPECT_EQ(pid.oscillators(), 0);
+  EXPECT_NEAR(pid.update(q.data(), qd.data())[0], -30 * 0.4 - 4 * 0.3, 1e-14);  // no kD1 term
+  for (double bad : {0.0, -1e-3, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    o.sample_time = bad;
+    EXPECT_THROW(RepetitiveController(g, constant_reference(n, 1.0), o), std::invalid_argument);
+  }
+}
+
+struct PaperLoop {
+  Case c = test::paper_case();
+  CaseSimulation cs = case_simulation(c);
+  SimulationResult run(double rate, double t_end) {
+    SimulationOptions o = cs.options;
+    o.control_rate = rate;
+    o.t_end = t_end;
+    o.rtol = 1e-9;
+    o.atol = 1e-11;
+    Scenario sc = scenario_state("moving", "moving", cs.loop.reference);
+    return simulate(cs.loop, sc, o);
+  }
+};
+
+// Zero-order hold is first order in T: the sampled loop converges to the continuous one with
+// an error that halves with the sample time.
+TEST(SampledData, ConvergesToTheContinuousLoopAtFirstOrder) {
+  PaperLoop p;
+  const double t_end = 2 * M_PI;  // one period
+  SimulationResult cont = p.run(0, t_end);
+  ASSERT_TRUE(cont.ok());
+  std::vector<double> d;
+  for (double rate : {8000.0, 16000.0, 32000.0}) {
+    SimulationResult s = p.run(rate, t_end);
+    ASSERT_TRUE(s.ok()) << rate << " " << s.message;
+    EXPECT_EQ(s.control_samples, static_cast<long>(std::floor(t_end * rate)) + 1);  // t = 0, T, ..., < t_end
+    d.push_back(max_position_difference(cont, s));
+  }
+  const double order1 = std::log2(d[0] / d[1]), order2 = std::log2(d[1] / d[2]);
+  std::printf("max |q_sampled - q_continuous|: %.3e %.3e %.3e rad; orders %.3f %.3f\n", d[0], d[1], d[2], order1, order2);
+  EXPECT_NEAR(order1, 1.0, 0.2) << d[0] << " " << d[1];
+  EXPECT_NEAR(order2, 1.0, 0.2) << d[1] << " " << d[2];
+  EXPECT_LT(d[2], 1e-4);
+}
+
+// The paper's gains at 1 kHz: Kd T / λmin(M) ≈ 7 on the path, the sampled velocity loop is
+// unstable (the issue's measurement: divergence within 6 ms); at 4 kHz (≈ 1.8) it holds.
+TEST(SampledData, PaperGainsDivergeAt1kHzWithAClearStatus) {
+  PaperLoop p;
+  SimulationResult s = p.run(1000, 1.0);
+  EXPECT_EQ(s.status, "diverged");
+  EXPECT_LT(s.t_final, 0.01);
+  EXPECT_NE(s.message.find("sampled at 1000 Hz"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find(">= 2, the sampled velocity loop is unstable"), std::string::npos) << s.message;
+  SimulationResult ok = p.run(4000, 2.0);
+  EXPECT_TRUE(ok.ok()) << ok.message;
+}
+
+TEST(SampledData, VerifyAtTheRateFailsWhereTheContinuousLoopPasses) {
+  Case c = test::paper_case();
+  VerifyOptions vo;
+  vo.check_agreement = false;
+  vo.control_rate = 1000;
+  VerifyReport r = verify(c, c.gains, vo);
+  ASSERT_FALSE(r.scenarios.empty());
+  EXPECT_EQ(r.scenarios.front().status, "diverged");
+  EXPECT_FALSE(r.pass());
+  EXPECT_EQ(r.timing, "sampled at 1000 Hz (zero-order hold)");
+  vo.control_rate = 0;
+  EXPECT_EQ(verify(c, c.gains, vo).timing, "continuous");
+}
+
+}  // namespace
+}  // namespace rcgain
+
+namespace rcgain {
+namespace {
+
+// One joint turning about the vertical (no gravity), inertia I, friction off, no oscillators,
+// kD1 ≈ 0: the loop is linear, I q̃̈ + Kd q̃̇ + Kp q̃ = w, and the map w → y1 = q̃̇ + αq̃ is
+// G(s) = (s + α)/(I s² + Kd s + Kp). A sine's measured ratio tends to |G(iν)| (transients decay
+// at Kd/2I = 5 1/s over a horizon of ≥ 6 s), and every ratio stays below the certificate's γ
+// (kg = kM = kc1 = kc2 = 0: γ = (a2 + α² a1)/(a1 a2), a1 = Kd − αI, a2 = αKp).
+TEST(L2Gain, MeasuredRatiosMatchTheTransferFunctionAndStayBelowGamma) {
+  const std::string robot = test::private_temp("one_joint") + ".json";
+  write_file_atomic(robot, R"({"schema_version": 1, "name": "one", "convention": "standard-dh", "gravity": [0, 0, -9.81],
+    "joints": [{"name": "j", "type": "revolute", "dh": {"d": 0, "a": 0, "alpha": 0, "offset": 0},
+      "link": {"mass": 0, "com": [0, 0, 0], "inertia": {"xx": 0.25, "yy": 0.25, "zz": 0.5, "xy": 0, "yz": 0, "xz": 0}}}]})");
+  nlohmann::json doc = {{"robot", robot},
+                        {"reference", {{"omega", 1.0}, {"a0", {0.2}}, {"harmonics", nlohmann::json::array()}}},
+                        {"gains", {{"alpha", 2.0}, {"Kp", 50}, {"Kd", 5}, {"kD1", 1e-9}, {"KI", 0}, {"Q", 0}, {"N", 0}}},
+                        {"simulation", {{"friction", {{"viscous", 0}, {"coulomb", 0}}}, {"rtol", 1e-9}, {"atol", 1e-11}}}};
+  Case c = case_from_json(doc, "<one-joint>");
+  const double I = 0.5, a = 2, Kp = 50, Kd = 5;
+  const double a1 = Kd - a * I, a2 = a * Kp, gamma = (a2 + a * a * a1) / (a1 * a2);
+  CertifyOptions co;
+  co.bounds.tolerance = 1e-9;
+  Certificate cert = certify(c, co);
+  ASSERT_TRUE(cert.certified);
+  EXPECT_NEAR(*cert.gamma, gamma, 1e-6 * gamma);
+  CaseSimulation cs = case_simulation(c);
+  L2MeasureOptions mo;
+  mo.frequencies = {1.0, 5.0, 9.0, 10.0, 12.0, 30.0};
+  mo.amplitude = 1.0;
+  L2Measurement m = measure_l2_gain(cs, *cert.gamma, mo);
+  ASSERT_EQ(m.experiments.size(), 8u);  // friction, six sines, step
+  for (std::size_t k = 0; k < mo.frequencies.size(); ++k) {
+    const double nu = mo.frequencies[k];
+    const std::complex<double> s(0, nu);
+    const double G = std::abs((s + a) / (I * s * s + Kd * s + Kp));
+    const L2Experiment& e = m.experiments[1 + k];
+    EXPECT_EQ(e.status, "completed");
+    EXPECT_NEAR(e.ratio, G, 0.05 * G) << e.name;
+    EXPECT_LT(e.ratio, gamma) << e.name;
+    EXPECT_NEAR(e.residual_norm, 0.0, 1e-9);  // a constant reference needs no feedforward here
+  }
+  EXPECT_TRUE(m.ok());
+  EXPECT_EQ(m.experiments.front().w_norm, 0.0);  // no friction: nothing drives the loop
+  // a γ below the measured ratios is a failed certificate
+  L2Measurement low = m;
+  low.gamma = 0.5 * m.max_ratio();
+  EXPECT_FALSE(low.ok());
+  std::remove(robot.c_str());
+}
+
+// The paper's gains with the paper's (reported) constants, and verify failing when the measured
+// ratio exceeds the γ it is held to.
+TEST(L2Gain, PaperGainsMeasuredBelowTheReportedGammaAndVerifyFailsAboveIt) {
+  Case c = test::paper_case();
+  VerifyOptions vo;
+  vo.check_agreement = false;
+  vo.initial = "moving";
+  vo.measure_l2 = true;
+  vo.gamma = *certify(c, test::reported()).gamma;  // 0.040033
+  VerifyReport r = verify(c, c.gains, vo);
+  ASSERT_TRUE(r.l2);
+  EXPECT_TRUE(r.l2->ok());
+  EXPECT_TRUE(r.pass());
+  const double mr = r.l2->max_ratio();
+  EXPECT_GT(mr, 1e-4);  // measured 1.3e-3: γ is about 30× the largest ratio
+  EXPECT_LT(mr, vo.gamma / 10);
+  vo.gamma = 0.5 * mr;
+  VerifyReport bad = verify(c, c.gains, vo);
+  EXPECT_FALSE(bad.l2->ok());
+  EXPECT_FALSE(bad.pass());
+}
+
+}  // namespace
+}  // namespace rcgain
