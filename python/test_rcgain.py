@@ -117,4 +117,14 @@ v0 = rcgain.verify(doc, rate=0, agreement=False, constants="reported")
 assert v0["timing"] == "continuous"
 l2 = v0["l2_gain_measured"]
 assert l2["ok"] and 0 < l2["max_ratio"] < l2["gamma"] and abs(l2["gamma"] - c["gamma"]) < 1e-15, l2
+# the README's sweep: alpha at fixed Kp, Kd; gamma and the verdict at 1 kHz
+sweep = json.loads(json.dumps(doc))
+sweep["gains"].update({"Kp": 2800, "Kd": 120, "kD1": 18})
+got = []
+for alpha in (0.25, 0.5, 0.75, 1.0):
+    sweep["gains"]["alpha"] = alpha
+    cert = rcgain.certify(sweep)
+    v = rcgain.verify(sweep, rate=1000, agreement=False, l2=False)
+    got.append((round(cert["gamma"], 4), cert["certified"], v["pass"]))
+assert got == [(0.0265, True, False), (0.0165, True, False), (0.0149, True, True), (0.0144, True, True)], got
 print("python module: all checks passed")

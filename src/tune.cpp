@@ -1,6 +1,8 @@
 // Gain tuning (tune.hpp).
 #include "rcgain/tune.hpp"
 
+#include "rcgain/control_law.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -125,18 +127,19 @@ SolverSummary minimize_gamma(const DesignScalars& c, const GainBox& box, double 
                              },
                              0.0, std::numeric_limits<double>::infinity()});
   }
-  // torque cuts: u = −Kp e − Kd ė − (1 + m) kc1 α ν ė − memory, |u| ≤ limit
+  // torque cuts: u_i of (11) at the cut's state with kD1 = (1 + m) kc1 α, |u| ≤ limit; u is affine
+  // in (Kp, Kd, kD1), so its gradient is the law itself at unit gains without the memory
   for (const TorqueCut& t : cuts) {
     const int ip = diagonal ? 3 + t.joint : 1, id = diagonal ? 3 + n + t.joint : 2;
     const double kc = m1 * c.kc1, s = 1.0 / t.limit;
     P.constraints.push_back({"torque", [t, ip, id, kc, s, N](const double* x, double* g) {
                                if (g) {
                                  for (int i = 0; i < N; ++i) g[i] = 0;
-                                 g[0] = -kc * t.nu * t.ed * s;
-                                 g[ip] = -t.e * s;
-                                 g[id] = -t.ed * s;
+                                 g[0] = kc * joint_torque(0.0, 0.0, 1.0, t.e, t.ed, t.nu, 0.0) * s;
+                                 g[ip] = joint_torque(1.0, 0.0, 0.0, t.e, t.ed, t.nu, 0.0) * s;
+                                 g[id] = joint_torque(0.0, 1.0, 0.0, t.e, t.ed, t.nu, 0.0) * s;
                                }
-                               return (-x[ip] * t.e - x[id] * t.ed - kc * x[0] * t.nu * t.ed - t.memory) * s;
+                               return joint_torque(x[ip], x[id], kc * x[0], t.e, t.ed, t.nu, t.memory) * s;
                              },
                              -1.0, 1.0});
   }

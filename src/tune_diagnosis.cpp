@@ -1,5 +1,7 @@
 #include "rcgain/tune_diagnosis.hpp"
 
+#include "rcgain/control_law.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -74,7 +76,10 @@ double min_initial_torque(double e, double ed, double nu, const DesignScalars& d
       const double kd_lo = m1 * r40_lower(ds, a0, a1, k1);
       if (!(kd_lo <= lim.kd_hi)) continue;
       const double K0 = kd_lo + m1 * a0 * in.kc1 * nu, K1 = lim.kd_hi + m1 * a1 * in.kc1 * nu;  // kd + kD1 ν
-      const double c[4] = {k0 * e + K0 * ed, k0 * e + K1 * ed, k1 * e + K0 * ed, k1 * e + K1 * ed};
+      // u(0) of (11) with the oscillators at rest, kD1 ν folded into the damping: affine in (Kp, K),
+      // so its extremes over the cell are at the corners
+      const double c[4] = {joint_torque(k0, K0, 0.0, e, ed, nu, 0.0), joint_torque(k0, K1, 0.0, e, ed, nu, 0.0),
+                           joint_torque(k1, K0, 0.0, e, ed, nu, 0.0), joint_torque(k1, K1, 0.0, e, ed, nu, 0.0)};
       const double lo = *std::min_element(c, c + 4), hi = *std::max_element(c, c + 4);
       best = std::min(best, lo <= 0 && hi >= 0 ? 0.0 : std::min(std::fabs(lo), std::fabs(hi)));
     }

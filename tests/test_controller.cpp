@@ -1,6 +1,7 @@
 // The sampled controller class (controller.hpp), the sampled-data simulation and verification
 // at a control rate (issue 13).
 #include <cmath>
+#include <filesystem>
 #include <complex>
 #include <cstdio>
 #include <cstdio>
@@ -17,6 +18,7 @@
 #include "rcgain/simulate.hpp"
 #include "rcgain/verify.hpp"
 #include "test_paper_case.hpp"
+#include "test_util.hpp"
 
 namespace rcgain {
 namespace {
@@ -268,12 +270,65 @@ TEST(L2Gain, PaperGainsMeasuredBelowTheReportedGammaAndVerifyFailsAboveIt) {
   EXPECT_TRUE(r.l2->ok());
   EXPECT_TRUE(r.pass());
   const double mr = r.l2->max_ratio();
-  EXPECT_GT(mr, 1e-4);  // measured 1.3e-3: γ is about 30× the largest ratio
+  EXPECT_GT(mr, 1e-4);  // measured 1.7e-3: γ is about 23× the largest ratio
   EXPECT_LT(mr, vo.gamma / 10);
   vo.gamma = 0.5 * mr;
   VerifyReport bad = verify(c, c.gains, vo);
   EXPECT_FALSE(bad.l2->ok());
   EXPECT_FALSE(bad.pass());
+}
+
+}  // namespace
+}  // namespace rcgain
+
+namespace rcgain {
+namespace {
+
+// The paper's gains started on the trajectory: the lowest rate that passes sits just above the
+// necessary ZOH condition rate > Kd/(2μ) (measured 3608 Hz against 3588 Hz).
+TEST(SampledData, LowestPassingRateOfThePaperGainsSitsAtTheVelocityLoopLimit) {
+  Case c = test::paper_case();
+  VerifyOptions vo;
+  vo.initial = "moving";
+  LowestRate lr = lowest_passing_rate(c, c.gains, vo, 2000, 8000, 0.01);
+  ASSERT_TRUE(lr.found);
+  EXPECT_FALSE(lr.lo_passes);
+  vo.control_rate = lr.pass_rate;
+  vo.check_agreement = false;
+  const VerifyReport at = verify(c, c.gains, vo);
+  EXPECT_TRUE(at.pass());
+  const double need = at.velocity_loop_min_rate;  // 982.98 / (2 μ)
+  EXPECT_NEAR(need, 982.98 / (2 * at.path_min_inertia), 1e-9 * need);
+  EXPECT_GE(lr.pass_rate, need);
+  EXPECT_LE(lr.pass_rate, 1.02 * need);
+  EXPECT_LT(lr.fail_rate, lr.pass_rate);
+  EXPECT_GE(lr.fail_rate * 1.01, lr.pass_rate * (1 - 1e-12));  // bracket to 1 %
+  EXPECT_NE(lr.fail_reason.find("diverged"), std::string::npos) << lr.fail_reason;
+}
+
+TEST(SampledData, CliVerifyAtARateAndTheLowestRate) {
+  const std::filesystem::path dir = test::private_temp("verify_rate");
+  std::filesystem::create_directories(dir);
+  const std::string json = (dir / "v.json").string();
+  test::CliRun r = test::rcgain_cli("verify " + test::data_path("cases/paper.json") +
+                                        " --rate 1000 --no-agreement --no-l2 --json " + json, dir);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_NE(r.out.find("controller sampled at 1000 Hz (zero-order hold)"), std::string::npos) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(read_file(json));
+  EXPECT_EQ(j["timing"], "sampled at 1000 Hz (zero-order hold)");
+  EXPECT_EQ(j["scenarios"][0]["status"], "diverged");
+  for (const char* bad : {"--rate -1", "--rate nan", "--rate 2e6", "--lowest-rate --rate-range 9:3", "--initial sideways"}) {
+    std::filesystem::remove(json);
+    test::CliRun b = test::rcgain_cli("verify " + test::data_path("cases/paper.json") + " " + bad + " --json " + json, dir);
+    EXPECT_EQ(b.code, 2) << bad;
+    EXPECT_FALSE(std::filesystem::exists(json)) << bad;
+    EXPECT_NE(b.err.find(std::string(bad).find("range") != std::string::npos ? "--rate-range"
+                         : std::string(bad).find("initial") != std::string::npos ? "--initial"
+                                                                                : "--rate"),
+              std::string::npos)
+        << bad << ": " << b.err;
+  }
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -36,8 +36,8 @@ struct Case {
   ReportedConstants reported;
   std::optional<CtGains> ct_gains;
   GainBounds tuning_bounds;
-  /// "control": {"rate": Hz}: the rate the controller runs at on the robot (0: not stated). tune
-  /// bounds the gains by it (tune.hpp); the simulator stays continuous.
+  /// "control": {"rate": Hz}: the rate the controller runs at on the robot (0: not stated). The
+  /// simulations run the controller sampled at it (simulate.hpp) and tune bounds the gains by it.
   double control_rate = 0;
   nlohmann::json simulation = nlohmann::json::object();  ///< the "simulation" object, read by simulate.hpp
   std::map<std::string, std::string> sha256;              ///< of every input file, by role
