@@ -13,6 +13,14 @@ std::string resolve_path(const std::string& file, const std::string& rel) {
   return (std::filesystem::path(file).parent_path() / p).lexically_normal().string();
 }
 
+std::string read_referenced(const Field& field, const std::string& path) {
+  try {
+    return read_file(path);
+  } catch (const InputError& e) {
+    field.fail(e.reason() + ": " + path);
+  }
+}
+
 Case load_case(const std::string& path, const RobotReadOptions& robot_options) {
   std::string text = read_file(path);
   nlohmann::json doc = parse_json(text, path);
@@ -35,7 +43,7 @@ Case case_from_json(const nlohmann::json& doc, const std::string& origin, const 
     root.at("schema_version").fail("unsupported schema_version (this rcgain reads 1)");
 
   c.robot_file = resolve_path(path, root.at("robot").string());  // relative to base_dir
-  std::string robot_text = read_file(c.robot_file);
+  std::string robot_text = read_referenced(root.at("robot"), c.robot_file);
   c.sha256["robot"] = sha256_hex(robot_text);
   c.robot = parse_robot(robot_text, c.robot_file);  // the bytes hashed are the bytes parsed
   apply_strictness(c.robot, robot_options);
@@ -45,7 +53,7 @@ Case case_from_json(const nlohmann::json& doc, const std::string& origin, const 
   if (ref.is_string()) {
     std::string rf = resolve_path(path, ref.string());
     c.reference_file = rf;
-    std::string rt = read_file(rf);
+    std::string rt = read_referenced(ref, rf);
     c.sha256["reference"] = sha256_hex(rt);
     nlohmann::json rj = parse_json(rt, rf);
     c.reference = parse_reference(Field(rj, rf), n);

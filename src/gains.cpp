@@ -17,6 +17,10 @@ Gains parse_gains(const Field& f, int n) {
   g.alpha = f.at("alpha").positive();
   g.Kp = parse_diagonal(f.at("Kp"), n);
   g.Kd = parse_diagonal(f.at("Kd"), n);
+  // (11): Kp and Kd are positive definite diagonal matrices
+  for (const char* k : {"Kp", "Kd"})
+    for (double x : k[1] == 'p' ? g.Kp : g.Kd)
+      if (!(x > 0)) f.at(k).fail(std::string(k) + " must be positive definite: every diagonal entry > 0");
   g.kD1 = f.has("kD1") ? f.at("kD1").nonnegative() : 0.0;
   g.KI = f.has("KI") ? parse_diagonal(f.at("KI"), n) : std::vector<double>(n, 0.0);
   for (std::size_t i = 0; i < g.KI.size(); ++i)

@@ -13,7 +13,9 @@ CaseAndGains load_case_or_gainset(const std::string& path, bool accept_changed_i
   Field root(doc, path);
   if (root.is_object() && root.has("certificate") && root.has("case")) {
     CaseAndGains out;
-    out.c = load_case(resolve_path(path, root.at("case").string()), robot_options);
+    const std::string case_file = resolve_path(path, root.at("case").string());
+    read_referenced(root.at("case"), case_file);  // a missing case is named at /case
+    out.c = load_case(case_file, robot_options);
     out.gains = parse_gains(root.at("gains"), out.c.robot.dof());
     out.from_gainset = true;
     const nlohmann::json* rec = nullptr;

@@ -8,6 +8,7 @@
 #include <iostream>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 #include <fcntl.h>
@@ -21,6 +22,8 @@
 namespace rcgain {
 
 std::string read_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InputError(path, "", "is a directory, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "", std::string("cannot open file: ") + std::strerror(errno));
   std::ostringstream s;
@@ -40,16 +43,16 @@ void check_writable(const std::string& path) {
   if (::access(dir.c_str(), W_OK | X_OK) != 0) throw InputError(path, "", "its directory " + dir.string() + " is not writable");
 }
 
-void write_file_atomic(const std::string& path, const std::string& content) {
-  if (path == "-") {
-    std::cout << content << std::flush;
-    return;
-  }
+namespace {
+
+/// Writes `content` to a new temporary file next to `path`; returns its name. InputError (the
+/// output is the user's) naming the path and the system's reason on failure.
+std::string write_temporary(const std::string& path, const std::string& content) {
   std::string tmpl = path + ".tmp.XXXXXX";
   std::vector<char> name(tmpl.begin(), tmpl.end());
   name.push_back('\0');
   int fd = ::mkstemp(name.data());
-  if (fd < 0) throw std::runtime_error("cannot create a temporary file next to " + path + ": " + std::strerror(errno));
+  if (fd < 0) throw InputError(path, "", std::string("cannot create a file here: ") + std::strerror(errno));
   const char* p = content.data();
   std::size_t left = content.size();
   while (left > 0) {
@@ -59,7 +62,7 @@ void write_file_atomic(const std::string& path, const std::string& content) {
       int e = errno;
       ::close(fd);
       ::unlink(name.data());
-      throw std::runtime_error("cannot write " + path + ": " + std::strerror(e));
+      throw InputError(path, "", std::string("cannot write: ") + std::strerror(e));
     }
     p += w;
     left -= static_cast<std::size_t>(w);
@@ -68,13 +71,40 @@ void write_file_atomic(const std::string& path, const std::string& content) {
   if (::fsync(fd) != 0 || ::close(fd) != 0) {
     int e = errno;
     ::unlink(name.data());
-    throw std::runtime_error("cannot write " + path + ": " + std::strerror(e));
+    throw InputError(path, "", std::string("cannot write: ") + std::strerror(e));
   }
-  if (std::rename(name.data(), path.c_str()) != 0) {
-    int e = errno;
-    ::unlink(name.data());
-    throw std::runtime_error("cannot replace " + path + ": " + std::strerror(e));
+  return name.data();
+}
+
+}  // namespace
+
+void write_file_atomic(const std::string& path, const std::string& content) { write_files_atomic({{path, content}}); }
+
+void write_files_atomic(const std::vector<std::pair<std::string, std::string>>& files) {
+  std::vector<std::pair<std::string, std::string>> staged;  // (temporary, final)
+  std::string to_stdout;
+  auto discard = [&] {
+    for (const auto& [tmp, fin] : staged) ::unlink(tmp.c_str());
+  };
+  try {
+    for (const auto& [path, content] : files) {
+      if (path == "-") {
+        to_stdout += content;
+        continue;
+      }
+      staged.emplace_back(write_temporary(path, content), path);
+    }
+  } catch (...) {
+    discard();
+    throw;
   }
+  for (std::size_t k = 0; k < staged.size(); ++k)
+    if (std::rename(staged[k].first.c_str(), staged[k].second.c_str()) != 0) {
+      const int e = errno;
+      for (std::size_t j = k; j < staged.size(); ++j) ::unlink(staged[j].first.c_str());
+      throw InputError(staged[k].second, "", std::string("cannot replace: ") + std::strerror(e));
+    }
+  if (!to_stdout.empty()) std::cout << to_stdout << std::flush;
 }
 
 std::string sha256_hex(const std::string& data) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <optional>
+#include <map>
 #include <sstream>
 
 #include <algorithm>
@@ -137,6 +138,53 @@ std::optional<std::vector<double>> attr_numbers(const tinyxml2::XMLElement* e, c
   return v;
 }
 
+/// The offset of the first byte that breaks UTF-8 (overlong forms and surrogates included), or nullopt.
+std::optional<std::size_t> invalid_utf8_offset(const std::string& s) {
+  std::size_t i = 0;
+  while (i < s.size()) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    int len = c < 0x80 ? 1 : (c >> 5) == 6 ? 2 : (c >> 4) == 14 ? 3 : (c >> 3) == 30 ? 4 : 0;
+    if (len == 0 || i + len > s.size()) return i;
+    unsigned cp = len == 1 ? c : len == 2 ? (c & 0x1F) : len == 3 ? (c & 0x0F) : (c & 0x07);
+    for (int k = 1; k < len; ++k) {
+      const auto d = static_cast<unsigned char>(s[i + k]);
+      if ((d & 0xC0) != 0x80) return i;
+      cp = (cp << 6) | (d & 0x3F);
+    }
+    static const unsigned kMin[5] = {0, 0, 0x80, 0x800, 0x10000};
+    if (cp < kMin[len] || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return i;
+    i += len;
+  }
+  return std::nullopt;
+}
+
+/// The joints form a tree: each link the child of at most one joint, and no chain of parents
+/// returns to where it began (a kinematic cycle made urdfdom's model, and the walk, loop until
+/// memory ran out).
+void check_tree(const tinyxml2::XMLElement* robot, const std::string& file) {
+  std::map<std::string, std::string> parent_of, joint_of;
+  for (const auto* j = robot->FirstChildElement("joint"); j; j = j->NextSiblingElement("joint")) {
+    const auto* p = j->FirstChildElement("parent");
+    const auto* c = j->FirstChildElement("child");
+    const char* nm = j->Attribute("name");
+    const char* pl = p ? p->Attribute("link") : nullptr;
+    const char* cl = c ? c->Attribute("link") : nullptr;
+    if (!pl || !cl) continue;  // urdfdom reports these
+    if (!parent_of.emplace(cl, pl).second)
+      throw InputError(file, joint_ptr(nm ? nm : ""), "link '" + std::string(cl) + "' is the child of two joints ('" +
+                                                          joint_of[cl] + "' and '" + (nm ? nm : "") + "')");
+    joint_of[cl] = nm ? nm : "";
+  }
+  for (const auto& [start, unused] : parent_of) {
+    std::string at = start;
+    for (std::size_t steps = 0; parent_of.count(at); ++steps) {
+      at = parent_of[at];
+      if (at == start || steps > parent_of.size())
+        throw InputError(file, joint_ptr(joint_of[start]), "kinematic cycle through link '" + start + "'");
+    }
+  }
+}
+
 /// Checks every number urdfdom would read against the XML itself. urdfdom logs and drops what it
 /// cannot parse (a whole <inertial> for a bad mass: the link would load massless) and takes any
 /// sign; a certifying tool must refuse instead, naming the link or joint, the element and why.
@@ -178,6 +226,7 @@ void check_urdf_numbers(const tinyxml2::XMLElement* robot, const std::string& fi
     if (const auto* d = j->FirstChildElement("dynamics"))
       for (const char* k : {"damping", "friction"}) attr_numbers(d, k, 1, file, where + "/dynamics");
   }
+  check_tree(robot, file);
 }
 
 Vec3<double> read_gravity(const std::string& text, const std::string& file) {
@@ -213,6 +262,9 @@ std::vector<std::string> links_with_inertial(const std::string& text) {
 }  // namespace
 
 Robot parse_robot_urdf(const std::string& text, const std::string& file) {
+  // names end up in JSON output, which must be UTF-8
+  if (const auto bad = invalid_utf8_offset(text))
+    throw InputError(file, "", "not valid UTF-8 at byte " + std::to_string(*bad));
   Robot r;
   r.source = file;
   r.convention = Convention::Frames;

@@ -496,6 +496,27 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   const int n = f.n(), dim = f.dim();
   const double t_end = sc.t_end > 0 ? sc.t_end : o.t_end;
   const double period = loop.reference.period();
+  {
+    auto g = [](double v) {
+      std::ostringstream s;
+      s << v;
+      return s.str();
+    };
+    if (!(t_end > 0) || !std::isfinite(t_end)) throw InputError("", "t_end", "must be positive and finite");
+    if (!(o.samples_per_period >= 1) || o.samples_per_period > kMaxSamples)
+      throw InputError("", "samples_per_period", "must be between 1 and " + g(double(kMaxSamples)));
+    const double samples = std::floor(t_end / (period / o.samples_per_period)) + 1;
+    if (samples > kMaxSamples)
+      throw InputError("", "t_end", "t_end = " + g(t_end) + " s keeps " + g(samples) + " samples at " +
+                                        std::to_string(o.samples_per_period) + " per period; at most " +
+                                        g(double(kMaxSamples)) + ": shorten t_end or lower samples_per_period");
+    if (o.integrator == Integrator::RK4 && (!(o.dt > 0) || t_end / o.dt > double(o.max_steps)))
+      throw InputError("", "dt", "RK4 with dt = " + g(o.dt) + " s needs " + g(t_end / o.dt) + " steps for t_end = " +
+                                     g(t_end) + " s; at most " + g(double(o.max_steps)));
+    if (o.control_rate > 0 && t_end * o.control_rate > double(o.max_steps))
+      throw InputError("", "rate", "a controller at " + g(o.control_rate) + " Hz over " + g(t_end) + " s takes " +
+                                       g(t_end * o.control_rate) + " samples; at most " + g(double(o.max_steps)));
+  }
   std::vector<double> x(dim, 0.0), dx(dim), x1(dim), f1(dim), tmp(dim);
   for (int i = 0; i < n; ++i) {
     x[i] = sc.q0[i];
@@ -667,10 +688,19 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   next_sample = 1;
   double h = std::min(stepper.initial_step(t, x, dx, period / 20), t_end);
   const double h_min = 1e-13 * std::max(1.0, t_end);
+  long tiny_steps = 0;  // consecutive accepted steps shorter than h_min · 1e3
   while (t < t_end) {
     if (r.steps + r.rejected >= o.max_steps) {
       r.status = "max_steps";
-      r.message = "step limit reached";
+      r.message = "step limit of " + std::to_string(o.max_steps) + " reached at t = " + std::to_string(t) + " s";
+      break;
+    }
+    if (o.max_wall_seconds > 0 && ((r.steps + r.rejected) & 1023) == 0 &&
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count() > o.max_wall_seconds) {
+      std::ostringstream m;
+      m << "the wall-clock budget of " << o.max_wall_seconds << " s ran out at t = " << t << " s of " << t_end << " s";
+      r.status = "time_limit";
+      r.message = m.str();
       break;
     }
     h = std::min(h, t_end - t);
@@ -699,6 +729,23 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
         break;
       }
       continue;
+    }
+    {
+      // a trial state beyond the divergence limit has diverged: no event search inside it
+      bool finite = true;
+      double big = 0;
+      for (double v : x1) {
+        finite = finite && std::isfinite(v);
+        big = std::max(big, std::fabs(v));
+      }
+      if (!finite || big > o.divergence_limit) {
+        std::ostringstream m;
+        m << "the state left |x| <= " << o.divergence_limit << " within the step from t = " << t << " s (h = " << h << " s)";
+        if (o.integrator == Integrator::RK4) m << "; RK4 at this dt may be unstable for the loop (a smaller --dt, or rosw)";
+        r.status = "diverged";
+        r.message = m.str();
+        break;
+      }
     }
     double h_interp = h;  // the span of the step's interpolant
     // velocity reversals within the step: cut at the first one
@@ -748,6 +795,15 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       if (ts >= t + h) tmp = x1;
       record(ts, tmp.data());
       ++next_sample;
+    }
+    tiny_steps = h < 1e3 * h_min ? tiny_steps + 1 : 0;
+    if (tiny_steps > 10000) {
+      std::ostringstream m;
+      m << "10000 consecutive steps shorter than " << 1e3 * h_min << " s at t = " << t << " s (" << r.events
+        << " friction events): the run no longer advances";
+      r.status = "stalled";
+      r.message = m.str();
+      break;
     }
     t = to_sample ? t_next_sample : t + h;
     x.swap(x1);

@@ -7,6 +7,7 @@
 
 #include "rcgain/dynamics.hpp"
 #include "rcgain/error.hpp"
+#include "rcgain/case.hpp"
 #include "rcgain/json_field.hpp"
 #include "rcgain/simulate.hpp"
 
@@ -82,6 +83,7 @@ CaseSimulation case_simulation(const Case& c) {
   if (s.has("samples_per_period")) {
     o.samples_per_period = s.at("samples_per_period").integer();
     if (o.samples_per_period < 10) s.at("samples_per_period").fail("must be >= 10");
+    if (o.samples_per_period > kMaxSamples) s.at("samples_per_period").fail("must be at most " + std::to_string(kMaxSamples));
   }
   if (s.has("torque_margin")) {
     cs.torque_margin = s.at("torque_margin").nonnegative();
@@ -89,7 +91,8 @@ CaseSimulation case_simulation(const Case& c) {
   }
   if (auto p = s.find("plant")) {
     // model mismatch: simulate another robot file (e.g. another payload) than the one certified
-    Robot plant = load_robot(resolve_path(c.file, p->string()));
+    const std::string plant_file = resolve_path(c.file, p->string());
+    Robot plant = parse_robot(read_referenced(*p, plant_file), plant_file);
     if (plant.dof() != n) p->fail("the plant must have the same number of joints as the robot");
     cs.loop.plant_model = build_model(plant);
   }
@@ -112,7 +115,19 @@ CaseSimulation case_simulation(const Case& c) {
     if (v->has("agreement_tolerance")) cs.agreement_tolerance = v->at("agreement_tolerance").positive();
     if (v->has("rk4_dt")) cs.rk4_dt = v->at("rk4_dt").positive();
   }
+  // the sample store one run keeps (simulate.hpp's kMaxSamples), refused here with the field
+  auto check_samples = [&](double t_end, const Field& where) {
+    const double samples = std::floor(t_end / (c.reference.period() / o.samples_per_period)) + 1;
+    if (samples > kMaxSamples) {
+      std::ostringstream m;
+      m << "t_end = " << t_end << " s keeps " << samples << " samples at " << o.samples_per_period
+        << " per period; at most " << kMaxSamples << ": shorten t_end or lower samples_per_period";
+      where.fail(m.str());
+    }
+  };
+  if (s.has("t_end")) check_samples(o.t_end, s.at("t_end"));
   if (auto sc = s.find("scenarios")) {
+    if (sc->size() == 0) sc->fail("at least one scenario (or leave \"scenarios\" out: one at rest)");
     for (std::size_t k = 0; k < sc->size(); ++k) {
       Field e = sc->at(k);
       e.allow_only({"name", "initial", "t_end"});
@@ -130,7 +145,10 @@ CaseSimulation case_simulation(const Case& c) {
         scen.q0 = parse_diagonal(init.at("q"), n);
         scen.qd0 = init.has("qd") ? parse_diagonal(init.at("qd"), n) : std::vector<double>(n, 0.0);
       }
-      if (e.has("t_end")) scen.t_end = e.at("t_end").positive();
+      if (e.has("t_end")) {
+        scen.t_end = e.at("t_end").positive();
+        check_samples(scen.t_end, e.at("t_end"));
+      }
       cs.scenarios.push_back(scen);
     }
   }

@@ -34,6 +34,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
   CaseSimulation cs = case_simulation(c);
   cs.loop.gains = gains;
   if (vo.control_rate >= 0) cs.options.control_rate = vo.control_rate;
+  cs.options.max_wall_seconds = vo.max_wall_seconds;
   if (!vo.initial.empty()) cs.scenarios = {scenario_state(vo.initial, vo.initial, cs.loop.reference)};
   const double margin = vo.torque_margin >= 0 ? vo.torque_margin : cs.torque_margin;
   VerifyReport rep;
@@ -70,6 +71,19 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
       tight.atol = 1e-12;
       fixed.integrator = Integrator::RK4;
       fixed.dt = v.rk4_dt = rk4_step(cs, gains, sc);
+      // the reference runs get a budget from the run they check: a stiff loop cannot hang them
+      tight.max_wall_seconds = fixed.max_wall_seconds = std::min(vo.max_wall_seconds, std::max(30.0, 50 * r.wall_seconds));
+      const double t_end = sc.t_end > 0 ? sc.t_end : o.t_end;
+      if (t_end / fixed.dt > double(fixed.max_steps)) {
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "not checkable: RK4 would need dt = %.3g s (%.3g steps, at most %.3g) for gains this stiff",
+                      fixed.dt, t_end / fixed.dt, double(fixed.max_steps));
+        v.agreement_note = buf;
+        v.agreement_checked = false;
+        v.agreement_ok = false;
+        rep.scenarios.push_back(v);
+        continue;
+      }
       // the two reference runs are independent: run them side by side
       SimulationResult a, b;
       std::thread other([&] { b = simulate(cs.loop, sc, fixed); });
@@ -77,6 +91,8 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
       other.join();
       v.integrator_difference =
           a.ok() && b.ok() ? max_position_difference(a, b) : std::numeric_limits<double>::infinity();
+      if (!a.ok()) v.agreement_note = "the Dormand-Prince reference run ended " + a.status + ": " + a.message;
+      else if (!b.ok()) v.agreement_note = "the RK4 reference run ended " + b.status + ": " + b.message;
       v.agreement_ok = v.integrator_difference <= cs.agreement_tolerance;
       v.agreement_checked = true;
     } else {
@@ -172,6 +188,7 @@ nlohmann::json verify_json(const VerifyReport& r) {
                   {"rk4_dopri5_max_difference",
                    s.agreement_checked && std::isfinite(s.integrator_difference) ? json(s.integrator_difference) : json(nullptr)},
                   {"agreement_checked", s.agreement_checked},
+                  {"agreement_note", s.agreement_note},
                   {"rk4_dt", s.rk4_dt},
                   {"agreement_tolerance", s.agreement_tolerance},
                   {"agreement_ok", s.agreement_ok}});
@@ -221,7 +238,9 @@ std::string verify_text(const VerifyReport& r) {
                   "  tracking error per period: first %.3e, final %.3e rad (criterion: final <= %.1e and final <= first) %s\n",
                   s.first_period_max_error, s.final_period_max_error, s.error_tolerance, s.error_ok ? "ok" : "NOT MET");
     o << buf;
-    if (s.agreement_checked) {
+    if (!s.agreement_note.empty()) {
+      o << "  RK4 vs Dormand-Prince: " << s.agreement_note << " NOT MET\n";
+    } else if (s.agreement_checked) {
       std::snprintf(buf, sizeof buf, "  RK4 (dt %.2e s) vs Dormand-Prince: max difference %.3e rad (tolerance %.1e) %s\n",
                     s.rk4_dt, s.integrator_difference, s.agreement_tolerance, s.agreement_ok ? "ok" : "NOT MET");
       o << buf;

@@ -23,12 +23,14 @@ add_executable(rcgain_tests
   test_hardening.cpp
   test_bounds_cli.cpp
   test_controller.cpp
+  test_bad_inputs.cpp
 )
 target_compile_options(rcgain_tests PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_tests PRIVATE rcgain GTest::gtest_main mpfr ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
 target_include_directories(rcgain_tests SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS} ${KDL_PARSER_INCLUDE_DIR})
 target_compile_definitions(rcgain_tests PRIVATE
   RCGAIN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  RCGAIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   RCGAIN_CLI="$<TARGET_FILE:rcgain_cli>")
 add_dependencies(rcgain_tests rcgain_cli)
 gtest_discover_tests(rcgain_tests DISCOVERY_TIMEOUT 60)

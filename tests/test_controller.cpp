@@ -13,6 +13,8 @@
 
 #include "rcgain/control_law.hpp"
 #include "rcgain/controller.hpp"
+#include "rcgain/error.hpp"
+#include "rcgain/gainset.hpp"
 #include "rcgain/io.hpp"
 #include "rcgain/l2_measure.hpp"
 #include "rcgain/simulate.hpp"
@@ -327,6 +329,44 @@ TEST(SampledData, CliVerifyAtARateAndTheLowestRate) {
                                                                                 : "--rate"),
               std::string::npos)
         << bad << ": " << b.err;
+  }
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace rcgain
+
+namespace rcgain {
+namespace {
+
+TEST(Controller, FromAGainSetFileAndItsBadInput) {
+  const std::filesystem::path dir = test::private_temp("ctl_gainset");
+  std::filesystem::create_directories(dir);
+  const std::string gs = (dir / "g.json").string();
+  const std::string case_file = test::data_path("cases/puma560.json");
+  const Case c = load_case(case_file);
+  nlohmann::json j = {{"case", case_file},
+                      {"gains", gains_json(c.gains)},
+                      {"certificate", {{"inputs", {{"sha256", c.sha256}}}, {"certified", true}, {"gamma", 0.1}}}};
+  write_file_atomic(gs, j.dump());
+  RepetitiveController ctl = controller_from_file(gs, 0, Law::Repetitive, true);
+  EXPECT_DOUBLE_EQ(ctl.sample_time(), 1e-3);  // the case's control.rate
+  EXPECT_EQ(ctl.oscillators(), c.gains.N);
+  j["gains"].erase("Kd");
+  write_file_atomic(gs, j.dump());
+  try {
+    controller_from_file(gs);
+    ADD_FAILURE() << "a gain set without Kd was accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), gs);
+    EXPECT_EQ(e.pointer(), "/gains/Kd");
+  }
+  // a case with no rate and no sample time given
+  try {
+    controller_from_file(test::data_path("cases/paper.json"));
+    ADD_FAILURE() << "no rate accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.pointer(), "/control/rate");
   }
   std::filesystem::remove_all(dir);
 }

@@ -53,6 +53,10 @@ Case load_case(const std::string& path, const RobotReadOptions& robot_options = 
 Case case_from_json(const nlohmann::json& doc, const std::string& origin = "<case>", const std::string& base_dir = "",
                     const RobotReadOptions& robot_options = {});
 
+/// The file a field names (a case's robot or reference, a gain set's case); a file that cannot be
+/// read is an InputError at the field ("file: /robot: cannot open file: ...: path").
+std::string read_referenced(const Field& field, const std::string& path);
+
 /// `rel` relative to the directory of `file` (absolute paths unchanged).
 std::string resolve_path(const std::string& file, const std::string& rel);
 

@@ -21,10 +21,19 @@ class InputError : public std::runtime_error {
   const std::string& reason() const { return reason_; }
 
  private:
+  /// "file: pointer: reason" (an empty part left out), at most kMaxMessage bytes: a message
+  /// never echoes a megabyte of input back (cut at a UTF-8 character boundary).
   static std::string format(const std::string& file, const std::string& pointer, const std::string& reason) {
-    std::string s = file.empty() ? std::string("<input>") : file;
-    if (!pointer.empty()) s += ": " + pointer;
-    return s + ": " + reason;
+    std::string s = file;
+    if (!pointer.empty()) s += (s.empty() ? "" : ": ") + pointer;
+    s += (s.empty() ? "" : ": ") + reason;
+    constexpr std::size_t kMaxMessage = 480;
+    if (s.size() > kMaxMessage) {
+      std::size_t cut = kMaxMessage - 40;
+      while (cut > 0 && (static_cast<unsigned char>(s[cut]) & 0xC0) == 0x80) --cut;
+      s = s.substr(0, cut) + " ... (" + std::to_string(s.size() - cut) + " more bytes)";
+    }
+    return s;
   }
   std::string file_, pointer_, reason_;
 };

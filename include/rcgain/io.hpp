@@ -2,6 +2,8 @@
 #pragma once
 
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace rcgain {
 
@@ -12,6 +14,11 @@ std::string read_file(const std::string& path);
 /// renamed over `path`, so a reader sees either the old file or the complete new one. The path
 /// "-" writes to standard output.
 void write_file_atomic(const std::string& path, const std::string& content);
+
+/// All of one command's outputs together: every (path, content) is written to its temporary file
+/// first, and only when all of them succeeded are they renamed into place (on any failure none is
+/// left behind). InputError naming the path and the reason.
+void write_files_atomic(const std::vector<std::pair<std::string, std::string>>& files);
 
 /// Checks before any work that `path` can be written by write_file_atomic: not a directory, its
 /// directory exists and is writable ("-" always can). Throws InputError naming the path and why,

@@ -69,6 +69,8 @@ struct SimulationOptions {
   int samples_per_period = 1000;  ///< metric grid (dense output)
   long max_steps = 20'000'000;
   double divergence_limit = 1e6;  ///< |state| beyond this: diverged
+  /// Wall-clock budget of one run, s: status "time_limit" when it runs out (0: none).
+  double max_wall_seconds = 600;
   /// Hz. 0: the controller is continuous in time (the paper's analysis). > 0: sampled-data: the
   /// controller (controller.hpp for RC and PID; computed torque evaluated at the sample) runs at
   /// this rate with the torque held between samples; the plant is integrated as before, the
@@ -95,7 +97,9 @@ struct PeriodMetrics {
 };
 
 struct SimulationResult {
-  std::string status = "completed";  ///< completed | diverged | step_size_underflow | max_steps
+  /// completed | diverged | step_size_underflow | max_steps | stalled (steps of ~1e-13 s piling up
+  /// at friction events) | time_limit (the wall-clock budget ran out)
+  std::string status = "completed";
   std::string message;
   double t_final = 0;
   long steps = 0, rejected = 0, events = 0;
@@ -143,7 +147,13 @@ std::vector<TorqueViolation> torque_violations(const SimulationResult& r, const 
 /// counts differ (one stopped early).
 double max_position_difference(const SimulationResult& a, const SimulationResult& b);
 
-/// Runs one scenario.
+/// The most metric samples one run keeps (t_end / period · samples_per_period + 1), and the most
+/// steps a fixed-step run may need: requests beyond them are refused up front.
+constexpr long kMaxSamples = 1'000'000;
+
+/// Runs one scenario. Refuses (InputError) a run whose sample store or fixed step count is known
+/// to be unreasonable, with the limit in the message; every run ends in bounded time (max_steps,
+/// max_wall_seconds, divergence and stall detection) with its status saying which bound struck.
 SimulationResult simulate(const ClosedLoop& loop, const Scenario& scenario, const SimulationOptions& options);
 
 /// The closed loop, options and scenarios of a case's "simulation" object (validated; JSON

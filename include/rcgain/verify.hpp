@@ -28,6 +28,7 @@ struct ScenarioVerdict {
   double integrator_difference = 0, agreement_tolerance = 0;  ///< max |q_RK4 − q_DP| over the run
   bool agreement_ok = false;
   bool agreement_checked = false;  ///< false with --no-agreement
+  std::string agreement_note;      ///< why the agreement failed when not by the difference (a run ended early, too stiff)
   double rk4_dt = 0;               ///< the step the RK4 run took (rk4_step)
   double convergence_rate = 0;
   bool pass() const { return status == "completed" && torque_ok && error_ok && agreement_ok; }
@@ -44,6 +45,7 @@ struct VerifyOptions {
   std::string gamma_constants;  ///< "certified" or "reported", for the report
   /// "rest" or "moving": one scenario of that start instead of the case's ("" the case's).
   std::string initial;
+  double max_wall_seconds = 600;  ///< of each simulation run (SimulationOptions::max_wall_seconds)
 };
 
 struct VerifyReport {

@@ -5,6 +5,8 @@
 #include <map>
 #include <chrono>
 #include <cstdlib>
+#include <filesystem>
+#include <optional>
 #include <set>
 
 #include <cmath>
@@ -44,6 +46,85 @@ std::vector<double> parse_list(const std::string& text, const std::string& optio
 }
 
 void write_json(const std::string& path, const nlohmann::json& j) { write_file_atomic(path, j.dump(2) + "\n"); }
+
+namespace {
+
+/// The option's text as a number, or nullopt.
+std::optional<double> option_number(const std::string& text) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0') return std::nullopt;
+  return v;
+}
+
+std::string g_format(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+}  // namespace
+
+CLI::Validator in_range(double lo, double hi) {
+  return CLI::Validator(
+      [lo, hi](std::string& text) -> std::string {
+        const auto v = option_number(text);
+        if (!v) return "'" + text.substr(0, 40) + "' is not a number";
+        if (!(*v >= lo && *v <= hi)) return "must be between " + g_format(lo) + " and " + g_format(hi) + ", got " + g_format(*v);
+        return "";
+      },
+      "[" + g_format(lo) + ", " + g_format(hi) + "]");
+}
+
+CLI::Validator positive_number() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        const auto v = option_number(text);
+        if (!v) return "'" + text.substr(0, 40) + "' is not a number";
+        if (!(*v > 0)) return "must be > 0, got " + g_format(*v);
+        return "";
+      },
+      "> 0");
+}
+
+CLI::Validator nonnegative_number() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        const auto v = option_number(text);
+        if (!v) return "'" + text.substr(0, 40) + "' is not a number";
+        if (!(*v >= 0)) return "must be >= 0, got " + g_format(*v);
+        return "";
+      },
+      ">= 0");
+}
+
+void check_outputs(const std::vector<std::string>& paths) {
+  std::set<std::string> seen;
+  for (const std::string& p : paths) {
+    if (p.empty()) continue;
+    check_writable(p);
+    if (p == "-") continue;
+    std::error_code ec;
+    const std::string key = std::filesystem::weakly_canonical(p, ec).string();
+    if (!seen.insert(ec ? p : key).second) throw InputError(p, "", "given as two outputs of one command");
+  }
+}
+
+void check_output_directory(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (dir.empty()) throw InputError(dir, "--out", "an empty output directory");
+  fs::path p(dir);
+  if (fs::exists(p, ec)) {
+    if (!fs::is_directory(p, ec)) throw InputError(dir, "--out", "exists and is not a directory");
+    if (::access(p.c_str(), W_OK | X_OK) != 0) throw InputError(dir, "--out", "is not writable");
+    return;
+  }
+  fs::path a = fs::absolute(p, ec).parent_path();
+  while (!a.empty() && !fs::exists(a, ec)) a = a.parent_path();
+  if (a.empty() || !fs::is_directory(a, ec)) throw InputError(dir, "--out", "cannot be created: " + a.string() + " is not a directory");
+  if (::access(a.c_str(), W_OK | X_OK) != 0) throw InputError(dir, "--out", "cannot be created: " + a.string() + " is not writable");
+}
 
 bool progress_enabled(bool quiet) { return !quiet; }
 
@@ -111,9 +192,9 @@ void end_progress(const BoundsOptions& o) {
 
 void add_bounds_source(CLI::App* sub, BoundsSource& s) {
   sub->add_option("--bounds", s.file, "certified constants from this rcgain bounds --json file (checked against the robot's SHA-256) instead of a new search");
-  sub->add_option("--tol", s.tol, "tolerance of the bound search done here (default 1e-6)")->check(CLI::Range(1e-12, 1.0));
+  sub->add_option("--tol", s.tol, "tolerance of the bound search done here (default 1e-6)")->check(in_range(1e-12, 1.0));
   sub->add_option("--max-seconds", s.max_seconds, "time budget of the bound search done here (sound but looser when it runs out)")
-      ->check(CLI::PositiveNumber);
+      ->check(positive_number());
 }
 
 void apply_bounds_source(const BoundsSource& s, const Case& c, bool quiet, CertifyOptions& co) {
@@ -137,7 +218,7 @@ void add_rate_option(CLI::App* sub, double& rate) {
   sub->add_option("--rate", rate,
                   "controller sample rate, Hz, torque held between samples (0: continuous; default: the case's control.rate, "
                   "else continuous)")
-      ->check(CLI::Range(0.0, 1e6));
+      ->check(in_range(0.0, 1e6));
 }
 
 void add_strict_flag(CLI::App& app) {

@@ -69,6 +69,19 @@ void print_warnings(const Robot& robot);
 Robot read_robot(const std::string& path);
 Case read_case(const std::string& path);
 
+/// Option checks whose messages print numbers in %g (CLI11's own print the largest double in
+/// full): "must be between LO and HI", "must be > 0", "must be >= 0".
+CLI::Validator in_range(double lo, double hi);
+CLI::Validator positive_number();
+CLI::Validator nonnegative_number();
+
+/// Before any work: every non-empty output path can be written (check_writable) and no two are
+/// the same file; InputError naming the path otherwise.
+void check_outputs(const std::vector<std::string>& paths);
+/// An output directory (tune --out): an existing writable directory, or creatable under the
+/// nearest existing ancestor.
+void check_output_directory(const std::string& dir);
+
 /// `--rate HZ`: the controller's sample rate for the simulations (0: continuous; unset, left < 0:
 /// the case's "control": {"rate"}).
 void add_rate_option(CLI::App* sub, double& rate);

@@ -41,16 +41,16 @@ void add_bounds(CLI::App& app, int& exit_code) {
   auto o = std::make_shared<BoundsCliOptions>();
   CLI::App* sub = app.add_subcommand("bounds", "certified bound constants kg, kM, kc1, kc2, lambda_max(M), lambda_min(M)");
   sub->add_option("--robot", o->robot, "robot file (JSON or URDF)")->required();
-  sub->add_option("--tol", o->tol, "relative gap at which each search stops (default 1e-6; 1e-12 to 1)")->check(CLI::Range(1e-12, 1.0));
-  sub->add_option("--max-seconds", o->max_seconds, "time budget of the whole command (set-up included); the bounds stay sound")->check(CLI::PositiveNumber);
-  sub->add_option("--threads", o->threads, "worker threads (default: all cores; at most 256)")->check(CLI::Range(0, kMaxThreads));
+  sub->add_option("--tol", o->tol, "relative gap at which each search stops (default 1e-6; 1e-12 to 1)")->check(in_range(1e-12, 1.0));
+  sub->add_option("--max-seconds", o->max_seconds, "time budget of the whole command (set-up included); the bounds stay sound")->check(positive_number());
+  sub->add_option("--threads", o->threads, "worker threads (default: all cores; at most 256)")->check(in_range(0, kMaxThreads));
   sub->add_option("--method", o->method,
                   "trig (default: trigonometric-polynomial form, Taylor boxes) or dynamics (interval dynamics, mean-value "
                   "forms; slower, an independent check)")
       ->check(CLI::IsMember({"trig", "dynamics"}));
   sub->add_option("--lambda-min-tol", o->lambda_min_tol,
                   "search lambda_min(M) to this tolerance (default: only prove M(q) > 0, all the certificate needs)")
-      ->check(CLI::Range(1e-12, 1.0));
+      ->check(in_range(1e-12, 1.0));
   sub->add_option("--json", o->json, "write the JSON report here ('-' for stdout)");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
   sub->callback([o, &exit_code] {

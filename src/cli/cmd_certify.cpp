@@ -91,22 +91,30 @@ void add_contour(CLI::App& app, int& exit_code) {
   sub->add_option("case", o->case_file, "case file (JSON)")->required();
   sub->add_option("--alpha", o->alpha, "alpha grid LO:HI:N")->required();
   sub->add_option("--kd", o->kd, "lambda_min(Kd) grid LO:HI:N")->required();
-  sub->add_option("--kp", o->kp, "lambda_min(Kp) (default: the case's)")->check(CLI::PositiveNumber);
+  sub->add_option("--kp", o->kp, "lambda_min(Kp) (default: the case's)")->check(positive_number());
   sub->add_option("--constants", o->constants, "certified (default) or reported");
   sub->add_option("--csv", o->csv, "write alpha,kd,gamma rows here");
   sub->add_option("--json", o->json, "write the grid as JSON here ('-' for stdout)");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
   add_bounds_source(sub, o->bounds);
   sub->callback([o, &exit_code] {
+    check_outputs({o->csv, o->json});
+    if (o->csv == "-" && o->json == "-") throw InputError("-", "--csv", "--csv and --json cannot both go to stdout");
     parse_source(o->constants);
     GridAxis ax = parse_axis(o->alpha, "--alpha"), kx = parse_axis(o->kd, "--kd");
+    constexpr double kMaxCells = 1e7;  // 80 MB of gamma values
+    if (double(ax.n) * kx.n > kMaxCells)
+      throw InputError("", "--alpha", "a " + std::to_string(ax.n) + " x " + std::to_string(kx.n) +
+                                          " grid has more than 1e7 cells; use fewer points");
     auto [c, design] = certify_case(o->case_file, o->constants, o->bounds, o->quiet);
     GainScalars g = design.gains;
     if (o->kp > 0) g.kp = o->kp;
     ContourGrid grid = gamma_grid(design.design(), g, ax, kx);
     nlohmann::json j = contour_json(c, design, grid);
-    if (!o->csv.empty()) write_file_atomic(o->csv, contour_csv(grid));
-    if (!o->json.empty()) write_json(o->json, j);
+    std::vector<std::pair<std::string, std::string>> out;
+    if (!o->csv.empty()) out.emplace_back(o->csv, contour_csv(grid));
+    if (!o->json.empty()) out.emplace_back(o->json, j.dump(2) + "\n");
+    write_files_atomic(out);
     if (o->json != "-" && o->csv != "-") {
       std::printf("gamma on %d x %d grid, alpha in [%g, %g], lambda_min(Kd) in [%g, %g], lambda_min(Kp) = %g\n", ax.n, kx.n,
                   ax.lo, ax.hi, kx.lo, kx.hi, g.kp);

@@ -14,9 +14,11 @@ namespace {
 
 struct DynamicsOptions {
   std::string robot, q, qd, json;
+  bool quiet = false;
 };
 
 void run_dynamics(const DynamicsOptions& o) {
+  check_outputs({o.json});
   Robot robot = read_robot(o.robot);
   const int n = robot.dof();
   std::vector<double> q = parse_list(o.q, "--q");
@@ -66,6 +68,7 @@ void add_dynamics(CLI::App& app, int& exit_code) {
   sub->add_option("--q", opts->q, "joint positions, rad: v1,v2,...")->required();
   sub->add_option("--qd", opts->qd, "joint velocities, rad/s (default 0)");
   sub->add_option("--json", opts->json, "write JSON {M, C_qd, g} to this file ('-' for stdout)");
+  sub->add_flag("--quiet", opts->quiet, "no progress on stderr (dynamics shows none; accepted everywhere)");
   sub->callback([opts, &exit_code] {
     run_dynamics(*opts);
     exit_code = kOk;

@@ -3,6 +3,7 @@
 //   [--samples K] [--csv OUT] [--json OUT]
 // rcgain verify CASE_OR_GAINSET [--json OUT] [--no-agreement] [--rate HZ] [--no-l2] [--constants certified|reported]
 //   [--bounds FILE] [--lowest-rate [--rate-range LO:HI]]
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <optional>
@@ -24,8 +25,8 @@ namespace {
 struct SimulateCliOptions {
   std::string case_file, controller = "rc", friction = "on", integrator, scenario, csv, json;
   int N = -1, samples = 2000;
-  double t_end = 0, dt = 0, rtol = 0, atol = 0, smoothing = -1, rate = -1;
-  bool saturate = false;
+  double t_end = 0, dt = 0, rtol = 0, atol = 0, smoothing = -1, rate = -1, max_seconds = 600;
+  bool saturate = false, quiet = false;
 };
 
 }  // namespace
@@ -37,34 +38,48 @@ void add_simulate(CLI::App& app, int& exit_code) {
   sub->add_option("--controller", o->controller, "rc (default), pid or ct")->check(CLI::IsMember({"rc", "pid", "ct"}));
   sub->add_option("--friction", o->friction, "on (default), off, or compensated (ct)")
       ->check(CLI::IsMember({"on", "off", "compensated"}));
-  sub->add_option("--friction-smoothing", o->smoothing, "eps > 0: tanh(qd/eps) instead of the exact sign");
-  sub->add_option("--N", o->N, "number of oscillators (overrides the case)")->check(CLI::Range(0, 1000));
-  sub->add_option("--t-end", o->t_end, "horizon, s")->check(CLI::PositiveNumber);
+  sub->add_option("--friction-smoothing", o->smoothing, "eps > 0: tanh(qd/eps) instead of the exact sign (0: exact)")
+      ->check(nonnegative_number());
+  sub->add_option("--N", o->N, "number of oscillators (overrides the case)")->check(in_range(0, 1000));
+  sub->add_option("--t-end", o->t_end, "horizon, s")->check(positive_number());
   sub->add_option("--integrator", o->integrator, "dopri5, rosw (Rosenbrock-W, stiff) or rk4")
       ->check(CLI::IsMember({"rk4", "dopri5", "rosw"}));
-  sub->add_option("--dt", o->dt, "RK4 step, s")->check(CLI::PositiveNumber);
-  sub->add_option("--rtol", o->rtol, "adaptive integrators' relative tolerance")->check(CLI::PositiveNumber);
-  sub->add_option("--atol", o->atol, "adaptive integrators' absolute tolerance")->check(CLI::PositiveNumber);
+  sub->add_option("--dt", o->dt, "RK4 step, s")->check(positive_number());
+  sub->add_option("--rtol", o->rtol, "adaptive integrators' relative tolerance")->check(positive_number());
+  sub->add_option("--atol", o->atol, "adaptive integrators' absolute tolerance")->check(positive_number());
   sub->add_flag("--saturate", o->saturate, "clip the torques at the robot's limits");
   add_rate_option(sub, o->rate);
+  sub->add_option("--max-seconds", o->max_seconds, "wall-clock budget of the run, s (default 600; status time_limit)")
+      ->check(positive_number());
   sub->add_option("--scenario", o->scenario, "scenario name (default: the case's first)");
-  sub->add_option("--samples", o->samples, "CSV rows (decimated)")->check(CLI::PositiveNumber);
+  sub->add_option("--samples", o->samples, "CSV rows (decimated)")->check(positive_number());
   sub->add_option("--csv", o->csv, "write t, q, q_d, error, u per joint here");
   sub->add_option("--json", o->json, "write the metrics JSON here ('-' for stdout)");
+  sub->add_flag("--quiet", o->quiet, "no progress on stderr (simulate shows none; accepted everywhere)");
   sub->callback([o, &exit_code] {
+    check_outputs({o->csv, o->json});
+    if (o->csv == "-" && o->json == "-") throw InputError("-", "--csv", "--csv and --json cannot both go to stdout");
     Case c = read_case(o->case_file);
     CaseSimulation cs = case_simulation(c);
     SimulationOptions& so = cs.options;
     so.controller = o->controller == "pid" ? ControllerKind::PID : o->controller == "ct" ? ControllerKind::CT : ControllerKind::RC;
     so.friction = o->friction == "off" ? FrictionMode::Off : o->friction == "compensated" ? FrictionMode::Compensated : FrictionMode::On;
     if (o->smoothing >= 0) so.friction_smoothing = o->smoothing;
-    if (o->t_end > 0) so.t_end = o->t_end;
+    if (o->t_end > 0) {
+      so.t_end = o->t_end;
+      const double samples = std::floor(o->t_end / (c.reference.period() / so.samples_per_period)) + 1;
+      if (samples > kMaxSamples)
+        throw InputError("", "--t-end", "keeps " + std::to_string(static_cast<long long>(samples)) + " samples at " +
+                                            std::to_string(so.samples_per_period) + " per period; at most " +
+                                            std::to_string(kMaxSamples));
+    }
     if (!o->integrator.empty()) so.integrator = *integrator_from_name(o->integrator);
     if (o->dt > 0) so.dt = o->dt;
     if (o->rtol > 0) so.rtol = o->rtol;
     if (o->atol > 0) so.atol = o->atol;
     if (o->saturate) so.saturate = true;
     if (o->rate >= 0) so.control_rate = o->rate;
+    so.max_wall_seconds = o->max_seconds;
     if (o->N >= 0) {
       Gains& g = cs.loop.gains;
       if (o->N > g.N && !g.Q.empty() && g.Q.size() > 1 && g.Q.front() != g.Q.back())
@@ -85,8 +100,10 @@ void add_simulate(CLI::App& app, int& exit_code) {
     j["scenario"] = sc->name;
     j["case"] = c.file;
     j["N"] = cs.loop.gains.N;
-    if (!o->csv.empty()) write_file_atomic(o->csv, simulation_csv(r, o->samples));
-    if (!o->json.empty()) write_json(o->json, j);
+    std::vector<std::pair<std::string, std::string>> out;
+    if (!o->csv.empty()) out.emplace_back(o->csv, simulation_csv(r, o->samples));
+    if (!o->json.empty()) out.emplace_back(o->json, j.dump(2) + "\n");
+    write_files_atomic(out);
     if (o->json != "-" && o->csv != "-") {
       std::printf("%s, %s controller %s, friction %s, %s: %s at t = %.4g s\n", sc->name.c_str(), controller_name(so.controller),
                   timing_name(so).c_str(), friction_name(so.friction), integrator_name(so.integrator), r.status.c_str(),
@@ -107,7 +124,7 @@ namespace {
 struct VerifyCliOptions {
   std::string file, json, constants, rate_range = "50:100000", initial;
   BoundsSource bounds;
-  double rate = -1;
+  double rate = -1, max_seconds = 600;
   bool no_agreement = false, accept_changed = false, no_l2 = false, lowest_rate = false, quiet = false;
 };
 
@@ -134,6 +151,9 @@ void add_verify(CLI::App& app, int& exit_code) {
   sub->add_flag("--accept-changed-inputs", o->accept_changed,
                 "verify a gain set even when its case, robot or reference file changed since it was written");
   add_rate_option(sub, o->rate);
+  sub->add_option("--sim-max-seconds", o->max_seconds,
+                  "wall-clock budget of each simulation run, s (default 600; --max-seconds is the bound search's)")
+      ->check(positive_number());
   sub->add_flag("--no-l2", o->no_l2, "skip the L2-gain measurement (Proposition 4) from the equilibrium");
   sub->add_option("--constants", o->constants,
                   "constants of the gamma the measured L2 gain is held to: certified or reported (default: a gain "
@@ -146,6 +166,7 @@ void add_verify(CLI::App& app, int& exit_code) {
       ->check(CLI::IsMember({"rest", "moving"}));
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
   sub->callback([o, &exit_code] {
+    check_outputs({o->json});
     std::pair<double, double> range{0, 0};
     if (o->lowest_rate) range = parse_rate_range(o->rate_range);
     CaseAndGains cg = load_case_or_gainset(o->file, o->accept_changed, robot_read_options());
@@ -155,6 +176,7 @@ void add_verify(CLI::App& app, int& exit_code) {
     vo.control_rate = o->rate;
     vo.measure_l2 = !o->no_l2;
     vo.initial = o->initial;
+    vo.max_wall_seconds = o->max_seconds;
     if (vo.measure_l2) {
       if (cg.gamma && o->constants.empty()) {
         vo.gamma = *cg.gamma;

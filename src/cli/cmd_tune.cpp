@@ -94,18 +94,19 @@ void add_tune(CLI::App& app, int& exit_code) {
   sub->add_option("--solver", o->solver, "ipopt (default: outer loop on a smooth torque surrogate) or nlopt (COBYLA on the simulated torques)")
       ->check(CLI::IsMember({"ipopt", "nlopt"}));
   sub->add_flag("--diagonal", o->diagonal, "per-joint diagonal Kp, Kd");
-  sub->add_option("--margin", o->margin, "relative margin on (38)-(40) (default 0.01)")->check(CLI::Range(0.0, 1.0));
+  sub->add_option("--margin", o->margin, "relative margin on (38)-(40) (default 0.01)")->check(in_range(0.0, 1.0));
   sub->add_option("--torque-margin", o->torque_margin, "peak |u| <= (1 - margin) tau_max (default: the case's, else 0.01)")
-      ->check(CLI::Range(0.0, 0.99));
+      ->check(in_range(0.0, 0.99));
   sub->add_option("--constants", o->constants, "certified (default) or reported")->check(CLI::IsMember({"certified", "reported"}));
   sub->add_option("--target-gamma", o->target_gamma, "the paper's form: reach this gamma with the smallest lambda_min(Kd)")
-      ->check(CLI::PositiveNumber);
-  sub->add_option("--kp", o->kp, "with --target-gamma: lambda_min(Kp) (default: the case's)")->check(CLI::PositiveNumber);
+      ->check(positive_number());
+  sub->add_option("--kp", o->kp, "with --target-gamma: lambda_min(Kp) (default: the case's)")->check(positive_number());
   sub->add_option("--out", o->out, "output directory (default out/)");
   sub->add_flag("--no-plots", o->no_plots, "skip the contour and simulation figures");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
   add_bounds_source(sub, o->bounds);
   sub->callback([o, &exit_code] {
+    check_output_directory(o->out);
     const std::string file = o->case_file.empty() ? default_case() : o->case_file;
     Case c = read_case(file);
     TuneOptions to;
@@ -183,15 +184,16 @@ void add_design(CLI::App& app, int& exit_code) {
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand("design", "the paper's design step: smallest lambda_min(Kd) reaching a target gamma at fixed Kp");
   sub->add_option("case", o->case_file, "case file (JSON)")->required();
-  sub->add_option("--kp", o->kp, "lambda_min(Kp) (default: the case's)")->check(CLI::PositiveNumber);
-  sub->add_option("--target-gamma", o->gamma, "the L2 gain to reach")->required()->check(CLI::PositiveNumber);
+  sub->add_option("--kp", o->kp, "lambda_min(Kp) (default: the case's)")->check(positive_number());
+  sub->add_option("--target-gamma", o->gamma, "the L2 gain to reach")->required()->check(positive_number());
   sub->add_option("--constants", o->constants, "certified (default) or reported")->check(CLI::IsMember({"certified", "reported"}));
   sub->add_option("--solver", o->solver, "ipopt (default) or nlopt (SLSQP)")->check(CLI::IsMember({"ipopt", "nlopt"}));
-  sub->add_option("--margin", o->margin, "relative margin on (40) (default 0, as in the paper)")->check(CLI::Range(0.0, 1.0));
+  sub->add_option("--margin", o->margin, "relative margin on (40) (default 0, as in the paper)")->check(in_range(0.0, 1.0));
   sub->add_option("--json", o->json, "write the result here ('-' for stdout)");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
   add_bounds_source(sub, o->bounds);
   sub->callback([o, &exit_code] {
+    check_outputs({o->json});
     Case c = read_case(o->case_file);
     CertifyOptions co;
     co.source = o->constants == "reported" ? ConstantsSource::Reported : ConstantsSource::Certified;

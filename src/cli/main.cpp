@@ -30,6 +30,15 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
+  } catch (const CLI::RequiredError& e) {
+    if (app.get_subcommands().empty()) {
+      std::cerr << "rcgain: " << (argc > 1 ? "unknown subcommand '" + std::string(argv[1]).substr(0, 40) + "'; " : std::string())
+                << "a subcommand is required: dynamics, bounds, certify, contour, simulate, verify, tune or design "
+                   "(rcgain --help; rcgain SUBCOMMAND --help)\n";
+      return kBadInput;
+    }
+    app.exit(e);
+    return kBadInput;
   } catch (const CLI::ParseError& e) {
     app.exit(e);
     return kBadInput;
