@@ -12,6 +12,22 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(RCGAIN_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(RCGAIN_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
 option(RCGAIN_BUILD_PYTHON "Build the Python module (for /usr/bin/python3)" ON)
+# AddressSanitizer + UndefinedBehaviorSanitizer over everything built here (tools/run-tests-sanitized.sh);
+# any UB report aborts (no recovery), so a test that triggers one fails.
+option(RCGAIN_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+# libFuzzer targets (tools/fuzz.sh; needs clang): the library instrumented for coverage.
+option(RCGAIN_FUZZ "Build the libFuzzer targets (clang)" OFF)
+if(RCGAIN_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(RCGAIN_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "RCGAIN_FUZZ needs clang (CXX=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 # The library also goes into the Python module, a shared object.
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
@@ -98,6 +114,10 @@ if(RCGAIN_BUILD_PYTHON)
   pybind11_add_module(rcgain_python NO_EXTRAS python/rcgain_module.cpp)
   set_target_properties(rcgain_python PROPERTIES OUTPUT_NAME rcgain LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
   target_link_libraries(rcgain_python PRIVATE rcgain)
+endif()
+
+if(RCGAIN_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 if(RCGAIN_BUILD_TESTS)

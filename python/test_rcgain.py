@@ -127,4 +127,39 @@ for alpha in (0.25, 0.5, 0.75, 1.0):
     v = rcgain.verify(sweep, rate=1000, agreement=False, l2=False)
     got.append((round(cert["gamma"], 4), cert["certified"], v["pass"]))
 assert got == [(0.0265, True, False), (0.0165, True, False), (0.0149, True, True), (0.0144, True, True)], got
+# bad input through the module: ValueError (or TypeError) naming the field, never a crash
+def refused(fn, want, exc=ValueError):
+    try:
+        fn()
+    except exc as e:
+        assert all(w in str(e) for w in want), (want, str(e))
+        return
+    raise SystemExit("accepted: %s" % want)
+def with_(path, value):
+    d = json.loads(json.dumps(doc))
+    node = d
+    keys = path.strip("/").split("/")
+    for k in keys[:-1]:
+        node = node[int(k)] if isinstance(node, list) else node[k]
+    node[int(keys[-1]) if isinstance(node, list) else keys[-1]] = value
+    return d
+refused(lambda: rcgain.certify(with_("/gains/Kp", -1), "reported"), ["<dict>", "/gains/Kp", "positive definite"])
+refused(lambda: rcgain.certify(with_("/gains/N", 2.5), "reported"), ["/gains/N"])
+refused(lambda: rcgain.certify(with_("/gains/Kx", 1), "reported"), ["/gains/Kx", "unknown"])
+refused(lambda: rcgain.certify(with_("/robot", "/nonexistent.json"), "reported"), ["/robot", "/nonexistent.json"])
+refused(lambda: rcgain.certify(with_("/reference/omega", 0), "reported"), ["/reference/omega"])
+refused(lambda: rcgain.certify(with_("/control", {"rate": -5}), "reported"), ["/control/rate"])
+refused(lambda: rcgain.certify(doc, "guessed"), ["constants"])
+refused(lambda: rcgain.simulate(with_("/simulation/t_end", 1e12)), ["/simulation/t_end", "at most"])
+refused(lambda: rcgain.simulate(with_("/simulation/scenarios", [])), ["/simulation/scenarios"])
+refused(lambda: rcgain.simulate(doc, rate=-1), ["rate"])
+refused(lambda: rcgain.simulate(doc, rate=float("nan")), ["rate"])
+refused(lambda: rcgain.verify(doc, rate=2e6), ["rate"])
+refused(lambda: rcgain.verify(doc, constants="maybe"), ["constants"])
+refused(lambda: rcgain.Controller(doc, sample_time=1e-3, law="lqr"), ["law"])
+refused(lambda: rcgain.Controller(doc, sample_time=1e-3).update([0, 0], [0, 0, 0]), ["q", "3"])
+refused(lambda: rcgain.dynamics(robot, [0, 0]), ["q", "3"])
+refused(lambda: rcgain.load_robot(os.path.join(DATA, "cases")), ["is a directory"])
+refused(lambda: rcgain.tune(with_("/gains/alpha", "fast")), ["/gains/alpha", "number"])
+refused(lambda: rcgain.verify([1, 2]), ["dict"], TypeError)
 print("python module: all checks passed")

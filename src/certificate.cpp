@@ -195,6 +195,7 @@ nlohmann::json certificate_json(const Case& c, const Certificate& cert) {
     conds[cd.id] = {{"statement", cd.statement},
                     {"lhs", cd.lhs},
                     {"rhs", std::isfinite(cd.rhs) ? json(cd.rhs) : json(nullptr)},
+                    {"rhs_unbounded", !std::isfinite(cd.rhs)},
                     {"margin", std::isfinite(cd.rhs) ? json(cd.margin()) : json(nullptr)},
                     {"ratio", std::isfinite(cd.rhs) && cd.rhs != 0 ? json(cd.ratio()) : json(nullptr)},
                     {"holds", cd.holds}};
@@ -248,8 +249,12 @@ std::string certificate_text(const Case& c, const Certificate& cert) {
                 cert.gains.kp, cert.gains.kd, cert.gains.kD1);
   o << buf << "  conditions\n";
   for (const auto& cd : cert.conditions) {
-    std::snprintf(buf, sizeof buf, "    (%s) %-5s lhs %14.8g  rhs %14.8g  margin %+12.6g  ratio %8.5f   %s\n", cd.id.c_str(),
-                  cd.holds ? "holds" : "FAILS", cd.lhs, cd.rhs, cd.margin(), cd.ratio(), cd.statement.c_str());
+    if (std::isfinite(cd.rhs))
+      std::snprintf(buf, sizeof buf, "    (%s) %-5s lhs %14.8g  rhs %14.8g  margin %+12.6g  ratio %8.5f   %s\n", cd.id.c_str(),
+                    cd.holds ? "holds" : "FAILS", cd.lhs, cd.rhs, cd.margin(), cd.ratio(), cd.statement.c_str());
+    else  // (40) with lambda_min(Kp) <= c1: no Kd is enough
+      std::snprintf(buf, sizeof buf, "    (%s) %-5s lhs %14.8g  rhs   unbounded (no Kd satisfies it while (39) fails)   %s\n",
+                    cd.id.c_str(), cd.holds ? "holds" : "FAILS", cd.lhs, cd.statement.c_str());
     o << buf;
   }
   if (cert.gamma) {

@@ -45,6 +45,8 @@ JointDesc read_joint(const Field& f, std::vector<InputWarning>& warnings) {
   dh.allow_only({"d", "a", "alpha", "offset"});
   j.dh.d = dh.at("d").number();
   j.dh.a = dh.at("a").number();
+  for (const char* k : {"d", "a"})
+    if (std::fabs(k[0] == 'd' ? j.dh.d : j.dh.a) > kMaxLength) dh.at(k).fail("a length beyond 1e3 m is not a robot link");
   j.dh.alpha = dh.at("alpha").number();
   j.dh.offset = dh.find("offset") ? dh.at("offset").number() : 0.0;
 
@@ -55,6 +57,7 @@ JointDesc read_joint(const Field& f, std::vector<InputWarning>& warnings) {
     j.motor_inertia = m->at("inertia").nonnegative();
     j.gear_ratio = m->at("gear_ratio").number();
     if (j.gear_ratio == 0) m->at("gear_ratio").fail("must not be 0");
+    if (j.armature() > kMaxInertia) m->fail("reflected inertia Jm G^2 above 1e6 kg m^2 is not a robot joint");
   }
   if (auto fr = f.find("friction")) {
     fr->allow_only({"viscous", "coulomb"});
@@ -88,6 +91,8 @@ Robot parse_robot_json(const std::string& text, const std::string& file) {
   else if (c == "modified-dh") r.convention = Convention::ModifiedDH;
   else conv.fail("must be \"standard-dh\" or \"modified-dh\", got \"" + c + "\"");
   r.gravity = vec3(root.at("gravity"));
+  if (std::fabs(r.gravity.x) > kMaxGravity || std::fabs(r.gravity.y) > kMaxGravity || std::fabs(r.gravity.z) > kMaxGravity)
+    root.at("gravity").fail("beyond 1e3 m/s^2");
 
   Field joints = root.at("joints");
   std::size_t n = joints.size();

@@ -191,7 +191,9 @@ void check_tree(const tinyxml2::XMLElement* robot, const std::string& file) {
 void check_urdf_numbers(const tinyxml2::XMLElement* robot, const std::string& file) {
   auto origin = [&](const tinyxml2::XMLElement* parent, const std::string& where) {
     if (const auto* o = parent->FirstChildElement("origin")) {
-      attr_numbers(o, "xyz", 3, file, where + "/origin");
+      if (auto xyz = attr_numbers(o, "xyz", 3, file, where + "/origin"))
+        for (double v : *xyz)
+          if (std::fabs(v) > kMaxLength) throw InputError(file, where + "/origin/@xyz", "an offset beyond 1e3 m is not a robot link");
       attr_numbers(o, "rpy", 3, file, where + "/origin");
     }
   };
@@ -243,7 +245,8 @@ Vec3<double> read_gravity(const std::string& text, const std::string& file) {
   std::istringstream s(g);
   double v[3];
   for (double& x : v)
-    if (!(s >> x) || !std::isfinite(x)) throw InputError(file, "/robot/rcgain/@gravity", "must be three finite numbers");
+    if (!(s >> x) || !std::isfinite(x) || std::fabs(x) > kMaxGravity)
+      throw InputError(file, "/robot/rcgain/@gravity", "must be three finite numbers of at most 1e3 m/s^2");
   std::string rest;
   if (s >> rest) throw InputError(file, "/robot/rcgain/@gravity", "must be three finite numbers");
   return {v[0], v[1], v[2]};

@@ -688,6 +688,15 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   next_sample = 1;
   double h = std::min(stepper.initial_step(t, x, dx, period / 20), t_end);
   const double h_min = 1e-13 * std::max(1.0, t_end);
+  // a diverged sampled loop: the velocity loop q̃̇⁺ ≈ (1 − Kd T/μ) q̃̇ is stable only for Kd T/μ < 2
+  auto explain_sampled = [&](std::ostringstream& m) {
+    if (!(f.sampled() && bank)) return;
+    const double mu = min_inertia_along(loop.plant_model, loop.reference, 64);
+    const double kd = *std::max_element(loop.gains.Kd.begin(), loop.gains.Kd.end());
+    m << " under the controller sampled at " << o.control_rate << " Hz: max Kd T / min lambda_min(M) on the path = "
+      << kd * T / mu << (kd * T / mu >= 2 ? " >= 2, the sampled velocity loop is unstable at this rate"
+                                            : " (< 2; another mode or the torque limits)");
+  };
   long tiny_steps = 0;  // consecutive accepted steps shorter than h_min · 1e3
   while (t < t_end) {
     if (r.steps + r.rejected >= o.max_steps) {
@@ -742,6 +751,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
         std::ostringstream m;
         m << "the state left |x| <= " << o.divergence_limit << " within the step from t = " << t << " s (h = " << h << " s)";
         if (o.integrator == Integrator::RK4) m << "; RK4 at this dt may be unstable for the loop (a smaller --dt, or rosw)";
+        explain_sampled(m);
         r.status = "diverged";
         r.message = m.str();
         break;
@@ -834,14 +844,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       r.status = "diverged";
       std::ostringstream m;
       m << "the state left |x| <= " << o.divergence_limit << " at t = " << t << " s";
-      if (f.sampled() && bank) {
-        // the velocity loop of the sampled controller: q̃̇⁺ ≈ (1 − Kd T/μ) q̃̇ is stable only for Kd T/μ < 2
-        const double mu = min_inertia_along(loop.plant_model, loop.reference, 64);
-        const double kd = *std::max_element(loop.gains.Kd.begin(), loop.gains.Kd.end());
-        m << " under the controller sampled at " << o.control_rate << " Hz: max Kd T / min lambda_min(M) on the path = "
-          << kd * T / mu << (kd * T / mu >= 2 ? " >= 2, the sampled velocity loop is unstable at this rate"
-                                                : " (< 2; another mode or the torque limits)");
-      }
+      explain_sampled(m);
       r.message = m.str();
       break;
     }

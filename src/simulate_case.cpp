@@ -194,7 +194,7 @@ std::string simulation_csv(const SimulationResult& r, int max_rows) {
   o.precision(10);
   const int n = r.q.empty() ? 0 : static_cast<int>(r.q[0].size());
   o << "t";
-  for (const char* col : {"q", "qd", "e", "u"})
+  for (const char* col : {"q", "q_ref", "e", "u"})  // q_ref: the reference q_d (not a velocity)
     for (int i = 0; i < n; ++i) o << "," << col << i + 1;
   o << "\n";
   const std::size_t total = r.t.size();

@@ -40,7 +40,7 @@ def tracking(path, stem):
     fig, ax = plt.subplots(figsize=(7, 4), dpi=120)
     for i in joints(d):
         (line,) = ax.plot(d["t"], d[f"q{i}"], lw=1.0, label=f"q{i}")
-        ax.plot(d["t"], d[f"qd{i}"], "--", lw=1.0, color=line.get_color(), label=f"q_d{i}")
+        ax.plot(d["t"], d[f"q_ref{i}"], "--", lw=1.0, color=line.get_color(), label=f"q_d{i}")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("joint angle [rad]")
     ax.set_title("Joint trajectories and reference (repetitive controller)")

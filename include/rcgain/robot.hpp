@@ -109,6 +109,11 @@ Robot parse_robot_json(const std::string& text, const std::string& file);
 /// Parses URDF text: a serial chain of revolute/continuous joints, fixed joints merged.
 Robot parse_robot_urdf(const std::string& text, const std::string& file);
 
+/// The largest values a robot file may hold: no arm has more, and beyond them the dynamics of
+/// finite inputs overflow. Lengths (DH d and a, URDF origins, centres of mass) in m, masses in kg,
+/// inertias in kg m², gravity in m/s².
+constexpr double kMaxLength = 1e3, kMaxMass = 1e6, kMaxInertia = 1e6, kMaxGravity = 1e3;
+
 /// Physical checks of one link inertial of joint `joint`: finite, mass ≥ 0, inertia positive
 /// semidefinite (else InputError at `pointer`). Principal moments that violate the triangle
 /// inequality I1 + I2 ≥ I3 (no rigid mass distribution has them, yet the kinetic energy stays

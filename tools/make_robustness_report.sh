@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Regenerates reports/robustness.md: the bad-input suite by family (run now), the hostile requests
+# of issue 14 with their exit code, wall time and message (run now), the fuzzing figures
+# (reports/fuzz/*.txt, from tools/fuzz.sh) and the sanitizer result (reports/sanitizer.txt, from
+# tools/run-tests-sanitized.sh).
+#   tools/make_robustness_report.sh   (after cmake --build build)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+[ -x build/rcgain ] && [ -x build/tests/rcgain_tests ] || { echo "build first (tools/run-tests.sh)" >&2; exit 2; }
+w=$(mktemp -d)
+trap 'rm -rf "$w"' EXIT
+build/tests/rcgain_tests --gtest_filter='Table/BadInputs*' --gtest_output=json:"$w/bad.json" >/dev/null 2>&1 || true
+/usr/bin/python3 tools/render_robustness.py "$w" > reports/robustness.md.tmp
+mv reports/robustness.md.tmp reports/robustness.md
+echo "wrote reports/robustness.md" >&2
