@@ -60,12 +60,15 @@ def main(w):
     w = pathlib.Path(w)
     table = json.load(open(ROOT / "tests" / "bad_inputs" / "cases.json"))
     fam = collections.Counter(e["family"] for e in table)
+    # the test names tests/test_bad_inputs.cpp gives: family_name with every non-alphanumeric as _
+    clean = lambda t: "".join(c if c.isalnum() else "_" for c in t)  # noqa: E731
+    by_test = {clean(e["family"] + "_" + e["name"]): e["family"] for e in table}
     res = json.load(open(w / "bad.json")) if (w / "bad.json").exists() else {"testsuites": []}
     passed, failed = collections.Counter(), collections.Counter()
     for suite in res.get("testsuites", []):
         for t in suite.get("testsuite", []):
             name = t["name"].split("/")[-1]
-            f = next((k for k in sorted(fam, key=len, reverse=True) if name.startswith(k.replace("-", "_") + "_")), "?")
+            f = by_test.get(name, "?")
             (failed if t.get("failures") else passed)[f] += 1
     py_cases = open(ROOT / "python" / "test_rcgain.py").read().count("refused(lambda")
     out = ["# Robustness", "",
