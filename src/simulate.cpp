@@ -505,7 +505,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
     if (!(t_end > 0) || !std::isfinite(t_end)) throw InputError("", "t_end", "must be positive and finite");
     if (!(o.samples_per_period >= 1) || o.samples_per_period > kMaxSamples)
       throw InputError("", "samples_per_period", "must be between 1 and " + g(double(kMaxSamples)));
-    const double samples = std::floor(t_end / (period / o.samples_per_period)) + 1;
+    const double samples = metric_samples(t_end, period, o.samples_per_period);
     if (samples > kMaxSamples)
       throw InputError("", "t_end", "t_end = " + g(t_end) + " s keeps " + g(samples) + " samples at " +
                                         std::to_string(o.samples_per_period) + " per period; at most " +

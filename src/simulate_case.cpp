@@ -117,7 +117,7 @@ CaseSimulation case_simulation(const Case& c) {
   }
   // the sample store one run keeps (simulate.hpp's kMaxSamples), refused here with the field
   auto check_samples = [&](double t_end, const Field& where) {
-    const double samples = std::floor(t_end / (c.reference.period() / o.samples_per_period)) + 1;
+    const double samples = metric_samples(t_end, c.reference.period(), o.samples_per_period);
     if (samples > kMaxSamples) {
       std::ostringstream m;
       m << "t_end = " << t_end << " s keeps " << samples << " samples at " << o.samples_per_period

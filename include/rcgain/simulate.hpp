@@ -150,6 +150,10 @@ double max_position_difference(const SimulationResult& a, const SimulationResult
 /// The most metric samples one run keeps (t_end / period · samples_per_period + 1), and the most
 /// steps a fixed-step run may need: requests beyond them are refused up front.
 constexpr long kMaxSamples = 1'000'000;
+/// The metric samples a run of t_end keeps: t = 0, ds, 2ds, ... ≤ t_end with ds = period / samples_per_period.
+inline double metric_samples(double t_end, double period, int samples_per_period) {
+  return std::floor(t_end / (period / samples_per_period)) + 1;
+}
 
 /// Runs one scenario. Refuses (InputError) a run whose sample store or fixed step count is known
 /// to be unreasonable, with the limit in the message; every run ends in bounded time (max_steps,

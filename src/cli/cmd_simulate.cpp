@@ -67,7 +67,7 @@ void add_simulate(CLI::App& app, int& exit_code) {
     if (o->smoothing >= 0) so.friction_smoothing = o->smoothing;
     if (o->t_end > 0) {
       so.t_end = o->t_end;
-      const double samples = std::floor(o->t_end / (c.reference.period() / so.samples_per_period)) + 1;
+      const double samples = metric_samples(o->t_end, c.reference.period(), so.samples_per_period);
       if (samples > kMaxSamples)
         throw InputError("", "--t-end", "keeps " + std::to_string(static_cast<long long>(samples)) + " samples at " +
                                             std::to_string(so.samples_per_period) + " per period; at most " +
