@@ -70,6 +70,7 @@ add_library(rcgain
   src/controller.cpp
   src/l2_measure.cpp
   src/simulate.cpp
+  src/batch.cpp
   src/simulate_case.cpp
   src/verify.cpp
   src/gainset.cpp

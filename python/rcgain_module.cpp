@@ -1,11 +1,14 @@
 // Python module `rcgain` (for /usr/bin/python3): the library's main entry points, with results as
 // plain Python objects (lists, dicts parsed from the tool's JSON), so it embeds in design
 // scripts without any further dependency.
+#include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "rcgain/batch.hpp"
 #include "rcgain/bounds.hpp"
 #include "rcgain/bounds_json.hpp"
 #include "rcgain/io.hpp"
@@ -270,6 +273,64 @@ PYBIND11_MODULE(rcgain, m) {
       py::arg("strict") = false, py::arg("rate") = py::none(),
       "Simulates the case's first scenario (case: a file path or a dict): metrics as rcgain simulate --json writes "
       "them, plus t, error, u samples. rate: the controller's sample rate in Hz (0: continuous; None: the case's).");
+  m.def(
+      "simulate_batch",
+      [](const py::object& case_file, py::object gains, py::object scenarios, py::object rate, int threads, bool strict) {
+        rcgain::Case c = read_case(case_file, strict);
+        rcgain::CaseSimulation cs = rcgain::case_simulation(c);
+        if (!rate.is_none()) cs.options.control_rate = checked_rate(rate);
+        // gain sets: dicts in the case's "gains" form, each over the case's own gains
+        std::vector<std::optional<rcgain::Gains>> sets;
+        if (gains.is_none()) {
+          sets.push_back(std::nullopt);
+        } else {
+          if (!py::isinstance<py::list>(gains) && !py::isinstance<py::tuple>(gains))
+            throw py::type_error("gains must be a list of dicts (each in the case's \"gains\" form)");
+          std::size_t k = 0;
+          for (const py::handle& g : gains) {
+            if (!py::isinstance<py::dict>(g)) throw py::type_error("gains[" + std::to_string(k) + "] must be a dict");
+            const std::string where = "<gains[" + std::to_string(k++) + "]>";
+            nlohmann::json merged = rcgain::gains_json(c.gains);
+            const nlohmann::json given =
+                rcgain::parse_json(py::module_::import("json").attr("dumps")(g).cast<std::string>(), where);
+            for (auto it = given.begin(); it != given.end(); ++it) merged[it.key()] = it.value();
+            sets.push_back(rcgain::parse_gains(rcgain::Field(merged, where), c.robot.dof()));
+          }
+        }
+        std::vector<rcgain::Scenario> chosen;
+        if (scenarios.is_none()) {
+          chosen = cs.scenarios;
+        } else {
+          for (const py::handle& h : scenarios) {
+            const std::string name = h.cast<std::string>();
+            auto it = std::find_if(cs.scenarios.begin(), cs.scenarios.end(), [&](const auto& sc) { return sc.name == name; });
+            if (it == cs.scenarios.end()) throw py::value_error("no scenario named '" + name + "' in the case");
+            chosen.push_back(*it);
+          }
+        }
+        std::vector<rcgain::BatchJob> jobs;
+        for (const auto& g : sets)
+          for (const auto& sc : chosen) jobs.push_back({g, sc, std::nullopt});
+        rcgain::BatchOptions bo;
+        bo.threads = threads;
+        std::vector<rcgain::SimulationResult> runs = [&] {
+          py::gil_scoped_release release;
+          return rcgain::simulate_batch(cs.loop, jobs, cs.options, bo);
+        }();
+        py::list out;
+        for (std::size_t j = 0; j < runs.size(); ++j) {
+          nlohmann::json d = rcgain::simulation_json(runs[j], cs.options);
+          d["scenario"] = jobs[j].scenario.name;
+          d["gain_set"] = static_cast<int>(j / chosen.size());
+          out.append(to_python(d));
+        }
+        return out;
+      },
+      py::arg("case"), py::arg("gains") = py::none(), py::arg("scenarios") = py::none(), py::arg("rate") = py::none(),
+      py::arg("threads") = 0, py::arg("strict") = false,
+      "Simulates every gain set (dicts in the case's \"gains\" form, each over the case's own; None: the case's) on "
+      "every scenario named (None: all the case's) on all cores (threads = 0): a list of metric dicts as rcgain "
+      "simulate --json writes them, gain-set major, each with 'gain_set' (its index) and 'scenario'.");
   m.def(
       "tune",
       [](const py::object& case_file, const std::string& solver, bool strict) {

@@ -162,4 +162,20 @@ refused(lambda: rcgain.dynamics(robot, [0, 0]), ["q", "3"])
 refused(lambda: rcgain.load_robot(os.path.join(DATA, "cases")), ["is a directory"])
 refused(lambda: rcgain.tune(with_("/gains/alpha", "fast")), ["/gains/alpha", "number"])
 refused(lambda: rcgain.verify([1, 2]), ["dict"], TypeError)
+# simulate_batch: every gain set on every scenario on all cores, metrics equal to one run each
+short = with_("/simulation/t_end", 4 * math.pi)  # two periods
+runs = rcgain.simulate_batch(short, gains=[{"Kp": 600}, {"Kp": 2400, "alpha": 1.5}], threads=2)
+assert [r["gain_set"] for r in runs] == [0, 1] and all(r["status"] == "completed" for r in runs), runs
+alone = dict(short, gains=dict(doc["gains"], Kp=2400, alpha=1.5))
+assert runs[1]["final_period_max_error"] == rcgain.simulate(alone)["final_period_max_error"], runs[1]
+assert runs[0]["final_period_max_error"] > runs[1]["final_period_max_error"]  # Kp 600 converges slower
+two = with_("/simulation/scenarios", [{"name": "rest", "initial": "rest"}, {"name": "moving", "initial": "moving"}])
+two["simulation"]["t_end"] = 3.0
+picked = rcgain.simulate_batch(two, scenarios=["moving"])
+assert len(picked) == 1 and picked[0]["scenario"] == "moving", picked
+assert len(rcgain.simulate_batch(two)) == 2
+refused(lambda: rcgain.simulate_batch(doc, gains=[{"Kp": -1}]), ["<gains[0]>", "/Kp"])
+refused(lambda: rcgain.simulate_batch(doc, gains={"Kp": 1}), ["list"], TypeError)
+refused(lambda: rcgain.simulate_batch(doc, scenarios=["nowhere"]), ["nowhere"])
+refused(lambda: rcgain.simulate_batch(doc, threads=-2), ["threads"])
 print("python module: all checks passed")

@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <limits>
 #include <sstream>
-#include <thread>
 
+#include "rcgain/batch.hpp"
 #include "rcgain/dynamics.hpp"
 
 namespace rcgain {
@@ -102,19 +102,8 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
   }
   // r(t) = τ_d(t) − τ_d,N(t) on joint i, evaluated inside each run
   // residual() and the simulation's workspace are per call: runs may go side by side
-  auto run = [&](const std::string& name, bool friction, const std::vector<DisturbanceTerm>& terms, double nu) {
-    Data data(n);
-    std::vector<double> q(n), qd(n), qdd(n);
-    auto residual = [&](double t, std::vector<double>& r) {
-      ref.eval(t, q.data(), qd.data(), qdd.data());
-      const std::vector<double>& tau = rnea(loop.plant_model, data, q.data(), qd.data(), qdd.data());
-      r.assign(tau.begin(), tau.end());
-      for (int k = 0; k <= N; ++k) {
-        const double c = std::cos(k * ref.omega * t), s = std::sin(k * ref.omega * t);
-        for (int i = 0; i < n; ++i)
-          if (represented(g, k, i)) r[i] -= h.A[k][i] * c + h.B[k][i] * s;
-      }
-    };
+  // one experiment: its run (job), then its norms from the run's samples (evaluate)
+  auto job = [&](bool friction, const std::vector<DisturbanceTerm>& terms, double nu) {
     SimulationOptions o = cs.options;
     o.controller = ControllerKind::RC;
     o.control_rate = 0;  // the theorem's continuous loop
@@ -128,25 +117,39 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
     o.samples_per_period = std::max(1000, static_cast<int>(std::ceil(40 * nu / ref.omega)));
     Scenario sc = eq;
     sc.t_end = horizon;
-    SimulationResult r = simulate(loop, sc, o);
+    return BatchJob{std::nullopt, sc, o};
+  };
+  auto evaluate = [&](const std::string& name, const BatchJob& jb, const SimulationResult& run) {
+    Data data(n);
+    std::vector<double> q(n), qd(n), qdd(n);
+    auto residual = [&](double t, std::vector<double>& r) {
+      ref.eval(t, q.data(), qd.data(), qdd.data());
+      const std::vector<double>& tau = rnea(loop.plant_model, data, q.data(), qd.data(), qdd.data());
+      r.assign(tau.begin(), tau.end());
+      for (int k = 0; k <= N; ++k) {
+        const double c = std::cos(k * ref.omega * t), s = std::sin(k * ref.omega * t);
+        for (int i = 0; i < n; ++i)
+          if (represented(g, k, i)) r[i] -= h.A[k][i] * c + h.B[k][i] * s;
+      }
+    };
     L2Experiment e;
     e.name = name;
-    e.status = r.status;
-    e.horizon = horizon;
+    e.status = run.status;
+    e.horizon = jb.scenario.t_end;
     double yy = 0, ww = 0, rr = 0;
     std::vector<double> res;
     double prev_y = 0, prev_w = 0, prev_r = 0;
-    for (std::size_t s = 0; s < r.t.size(); ++s) {
-      residual(r.t[s], res);
+    for (std::size_t s = 0; s < run.t.size(); ++s) {
+      residual(run.t[s], res);
       double y2 = 0, w2 = 0, r2 = 0;
       for (int i = 0; i < n; ++i) {
-        const double y = r.error_rate[s][i] + g.alpha * r.error[s][i], w = r.disturbance[s][i] - res[i];
+        const double y = run.error_rate[s][i] + g.alpha * run.error[s][i], w = run.disturbance[s][i] - res[i];
         y2 += y * y;
         w2 += w * w;
         r2 += res[i] * res[i];
       }
       if (s > 0) {
-        const double dt = r.t[s] - r.t[s - 1];
+        const double dt = run.t[s] - run.t[s - 1];
         yy += 0.5 * dt * (y2 + prev_y);
         ww += 0.5 * dt * (w2 + prev_w);
         rr += 0.5 * dt * (r2 + prev_r);
@@ -173,21 +176,22 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
   };
   std::vector<DisturbanceTerm> step;
   for (int i = 0; i < n; ++i) step.push_back({i, 1, amplitude, M_PI / 2, 0.0});
-  // friction, the sweep and the step are independent runs: two at a time
-  const std::size_t count = freqs.size() + 2;
-  m.experiments.resize(count);
-  auto one = [&](std::size_t j) {
-    if (j == 0) m.experiments[j] = run("friction", true, {}, 0);
-    else if (j == count - 1) m.experiments[j] = run("step", false, step, 0);
-    else m.experiments[j] = run(sine_name(freqs[j - 1]), false, sine_terms(freqs[j - 1]), freqs[j - 1]);
-  };
-  std::thread other([&] {
-    for (std::size_t j = 1; j < count; j += 2) one(j);
-  });
-  for (std::size_t j = 0; j < count; j += 2) one(j);
-  other.join();
+  // friction, the sweep and the step are independent runs: a batch on all cores
+  std::vector<BatchJob> jobs{job(true, {}, 0)};
+  std::vector<std::string> names{"friction"};
+  for (double nu : freqs) {
+    jobs.push_back(job(false, sine_terms(nu), nu));
+    names.push_back(sine_name(nu));
+  }
+  jobs.push_back(job(false, step, 0));
+  names.push_back("step");
+  BatchOptions keep;
+  keep.keep_samples = true;  // the norms integrate the samples
+  const std::vector<SimulationResult> runs = simulate_batch(loop, jobs, cs.options, keep);
+  for (std::size_t j = 0; j < jobs.size(); ++j) m.experiments.push_back(evaluate(names[j], jobs[j], runs[j]));
   auto sine = [&](double nu) {
-    m.experiments.push_back(run(sine_name(nu), false, sine_terms(nu), nu));
+    const BatchJob jb = job(false, sine_terms(nu), nu);
+    m.experiments.push_back(evaluate(sine_name(nu), jb, simulate(loop, jb.scenario, *jb.options)));
     return m.experiments.back().ratio;
   };
   std::vector<double> ratio;

@@ -94,35 +94,47 @@ bool RosenbrockW::try_step(double t, const std::vector<double>& x, const std::ve
   const int n = n_;
   const double g = h * kGamma;
   w_.set_point(t, x.data());
+  // One pass per stage over the state for its argument and one for its right-hand side (the
+  // stage count is fixed, so the sums over earlier stages are written out).
+  const double* u0 = u_[0].data();
+  const double* u1 = u_[1].data();
+  const double* u2 = u_[2].data();
+  const double* x0 = x.data();
+  double* y = y_.data();
+  double* r = r_.data();
+  const double* fy = fy_.data();
   for (int i = 0; i < S; ++i) {
     const double* fi = dx.data();
     if (i > 0) {
-      y_.assign(x.begin(), x.end());
-      for (int j = 0; j < i; ++j) {
-        const double a = k.a[i][j];
-        const double* uj = u_[j].data();
-        for (int l = 0; l < n; ++l) y_[l] += a * uj[l];
-      }
-      f_(t + k.abscissa[i] * h, y_.data(), fy_.data());
-      fi = fy_.data();
+      const double a0 = k.a[i][0], a1 = k.a[i][1], a2 = k.a[i][2];
+      if (i == 1)
+        for (int l = 0; l < n; ++l) y[l] = x0[l] + a0 * u0[l];
+      else if (i == 2)
+        for (int l = 0; l < n; ++l) y[l] = x0[l] + a0 * u0[l] + a1 * u1[l];
+      else
+        for (int l = 0; l < n; ++l) y[l] = x0[l] + a0 * u0[l] + a1 * u1[l] + a2 * u2[l];
+      f_(t + k.abscissa[i] * h, y, fy_.data());
+      fi = fy;
     }
-    for (int l = 0; l < n; ++l) r_[l] = g * fi[l];
-    for (int j = 0; j < i; ++j) {
-      const double c = g * k.c[i][j] / h;
-      const double* uj = u_[j].data();
-      for (int l = 0; l < n; ++l) r_[l] += c * uj[l];
-    }
-    w_.solve(g, r_.data(), u_[i].data());
+    const double c0 = g * k.c[i][0] / h, c1 = g * k.c[i][1] / h, c2 = g * k.c[i][2] / h;
+    if (i == 0)
+      for (int l = 0; l < n; ++l) r[l] = g * fi[l];
+    else if (i == 1)
+      for (int l = 0; l < n; ++l) r[l] = g * fi[l] + c0 * u0[l];
+    else if (i == 2)
+      for (int l = 0; l < n; ++l) r[l] = g * fi[l] + c0 * u0[l] + c1 * u1[l];
+    else
+      for (int l = 0; l < n; ++l) r[l] = g * fi[l] + c0 * u0[l] + c1 * u1[l] + c2 * u2[l];
+    w_.solve(g, r, u_[i].data());
   }
+  static_assert(S == 4, "the stage sums are written out for four stages");
   x_new.resize(n);
   double err = 0;
   bool finite = true;
+  const double* u3 = u_[3].data();
   for (int l = 0; l < n; ++l) {
-    double s = x[l], e = 0;
-    for (int j = 0; j < S; ++j) {
-      s += k.m[j] * u_[j][l];
-      e += k.e[j] * u_[j][l];
-    }
+    const double s = x0[l] + k.m[0] * u0[l] + k.m[1] * u1[l] + k.m[2] * u2[l] + k.m[3] * u3[l];
+    const double e = k.e[0] * u0[l] + k.e[1] * u1[l] + k.e[2] * u2[l] + k.e[3] * u3[l];
     x_new[l] = s;
     const double sc = atol + rtol * std::max(std::fabs(x[l]), std::fabs(s));
     err += (e / sc) * (e / sc);
@@ -134,7 +146,7 @@ bool RosenbrockW::try_step(double t, const std::vector<double>& x, const std::ve
     return false;
   }
   // the embedded solution has order 2: the local error estimate scales as h³
-  const double fac = err == 0 ? 5.0 : std::min(5.0, std::max(0.2, 0.9 * std::pow(err, -1.0 / 3)));
+  const double fac = err == 0 ? 5.0 : std::min(5.0, std::max(0.2, 0.9 / std::cbrt(err)));
   if (err > 1.0) {
     *h_next = h * std::min(1.0, fac);
     return false;

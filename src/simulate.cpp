@@ -49,13 +49,59 @@ const char* friction_name(FrictionMode k) {
 
 namespace {
 
+/// Cholesky factorisation A = LLᵀ of a small symmetric positive definite matrix and its solves
+/// (Golub and Van Loan, Matrix Computations, Alg. 4.2.1). Hand-written, not Eigen's LLT: the
+/// simulator factors M(q) at every right-hand side, and at n ≤ 7 Eigen's dynamic-size LLT and
+/// triangular solves spent several times the arithmetic in size dispatch (callgrind on the paper
+/// case: 1,900 instructions per factor-and-solve against 260 here).
+class SmallCholesky {
+ public:
+  /// Factors the row-major n × n matrix A; false when a pivot is not positive (then solve gives NaN).
+  bool compute(const double* A, int n) {
+    n_ = n;
+    L_.assign(A, A + n * n);
+    bool ok = true;
+    for (int j = 0; j < n; ++j) {
+      double d = L_[j * n + j];
+      for (int k = 0; k < j; ++k) d -= L_[j * n + k] * L_[j * n + k];
+      if (!(d > 0)) ok = false;
+      const double ljj = std::sqrt(d);  // NaN when d ≤ 0: propagates into the solve
+      L_[j * n + j] = ljj;
+      for (int i = j + 1; i < n; ++i) {
+        double v = L_[i * n + j];
+        for (int k = 0; k < j; ++k) v -= L_[i * n + k] * L_[j * n + k];
+        L_[i * n + j] = v / ljj;
+      }
+    }
+    return ok;
+  }
+  /// b ← A⁻¹ b.
+  void solve(double* b) const {
+    const int n = n_;
+    for (int i = 0; i < n; ++i) {
+      double v = b[i];
+      for (int k = 0; k < i; ++k) v -= L_[i * n + k] * b[k];
+      b[i] = v / L_[i * n + i];
+    }
+    for (int i = n - 1; i >= 0; --i) {
+      double v = b[i];
+      for (int k = i + 1; k < n; ++k) v -= L_[k * n + i] * b[k];
+      b[i] = v / L_[i * n + i];
+    }
+  }
+
+ private:
+  int n_ = 0;
+  std::vector<double> L_;
+};
+
 /// The closed-loop right-hand side. State x = [q, q̇, z0, z_1..z_N, ż_1..ż_N] (each n long).
 class ClosedLoopRhs {
  public:
   ClosedLoopRhs(const ClosedLoop& loop, const SimulationOptions& o)
       : L_(loop), o_(o), n_(loop.plant_model.n), sampled_(o.control_rate > 0),
         N_(o.controller == ControllerKind::RC && !sampled_ ? loop.gains.N : 0), plant_(n_), ctrl_(n_), M_(n_, n_),
-        llt_(n_), tau_(n_), qref_(n_), vref_(n_), aref_(n_), e_(n_), ed_(n_), u_(n_), memory_(n_, 0.0),
+        tau_(n_), qref_(n_), vref_(n_), aref_(n_), e_(n_), ed_(n_), edd_(n_), u_(n_), memory_(n_, 0.0),
         held_(n_, 0.0), held_memory_(n_, 0.0), mode_(n_, 1), required_(n_, 0.0) {
     if (o.friction == FrictionMode::Compensated && o.controller != ControllerKind::CT)
       throw InputError("", "--friction", "friction compensation is part of computed torque (--controller ct)");
@@ -63,6 +109,16 @@ class ClosedLoopRhs {
     Fv_ = o.friction == FrictionMode::Off ? std::vector<double>(n_, 0.0) : o.Fv;
     Fc_ = o.friction == FrictionMode::Off ? std::vector<double>(n_, 0.0) : o.Fc;
     plant_model_ = loop.plant_model;
+    Qf_.resize(n_ * N_);
+    kw2f_.resize(n_ * N_);
+    for (int k = 0; k < N_; ++k)
+      for (int i = 0; i < n_; ++i) {
+        Qf_[k * n_ + i] = loop.gains.Q[k][i];
+        const double kw = (k + 1) * loop.reference.omega;
+        kw2f_[k * n_ + i] = kw * kw;
+      }
+    for (auto* v : {&w_inv_s_, &w_gkw2_, &w_gQ_}) v->resize(n_ * N_);
+    for (auto* v : {&w_s_, &w_w_, &w2_}) v->resize(n_);
     if (!o.gravity) plant_model_.gravity = {0, 0, 0};
   }
 
@@ -78,12 +134,26 @@ class ClosedLoopRhs {
   /// sampled controller the torque held since the last sample (set_held).
   const std::vector<double>& control(double t, const double* x) {
     if (sampled_) {
-      L_.reference.eval(t, qref_.data(), vref_.data(), aref_.data());
+      reference_at(t);
       u_ = held_;
       memory_ = held_memory_;
       return u_;
     }
     return law(t, x);
+  }
+  /// The law has a time derivative the peak search can use: the continuous RC or PID law.
+  bool has_rate() const { return !sampled_ && (o_.controller == ControllerKind::RC || o_.controller == ControllerKind::PID); }
+  /// u(t, x) into u and u̇ along ẋ = dx into udot (control_torque_rate), for has_rate().
+  void control_and_rate(double t, const double* x, const double* dx, double* u, double* udot) {
+    const std::vector<double>& uu = law(t, x);
+    std::copy(uu.begin(), uu.end(), u);
+    const int n = n_;
+    for (int i = 0; i < n; ++i) {
+      ed_[i] = x[n + i] - vref_[i];
+      edd_[i] = dx[n + i] - aref_[i];
+    }
+    control_torque_rate(L_.gains, o_.controller == ControllerKind::RC ? Law::Repetitive : Law::PID, n, ed_.data(),
+                        edd_.data(), dx + 2 * n, dx + 3 * n + n * N_, udot);
   }
   /// Sampled-data: the torque (and memory) to hold until the next sample.
   void set_held(const double* u, const double* memory) {
@@ -97,10 +167,33 @@ class ClosedLoopRhs {
     const double qd = x[n_ + i];
     double d = -Fv_[i] * qd;
     if (!exact_coulomb() || mode_[i] != 0) d -= Fc_[i] * friction_sign(i, qd);
-    else d += std::max(-Fc_[i], std::min(Fc_[i], required_[i]));
+    else d += required_[i];
     for (const DisturbanceTerm& w : o_.disturbance)
       if (w.joint == i) d += w.at(t, L_.reference.omega);
     return d;
+  }
+
+  /// q_d, q̇_d, q̈_d at t into qref_, vref_, aref_ (kept: a step evaluates the same instants
+  /// several times, for its stages, W, the peak search and the samples).
+  void reference_at(double t) {
+    if (t == ref_t_) return;
+    // two instants kept: a step's start and end alternate with its stages
+    RefSlot* hit = nullptr;
+    for (RefSlot& r : ref_slots_)
+      if (r.t == t) hit = &r;
+    if (!hit) {
+      hit = &ref_slots_[ref_next_];
+      ref_next_ = 1 - ref_next_;
+      hit->q.resize(n_);
+      hit->v.resize(n_);
+      hit->a.resize(n_);
+      L_.reference.eval(t, hit->q.data(), hit->v.data(), hit->a.data());
+      hit->t = t;
+    }
+    std::copy(hit->q.begin(), hit->q.end(), qref_.begin());
+    std::copy(hit->v.begin(), hit->v.end(), vref_.begin());
+    std::copy(hit->a.begin(), hit->a.end(), aref_.begin());
+    ref_t_ = t;
   }
 
   /// The continuous law at (t, x) into u_.
@@ -110,7 +203,7 @@ class ClosedLoopRhs {
     const double* qd = x + n;
     const double* z0 = x + 2 * n;
     const double* zd = x + 3 * n + n * N_;
-    L_.reference.eval(t, qref_.data(), vref_.data(), aref_.data());
+    reference_at(t);
     const Gains& g = L_.gains;
     switch (o_.controller) {
       case ControllerKind::None: std::fill(u_.begin(), u_.end(), 0.0); break;
@@ -179,21 +272,28 @@ class ClosedLoopRhs {
       tau_[i] = applied(i, u[i]) + d - h[i];
       for (int j = 0; j < n; ++j) M_(i, j) = M[i * n + j];
     }
-    llt_.compute(M_);
-    Eigen::Map<Eigen::VectorXd> tau(tau_.data(), n);
-    if (exact_coulomb()) hold_stuck_joints(tau);
-    Eigen::Map<Eigen::VectorXd>(dx + n, n) = llt_.solve(tau);
+    M_q_.assign(q, q + n);
+    chol_.compute(M.data(), n);
+    if (exact_coulomb()) hold_stuck_joints();
+    std::copy(tau_.begin(), tau_.end(), dx + n);
+    chol_.solve(dx + n);
     for (int i = 0; i < n; ++i) dx[i] = qd[i];
-    // (13) ż0 = q̃̇ + αq̃ and (12) z̈_k = −k²ω² z_k + Q_k(q̃̇ + αq̃)
+    // (13) ż0 = q̃̇ + αq̃ and (12) z̈_k = −k²ω² z_k + Q_k(q̃̇ + αq̃), over the bank's contiguous
+    // [k·n + i] layout
     const double a = L_.gains.alpha;
+    const bool bank = !sampled_ && (o_.controller == ControllerKind::RC || o_.controller == ControllerKind::PID);
     for (int i = 0; i < n; ++i) {
-      double w2 = (qd[i] - vref_[i]) + a * (q[i] - qref_[i]);
-      dx[2 * n + i] = !sampled_ && (o_.controller == ControllerKind::RC || o_.controller == ControllerKind::PID) ? w2 : 0.0;
-      for (int k = 0; k < N_; ++k) {
-        double kw = (k + 1) * L_.reference.omega;
-        dx[3 * n + k * n + i] = zd[k * n + i];
-        dx[3 * n + n * N_ + k * n + i] = -kw * kw * z[k * n + i] + L_.gains.Q[k][i] * w2;
-      }
+      w2_[i] = (qd[i] - vref_[i]) + a * (q[i] - qref_[i]);
+      dx[2 * n + i] = bank ? w2_[i] : 0.0;
+    }
+    std::copy(zd, zd + n * N_, dx + 3 * n);
+    double* zdd = dx + 3 * n + n * N_;
+    for (int k = 0; k < N_; ++k) {
+      const double* Qk = &Qf_[k * n];
+      const double* kw2 = &kw2f_[k * n];
+      const double* zk = z + k * n;
+      double* out = zdd + k * n;
+      for (int i = 0; i < n; ++i) out[i] = -kw2[i] * zk[i] + Qk[i] * w2_[i];
     }
   }
 
@@ -203,7 +303,8 @@ class ClosedLoopRhs {
   ///           nonlinear damping kD1‖q̃̇‖q̃̇);
   ///   CT:     D_q = M_c Kp', D_v = M_c Kd' (+ Fv unless compensated), on the controller's M_c;
   ///   none:   D_v = Fv.
-  /// Joints saturated at the point keep only Fv. The z0 and oscillator rows, (12)–(13), are
+  /// Joints saturated at the point keep only Fv; smoothed friction adds its slope Fc/ε·sech²(q̇/ε).
+  /// The z0 and oscillator rows, (12)–(13), are
   /// linear and exact. M's derivatives, C(q, q̇) and g(q) are left out: the W-method's order
   /// does not depend on W, only its stability does, and these are the non-stiff terms.
   void w_point(double t, const double* x) {
@@ -211,11 +312,15 @@ class ClosedLoopRhs {
     const double* q = x;
     const double* qd = x + n;
     const std::vector<double>& u = control(t, x);
-    update_orientations(plant_model_, plant_, q);
-    const auto& M = crba_oriented(plant_model_, plant_);
-    Wm_.resize(n, n);
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j) Wm_(i, j) = M[i * n + j];
+    if (M_q_.size() == static_cast<std::size_t>(n) && std::equal(q, q + n, M_q_.begin())) {
+      Wm_ = M_;  // the step's start is the last right-hand side's point (the previous step's end)
+    } else {
+      update_orientations(plant_model_, plant_, q);
+      const auto& M = crba_oriented(plant_model_, plant_);
+      Wm_.resize(n, n);
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) Wm_(i, j) = M[i * n + j];
+    }
     Dq_.setZero(n, n);
     Dv_.setZero(n, n);
     const Gains& g = L_.gains;
@@ -256,7 +361,15 @@ class ClosedLoopRhs {
         Dq_.row(i).setZero();
         Dv_.row(i).setZero();
       }
-      if (!compensated_) Dv_(i, i) += Fv_[i];
+      if (!compensated_) {
+        Dv_(i, i) += Fv_[i];
+        // the smoothed Coulomb law's slope, Fc/ε·sech²(q̇/ε): stiff near a reversal (Fc/ε = 5000 N·m·s
+        // on the paper arm at ε = 1e-3); without it in W the steps there were set by stability
+        if (o_.friction_smoothing > 0) {
+          const double th = std::tanh(qd[i] / o_.friction_smoothing);
+          Dv_(i, i) += Fc_[i] / o_.friction_smoothing * (1 - th * th);
+        }
+      }
     }
     w_g_ = -1;  // factor on the next solve
   }
@@ -268,26 +381,24 @@ class ClosedLoopRhs {
   ///       = M b_v − g D_q b_q − g KI (b_z0 + gα b_q) − g Σ Qk (b_ζk − g k²ω² b_zk)/(1 + g²k²ω²)
   ///         − g²α Σ Qk²/(1 + g²k²ω²) b_q.
   void w_solve(double g, const double* b, double* out) {
-    const int n = n_, N = N_;
-    const double a = integrating_ ? L_.gains.alpha : 0.0, w = L_.reference.omega;
+    const int n = n_, N = N_, nN = n * N;
+    const double a = integrating_ ? L_.gains.alpha : 0.0;
     const double* bq = b;
     const double* bv = b + n;
     const double* bz0 = b + 2 * n;
     const double* bz = b + 3 * n;
-    const double* bzd = b + 3 * n + n * N;
+    const double* bzd = b + 3 * n + nN;
     if (g != w_g_) {
       w_A_ = Wm_ + g * Dv_ + (g * g) * Dq_;
       sq_.assign(n, 0.0);
-      w_kw2_.resize(N);
-      w_inv_s_.resize(N);
-      for (int k = 0; k < N; ++k) {
-        w_kw2_[k] = (k + 1) * w * (k + 1) * w;
-        w_inv_s_[k] = 1.0 / (1 + g * g * w_kw2_[k]);
+      for (int m = 0; m < nN; ++m) {
+        w_inv_s_[m] = 1.0 / (1 + g * g * kw2f_[m]);
+        w_gkw2_[m] = g * kw2f_[m];
+        w_gQ_[m] = g * Qf_[m];
       }
-      for (int i = 0; i < n; ++i) {
-        if (!integrating_) continue;
-        for (int k = 0; k < N; ++k) sq_[i] += L_.gains.Q[k][i] * L_.gains.Q[k][i] * w_inv_s_[k];
-        w_A_(i, i) += g * g * (1 + a * g) * (L_.gains.KI[i] + sq_[i]);
+      if (integrating_) {
+        for (int m = 0; m < nN; ++m) sq_[m % n] += Qf_[m] * Qf_[m] * w_inv_s_[m];
+        for (int i = 0; i < n; ++i) w_A_(i, i) += g * g * (1 + a * g) * (L_.gains.KI[i] + sq_[i]);
       }
       for (int s : w_stuck_) {
         w_A_.row(s).setZero();
@@ -296,58 +407,76 @@ class ClosedLoopRhs {
       w_lu_.compute(w_A_);
       w_g_ = g;
     }
-    w_rhs_.noalias() = Wm_ * Eigen::Map<const Eigen::VectorXd>(bv, n);
-    w_rhs_.noalias() -= g * Dq_ * Eigen::Map<const Eigen::VectorXd>(bq, n);
-    if (integrating_)
-      for (int i = 0; i < n; ++i) {
-        double s = L_.gains.KI[i] * (bz0[i] + g * a * bq[i]) + g * a * sq_[i] * bq[i];
-        for (int k = 0; k < N; ++k)
-          s += L_.gains.Q[k][i] * (bzd[k * n + i] - g * w_kw2_[k] * bz[k * n + i]) * w_inv_s_[k];
-        w_rhs_[i] -= g * s;
+    // coefficient-wise products: at these sizes Eigen's GEMV kernel costs more than the arithmetic
+    w_rhs_.noalias() = Wm_.lazyProduct(Eigen::Map<const Eigen::VectorXd>(bv, n));
+    w_rhs_.noalias() -= g * Dq_.lazyProduct(Eigen::Map<const Eigen::VectorXd>(bq, n));
+    if (integrating_) {
+      for (int i = 0; i < n; ++i) w_s_[i] = L_.gains.KI[i] * (bz0[i] + g * a * bq[i]) + g * a * sq_[i] * bq[i];
+      // Σ_k Qk (b_ζk − g k²ω² b_zk)/(1 + g²k²ω²), joint by joint
+      for (int k = 0; k < N; ++k) {
+        const int o = k * n;
+        for (int i = 0; i < n; ++i) w_s_[i] += Qf_[o + i] * (bzd[o + i] - w_gkw2_[o + i] * bz[o + i]) * w_inv_s_[o + i];
       }
+      for (int i = 0; i < n; ++i) w_rhs_[i] -= g * w_s_[i];
+    }
     for (int s : w_stuck_) w_rhs_[s] = bv[s];
     w_xv_ = w_lu_.solve(w_rhs_);
     for (int i = 0; i < n; ++i) {
       const double xv = w_xv_[i];
       out[n + i] = xv;
       out[i] = bq[i] + g * xv;
-      const double wi = xv + a * out[i];
-      out[2 * n + i] = integrating_ ? bz0[i] + g * wi : bz0[i];
-      for (int k = 0; k < N; ++k) {
-        const double zd = (bzd[k * n + i] - g * w_kw2_[k] * bz[k * n + i] + g * L_.gains.Q[k][i] * wi) * w_inv_s_[k];
-        out[3 * n + n * N + k * n + i] = zd;
-        out[3 * n + k * n + i] = bz[k * n + i] + g * zd;
+      w_w_[i] = xv + a * out[i];
+      out[2 * n + i] = integrating_ ? bz0[i] + g * w_w_[i] : bz0[i];
+    }
+    double* oz = out + 3 * n;
+    double* ozd = out + 3 * n + nN;
+    for (int k = 0; k < N; ++k) {
+      const int o = k * n;
+      for (int i = 0; i < n; ++i) {
+        const int m = o + i;
+        const double zd = (bzd[m] - w_gkw2_[m] * bz[m] + w_gQ_[m] * w_w_[i]) * w_inv_s_[m];
+        ozd[m] = zd;
+        oz[m] = bz[m] + g * zd;
       }
     }
   }
 
   /// Stuck joints S (mode 0): friction f_S ∈ [−Fc, Fc] chosen so that (M⁻¹(τ + f))_S = 0.
-  void hold_stuck_joints(Eigen::Map<Eigen::VectorXd>& tau) {
+  void hold_stuck_joints() {
     stuck_.clear();
     for (int i = 0; i < n_; ++i)
       if (mode_[i] == 0) stuck_.push_back(i);
     if (stuck_.empty()) return;
     const int s = static_cast<int>(stuck_.size());
-    Eigen::VectorXd a = llt_.solve(tau);
-    Eigen::MatrixXd A(s, s);
-    Eigen::VectorXd b(s);
-    for (int r = 0; r < s; ++r) {
-      Eigen::VectorXd e = Eigen::VectorXd::Zero(n_);
-      e[stuck_[r]] = 1;
-      Eigen::VectorXd col = llt_.solve(e);
-      for (int c = 0; c < s; ++c) A(c, r) = col[stuck_[c]];
-      b[r] = a[stuck_[r]];
+    // (M⁻¹)_SS f = −(M⁻¹τ)_S, in buffers kept between calls (this runs at every right-hand side
+    // while a joint sticks)
+    if (hold_A_.rows() != s) {
+      hold_A_.resize(s, s);
+      hold_b_.resize(s);
     }
-    Eigen::VectorXd f = A.ldlt().solve(-b);
+    hold_a_.assign(tau_.begin(), tau_.end());
+    chol_.solve(hold_a_.data());
+    for (int r = 0; r < s; ++r) {
+      hold_col_.assign(n_, 0.0);
+      hold_col_[stuck_[r]] = 1;
+      chol_.solve(hold_col_.data());
+      for (int c = 0; c < s; ++c) hold_A_(c, r) = hold_col_[stuck_[c]];
+      hold_b_[r] = -hold_a_[stuck_[r]];
+    }
+    hold_ldlt_.compute(hold_A_);
+    hold_f_ = hold_ldlt_.solve(hold_b_);
     for (int r = 0; r < s; ++r) {
       const int i = stuck_[r];
-      required_[i] = f[r];
-      tau[i] += std::max(-Fc_[i], std::min(Fc_[i], f[r]));
+      // held exactly within a step: the step is cut where |f_i| reaches Fc_i (simulate's break-away
+      // event), so the right-hand side stays smooth and the hold never exceeds Fc on an accepted step
+      required_[i] = hold_f_[r];
+      tau_[i] += hold_f_[r];
     }
   }
 
   /// The friction torque a stuck joint i would need (last evaluation).
   double required(int i) const { return required_[i]; }
+  const std::vector<double>& required_all() const { return required_; }
   /// q_d, q̇_d at the time of the last control() call.
   const std::vector<double>& q_ref() const { return qref_; }
   const std::vector<double>& qd_ref() const { return vref_; }
@@ -364,17 +493,31 @@ class ClosedLoopRhs {
   Model plant_model_;
   Data plant_, ctrl_;
   Eigen::MatrixXd M_;
-  Eigen::LLT<Eigen::MatrixXd> llt_;
+  std::vector<double> M_q_;  ///< the q at which M_ was last formed (w_point reuses it)
+  SmallCholesky chol_;  ///< of the plant's M(q) at the last right-hand side
+  Eigen::MatrixXd hold_A_;
+  Eigen::VectorXd hold_b_, hold_f_;
+  std::vector<double> hold_a_, hold_col_;
+  Eigen::LDLT<Eigen::MatrixXd> hold_ldlt_;
+  double ref_t_ = std::numeric_limits<double>::quiet_NaN();  ///< the time of qref_, vref_, aref_
+  struct RefSlot {
+    double t = std::numeric_limits<double>::quiet_NaN();
+    std::vector<double> q, v, a;
+  };
+  RefSlot ref_slots_[2];
+  int ref_next_ = 0;
   // Rosenbrock–W matrix: plant M, stiffness and damping at the point, its factor for g = w_g_
   Eigen::MatrixXd Wm_, Dq_, Dv_, w_A_;
   Eigen::VectorXd w_rhs_, w_xv_;
-  std::vector<double> w_kw2_, w_inv_s_;
+  /// The bank's gains in its state layout [k·n + i]: Q_k,i and (kω)², and per g of W's factor
+  /// 1/(1 + g²k²ω²), g k²ω², g Q_k,i.
+  std::vector<double> Qf_, kw2f_, w_inv_s_, w_gkw2_, w_gQ_, w_s_, w_w_, w2_;
   Eigen::PartialPivLU<Eigen::MatrixXd> w_lu_;
   std::vector<double> sq_;
   std::vector<int> w_stuck_;
   double w_g_ = -1;
   bool integrating_ = false;
-  std::vector<double> Fv_, Fc_, tau_, qref_, vref_, aref_, e_, ed_, u_, memory_, held_, held_memory_;
+  std::vector<double> Fv_, Fc_, tau_, qref_, vref_, aref_, e_, ed_, edd_, u_, memory_, held_, held_memory_;
   std::vector<int> mode_, stuck_;
   std::vector<double> required_;
 };
@@ -581,6 +724,10 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   const double ds = period / o.samples_per_period;
   long next_sample = 0;
   const long total_samples = static_cast<long>(std::floor(t_end / ds + 1e-9)) + 1;
+  if (o.keep_samples) {
+    for (auto* v : {&r.q, &r.q_ref, &r.error, &r.u, &r.error_rate, &r.u_memory, &r.disturbance}) v->reserve(total_samples);
+    r.t.reserve(total_samples);
+  }
   r.peak_torque.assign(n, 0.0);
   r.peak_torque_time.assign(n, 0.0);
   std::vector<long> at_limit(n, 0);
@@ -605,50 +752,112 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
     }
     r.peak_memory[i] = f.memory();
   };
+  // per-period metrics accumulated sample by sample (period p holds samples p·per .. (p+1)·per − 1;
+  // only complete periods are kept at the end)
+  const long per = o.samples_per_period;
+  long recorded = 0;
+  std::vector<PeriodMetrics> acc;
+  std::vector<double> acc_sum;
   auto record = [&](double t, const double* state) {
     const std::vector<double>& u = f.control(t, state);  // also evaluates the reference at t
     const std::vector<double>& qref = f.q_ref();
     const std::vector<double>& vref = f.qd_ref();
+    const long p = recorded / per;
+    if (static_cast<long>(acc.size()) <= p) {
+      acc.emplace_back();
+      acc.back().max_per_joint.assign(n, 0.0);
+      acc.back().rms_per_joint.assign(n, 0.0);
+      acc_sum.push_back(0.0);
+    }
+    PeriodMetrics& m = acc[p];
+    double e2 = 0;
+    for (int i = 0; i < n; ++i) {
+      const double e = state[i] - qref[i];
+      e2 += e * e;
+      m.max_per_joint[i] = std::max(m.max_per_joint[i], std::fabs(e));
+      m.rms_per_joint[i] += e * e;
+      if (std::fabs(u[i]) > r.peak_torque[i]) note_peak(i, t, std::fabs(u[i]), state);
+      if (std::fabs(u[i]) >= loop.torque_limits[i]) ++at_limit[i];
+    }
+    m.max_error = std::max(m.max_error, std::sqrt(e2));
+    acc_sum[p] += e2;
+    ++recorded;
+    if (!o.keep_samples) return;
     std::vector<double> qs(state, state + n), e(n), us(u.begin(), u.end()), ed(n);
     for (int i = 0; i < n; ++i) {
       e[i] = state[i] - qref[i];
       ed[i] = state[n + i] - vref[i];
-      if (std::fabs(u[i]) > r.peak_torque[i]) note_peak(i, t, std::fabs(u[i]), state);
-      if (std::fabs(u[i]) >= loop.torque_limits[i]) ++at_limit[i];
     }
     r.t.push_back(t);
-    r.q.push_back(qs);
+    r.q.push_back(std::move(qs));
     r.q_ref.push_back(qref);
-    r.error.push_back(e);
-    r.u.push_back(us);
-    r.error_rate.push_back(ed);
+    r.error.push_back(std::move(e));
+    r.u.push_back(std::move(us));
+    r.error_rate.push_back(std::move(ed));
     r.u_memory.push_back(f.memory());
     std::vector<double> d(n);
     if (f.exact_coulomb() && std::count(mode.begin(), mode.end(), 0) > 0) f(t, state, peak_state.data());  // stuck joints' friction
     for (int i = 0; i < n; ++i) d[i] = f.disturbance(i, t, state);
-    r.disturbance.push_back(d);
+    r.disturbance.push_back(std::move(d));
   };
 
   Stepper stepper(f, o);
+  std::vector<double> required_end(n), probe(dim), probe_dx(dim);
   constexpr int kScan = 4;
   std::array<std::vector<double>, kScan + 1> scan_u;
-  auto scan_step = [&](double t0, double h, double h_interp, const double* x_start, const double* x_end) {
+  // The grid's interior values are exact evaluations of u on the interpolant, or (`modelled`, on
+  // a step without a friction event under the continuous RC/PID law) read off the cubic through
+  // u and u̇ at the step's ends, which agrees with them to O(h⁴); either way a candidate maximum
+  // is confirmed by exact evaluations, so a reported peak is always u at an interpolated state.
+  std::vector<double> u_end(n), udot_start(n), udot_end(n);
+  auto scan_step = [&](double t0, double h, double h_interp, const double* x_start, const double* x_end,
+                       const double* dx_start, const double* dx_end, bool modelled) {
     const double span = h / h_interp;
-    for (int k = 0; k <= kScan; ++k) {
-      const double th = span * k / kScan;
-      const double* st = k == 0 ? x_start : (k == kScan ? x_end : nullptr);
-      if (!st) {
-        stepper.at(th, peak_state.data());
-        st = peak_state.data();
+    if (modelled) {
+      f.control_and_rate(t0, x_start, dx_start, u_end.data(), udot_start.data());
+      scan_u[0] = u_end;
+      f.control_and_rate(t0 + h, x_end, dx_end, u_end.data(), udot_end.data());
+      scan_u[kScan] = u_end;
+      for (int k : {0, kScan})
+        for (int i = 0; i < n; ++i)
+          if (std::fabs(scan_u[k][i]) > r.peak_torque[i]) {
+            f.control(t0 + (k == 0 ? 0 : h), k == 0 ? x_start : x_end);  // the reference and memory at the peak
+            note_peak(i, t0 + (k == 0 ? 0 : h), std::fabs(scan_u[k][i]), k == 0 ? x_start : x_end);
+          }
+      for (int k = 1; k < kScan; ++k) {
+        const double th = double(k) / kScan;  // cubic Hermite basis at θ
+        const double h00 = (1 + 2 * th) * (1 - th) * (1 - th), h10 = th * (1 - th) * (1 - th);
+        const double h01 = th * th * (3 - 2 * th), h11 = th * th * (th - 1);
+        scan_u[k].resize(n);
+        for (int i = 0; i < n; ++i)
+          scan_u[k][i] = h00 * scan_u[0][i] + h01 * scan_u[kScan][i] + h * (h10 * udot_start[i] + h11 * udot_end[i]);
       }
-      scan_u[k] = f.control(t0 + th * h_interp, st);
-      for (int i = 0; i < n; ++i)
-        if (std::fabs(scan_u[k][i]) > r.peak_torque[i]) note_peak(i, t0 + th * h_interp, std::fabs(scan_u[k][i]), st);
+    } else {
+      for (int k = 0; k <= kScan; ++k) {
+        const double th = span * k / kScan;
+        const double* st = k == 0 ? x_start : (k == kScan ? x_end : nullptr);
+        if (!st) {
+          stepper.at(th, peak_state.data());
+          st = peak_state.data();
+        }
+        scan_u[k] = f.control(t0 + th * h_interp, st);
+        for (int i = 0; i < n; ++i)
+          if (std::fabs(scan_u[k][i]) > r.peak_torque[i]) note_peak(i, t0 + th * h_interp, std::fabs(scan_u[k][i]), st);
+      }
     }
+    // a modelled value may fall short of the exact one by O(h⁴): confirm candidates within a margin
+    const double slack = modelled ? 1e-7 : 1e-12;
     for (int i = 0; i < n; ++i) {
       int kb = 0;  // the grid's largest |u_i|; the maximum lies within a grid cell of it
       for (int k = 1; k <= kScan; ++k)
         if (std::fabs(scan_u[k][i]) > std::fabs(scan_u[kb][i])) kb = k;
+      if (modelled && kb > 0 && kb < kScan && std::fabs(scan_u[kb][i]) > r.peak_torque[i] * (1 - slack)) {
+        stepper.at(span * kb / kScan, peak_state.data());  // the modelled grid maximum, evaluated exactly
+        const double tk = t0 + span * kb / kScan * h_interp;
+        const double val = f.control(tk, peak_state.data())[i];
+        if (std::fabs(val) > r.peak_torque[i]) note_peak(i, tk, std::fabs(val), peak_state.data());
+        scan_u[kb][i] = val;
+      }
       // successive parabolic interpolation through three points around it, kept inside the
       // bracket [θ_{kb−1}, θ_{kb+1}]; an evaluation only where the parabola could beat the peak
       const int c = std::min(std::max(kb, 1), kScan - 1);
@@ -661,7 +870,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
         if (!(curv < 0)) break;  // no interior maximum of the parabola
         const double tv = std::min(hi, std::max(lo, 0.5 * (th[0] + th[1]) - d1 / (2 * curv)));
         const double pred = v[0] + d1 * (tv - th[0]) + curv * (tv - th[0]) * (tv - th[1]);  // Newton form
-        if (!(pred > r.peak_torque[i] * (1 - 1e-12))) break;
+        if (!(pred > r.peak_torque[i] * (1 - slack))) break;
         stepper.at(tv, peak_state.data());
         const double val = std::fabs(f.control(t0 + tv * h_interp, peak_state.data())[i]);
         if (val > r.peak_torque[i]) note_peak(i, t0 + tv * h_interp, val, peak_state.data());
@@ -758,10 +967,52 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       }
     }
     double h_interp = h;  // the span of the step's interpolant
-    // velocity reversals within the step: cut at the first one
+    bool event = false;
+    // friction events within the step: a velocity reversal of a slipping joint, or a stuck joint
+    // whose holding torque leaves [−Fc, Fc] (break-away); cut the step at the first one
     if (f.exact_coulomb()) {
       double theta_cut = 2;
       int joint = -1;
+      bool breakaway = false;
+      std::copy(f.required_all().begin(), f.required_all().end(), required_end.begin());  // at (t + h, x1)
+      for (int i = 0; i < n; ++i) {
+        if (mode[i] != 0 || !(std::fabs(required_end[i]) > f.Fc()[i])) continue;
+        // the holding torque along the step's interpolant: excess(θ) = |f_i(θ)| − Fc_i, a root by
+        // the Illinois variant of regula falsi (excess < 0 at the start: joints beyond it broke away
+        // at the end of the previous step)
+        auto excess = [&](double th) {
+          stepper.at(th, probe.data());
+          f(t + th * h, probe.data(), probe_dx.data());
+          return std::fabs(f.required(i)) - f.Fc()[i];
+        };
+        double lo = 0, hi = 1, glo = excess(0), ghi = std::fabs(required_end[i]) - f.Fc()[i];
+        if (!(glo < 0)) {
+          hi = 0;
+        } else {
+          int side = 0;
+          for (int it = 0; it < 60 && hi - lo > 1e-12; ++it) {
+            const double mid = std::min(hi, std::max(lo, lo - glo * (hi - lo) / (ghi - glo)));
+            const double gm = excess(mid);
+            if (gm < 0) {
+              lo = mid;
+              glo = gm;
+              if (side == -1) ghi *= 0.5;
+              side = -1;
+            } else {
+              hi = mid;
+              ghi = gm;
+              if (side == 1) glo *= 0.5;
+              side = 1;
+            }
+            if (gm == 0) break;
+          }
+        }
+        if (hi < theta_cut) {
+          theta_cut = hi;
+          joint = i;
+          breakaway = true;
+        }
+      }
       for (int i = 0; i < n; ++i) {
         if (mode[i] == 0 || f.Fc()[i] == 0) continue;
         if (x1[n + i] * mode[i] >= 0) continue;
@@ -774,7 +1025,15 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
         if (hi < theta_cut) {
           theta_cut = hi;
           joint = i;
+          breakaway = false;
         }
+      }
+      if (joint >= 0 && breakaway && theta_cut * h < h_min) {
+        // the holding torque already exceeds Fc at the step's start: break away there, redo the step
+        mode[joint] = required_end[joint] > 0 ? -1 : 1;
+        f(t, x.data(), dx.data());
+        ++r.events;
+        continue;
       }
       if (joint >= 0) {
         // redo the step up to the crossing; if that shorter step is rejected, take the state
@@ -790,13 +1049,21 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
         }
         h = hc;
         to_sample = false;
-        x1[n + joint] = 0.0;
+        event = true;
         ++r.events;
-        settle_mode(joint, t + h, x1);
+        if (breakaway) {
+          // slips the way the holding torque was pushing against: the friction now opposes it
+          f(t + h, x1.data(), f1.data());
+          mode[joint] = f.required(joint) > 0 ? -1 : 1;
+        } else {
+          x1[n + joint] = 0.0;
+          settle_mode(joint, t + h, x1);
+        }
         f(t + h, x1.data(), f1.data());
+        std::copy(f.required_all().begin(), f.required_all().end(), required_end.begin());
       }
     }
-    if (!f.sampled()) scan_step(t, h, h_interp, x.data(), x1.data());
+    if (!f.sampled()) scan_step(t, h, h_interp, x.data(), x1.data(), dx.data(), f1.data(), f.has_rate() && !event);
     // samples in (t, t + h]
     while (next_sample < total_samples && next_sample * ds <= t + h * (1 + 1e-12)) {
       double ts = next_sample * ds;
@@ -826,13 +1093,16 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       for (int i = 0; i < n; ++i)
         if (std::fabs(u[i]) > r.peak_torque[i]) note_peak(i, t, std::fabs(u[i]), x.data());
       f(t, x.data(), dx.data());
+      std::copy(f.required_all().begin(), f.required_all().end(), required_end.begin());
     }
-    // stuck joints break away when holding them needs more than Fc
+    // stuck joints break away when holding them needs more than Fc at the step's end (a crossing
+    // inside a step was cut above; this catches the torque's jump at a controller sample)
     if (f.exact_coulomb())
       for (int i = 0; i < n; ++i)
-        if (mode[i] == 0 && std::fabs(f.required(i)) > f.Fc()[i]) {
-          mode[i] = f.required(i) > 0 ? -1 : 1;
+        if (mode[i] == 0 && std::fabs(required_end[i]) > f.Fc()[i]) {
+          mode[i] = required_end[i] > 0 ? -1 : 1;
           f(t, x.data(), dx.data());
+          std::copy(f.required_all().begin(), f.required_all().end(), required_end.begin());
         }
     double big = 0;
     bool finite = true;
@@ -856,34 +1126,19 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   r.final_state.assign(x.begin(), x.begin() + 2 * n);
 
   // metrics per full period
-  const long per = o.samples_per_period;
-  const long full = static_cast<long>(r.t.size() - 1) / per;
+  const long full = (recorded - 1) / per;
   for (long p = 0; p < full; ++p) {
-    PeriodMetrics m;
-    m.max_per_joint.assign(n, 0.0);
-    m.rms_per_joint.assign(n, 0.0);
-    double sum = 0;
-    for (long s = p * per; s < (p + 1) * per; ++s) {
-      double e2 = 0;
-      for (int i = 0; i < n; ++i) {
-        double e = r.error[s][i];
-        e2 += e * e;
-        m.max_per_joint[i] = std::max(m.max_per_joint[i], std::fabs(e));
-        m.rms_per_joint[i] += e * e;
-      }
-      m.max_error = std::max(m.max_error, std::sqrt(e2));
-      sum += e2;
-    }
-    m.rms_error = std::sqrt(sum / per);
+    PeriodMetrics& m = acc[p];
+    m.rms_error = std::sqrt(acc_sum[p] / per);
     for (double& v : m.rms_per_joint) v = std::sqrt(v / per);
-    r.periods.push_back(m);
+    r.periods.push_back(std::move(m));
   }
   if (!r.periods.empty()) {
     r.final_period_max_error = r.periods.back().max_error;
     r.final_period_max_error_per_joint = r.periods.back().max_per_joint;
   }
   r.saturation_fraction.resize(n);
-  for (int i = 0; i < n; ++i) r.saturation_fraction[i] = r.t.empty() ? 0.0 : double(at_limit[i]) / r.t.size();
+  for (int i = 0; i < n; ++i) r.saturation_fraction[i] = recorded == 0 ? 0.0 : double(at_limit[i]) / recorded;
   r.convergence_rate = fit_convergence_rate(r.periods, period);
   r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return r;

@@ -1,6 +1,7 @@
 // Gain tuning (tune.hpp).
 #include "rcgain/tune.hpp"
 
+#include "rcgain/batch.hpp"
 #include "rcgain/control_law.hpp"
 
 #include <algorithm>
@@ -222,10 +223,13 @@ TorqueCheck check_torques(const CaseSimulation& cs, const Gains& g, double tm) {
   L.gains = g;
   const int n = static_cast<int>(L.torque_limits.size());
   t.peak.assign(n, 0.0);
-  for (const Scenario& sc : cs.scenarios) {
-    SimulationOptions o = cs.options;
-    o.controller = ControllerKind::RC;
-    SimulationResult r = simulate(L, sc, o);
+  SimulationOptions o = cs.options;
+  o.controller = ControllerKind::RC;
+  std::vector<BatchJob> jobs;
+  for (const Scenario& sc : cs.scenarios) jobs.push_back({std::nullopt, sc, o});
+  BatchOptions keep;
+  keep.keep_samples = true;  // the cuts are taken at the largest sampled torques as well
+  for (SimulationResult& r : simulate_batch(L, jobs, o, keep)) {
     if (!r.ok() || !torque_violations(r, L.torque_limits, tm).empty()) t.ok = false;
     for (int i = 0; i < n; ++i) t.peak[i] = std::max(t.peak[i], r.peak_torque[i]);
     t.runs.push_back(std::move(r));

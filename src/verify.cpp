@@ -4,7 +4,9 @@
 #include <cmath>
 #include <cstdio>
 #include <sstream>
-#include <thread>
+#include <limits>
+
+#include "rcgain/batch.hpp"
 
 namespace rcgain {
 
@@ -46,12 +48,20 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
     rep.l2 = measure_l2_gain(cs, vo.gamma);
     rep.l2->constants = vo.gamma_constants;
   }
-  for (const Scenario& sc : cs.scenarios) {
+  // The scenarios' runs side by side, then every agreement check's two reference runs side by
+  // side (simulate_batch: all cores).
+  SimulationOptions o = cs.options;
+  o.controller = ControllerKind::RC;
+  std::vector<BatchJob> main_jobs;
+  for (const Scenario& sc : cs.scenarios) main_jobs.push_back({std::nullopt, sc, o});
+  const std::vector<SimulationResult> runs = simulate_batch(cs.loop, main_jobs, o);
+  std::vector<BatchJob> reference_jobs;
+  std::vector<std::size_t> checked;  // scenario index of each pair of reference jobs
+  for (std::size_t k = 0; k < cs.scenarios.size(); ++k) {
+    const Scenario& sc = cs.scenarios[k];
+    const SimulationResult& r = runs[k];
     ScenarioVerdict v;
     v.name = sc.name;
-    SimulationOptions o = cs.options;
-    o.controller = ControllerKind::RC;
-    SimulationResult r = simulate(cs.loop, sc, o);
     v.status = r.status;
     v.peak_torque = r.peak_torque;
     v.torque_limits = cs.loop.torque_limits;
@@ -64,6 +74,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
                  r.final_period_max_error <= v.first_period_max_error;
     v.convergence_rate = r.convergence_rate;
     v.agreement_tolerance = cs.agreement_tolerance;
+    v.agreement_ok = !vo.check_agreement && r.ok();
     if (vo.check_agreement && r.ok()) {
       SimulationOptions tight = o, fixed = o;
       tight.integrator = Integrator::Dopri5;
@@ -81,24 +92,29 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
         v.agreement_note = buf;
         v.agreement_checked = false;
         v.agreement_ok = false;
-        rep.scenarios.push_back(v);
-        continue;
+      } else {
+        reference_jobs.push_back({std::nullopt, sc, tight});
+        reference_jobs.push_back({std::nullopt, sc, fixed});
+        checked.push_back(k);
       }
-      // the two reference runs are independent: run them side by side
-      SimulationResult a, b;
-      std::thread other([&] { b = simulate(cs.loop, sc, fixed); });
-      a = simulate(cs.loop, sc, tight);
-      other.join();
+    }
+    rep.scenarios.push_back(v);
+  }
+  if (!reference_jobs.empty()) {
+    BatchOptions keep;
+    keep.keep_samples = true;  // the agreement compares q sample by sample
+    const std::vector<SimulationResult> refs = simulate_batch(cs.loop, reference_jobs, o, keep);
+    for (std::size_t k = 0; k < checked.size(); ++k) {
+      const SimulationResult& a = refs[2 * k];
+      const SimulationResult& b = refs[2 * k + 1];
+      ScenarioVerdict& v = rep.scenarios[checked[k]];
       v.integrator_difference =
           a.ok() && b.ok() ? max_position_difference(a, b) : std::numeric_limits<double>::infinity();
       if (!a.ok()) v.agreement_note = "the Dormand-Prince reference run ended " + a.status + ": " + a.message;
       else if (!b.ok()) v.agreement_note = "the RK4 reference run ended " + b.status + ": " + b.message;
       v.agreement_ok = v.integrator_difference <= cs.agreement_tolerance;
       v.agreement_checked = true;
-    } else {
-      v.agreement_ok = !vo.check_agreement && r.ok();
     }
-    rep.scenarios.push_back(v);
   }
   return rep;
 }

@@ -24,6 +24,7 @@ add_executable(rcgain_tests
   test_bounds_cli.cpp
   test_controller.cpp
   test_bad_inputs.cpp
+  test_batch.cpp
 )
 target_compile_options(rcgain_tests PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_tests PRIVATE rcgain GTest::gtest_main mpfr ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
@@ -33,7 +34,9 @@ target_compile_definitions(rcgain_tests PRIVATE
   RCGAIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   RCGAIN_CLI="$<TARGET_FILE:rcgain_cli>")
 add_dependencies(rcgain_tests rcgain_cli)
-gtest_discover_tests(rcgain_tests DISCOVERY_TIMEOUT 60)
+# NO_PRETTY_VALUES: test names without the "# GetParam() = ..." suffix (it printed addresses for
+# some parameters, so names changed from build to build and ctest's cost data never matched).
+gtest_discover_tests(rcgain_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 
 # The soundness campaign (issue 10): random DH and URDF robots, certified bounds against KDL and
 # dense sampling. A short run here; tools/soundness-campaign.sh runs it at scale.
@@ -52,7 +55,7 @@ add_executable(rcgain_controller_alloc test_controller_alloc.cpp)
 target_compile_options(rcgain_controller_alloc PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_controller_alloc PRIVATE rcgain GTest::gtest_main)
 target_compile_definitions(rcgain_controller_alloc PRIVATE RCGAIN_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
-gtest_discover_tests(rcgain_controller_alloc DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(rcgain_controller_alloc DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 
 # The embedding example (examples/), run the way a user would.
 # Six periods of the Puma560 case at its 1 kHz rate: the error falls (measured 3.1e-2 to 2.6e-3 rad).

@@ -152,11 +152,14 @@ TEST_P(RandomRobotBounds, CertifiedBoundIsNeverBelowSampledMaxima) {
 }
 
 // n ≤ 3 to tolerance; larger n with a time limit (the bound stays sound when stopped early).
+// 30,000 samples (and the compass search from the 10 best) at n = 5, 6: the sampling of the
+// Christoffel derivatives is what these two cost (80 s of the Release suite at 100,000, 300 s
+// under the sanitizers), and their bounds, stopped at 2 s, sit 5 % to 100 % above any maximum.
 INSTANTIATE_TEST_SUITE_P(Seeds, RandomRobotBounds,
                          ::testing::Values(RandomCase{2, 1, 1e-6, 60, 100000}, RandomCase{2, 2, 1e-6, 60, 100000},
                                            RandomCase{3, 3, 1e-5, 60, 100000}, RandomCase{3, 4, 1e-5, 60, 100000},
-                                           RandomCase{4, 5, 1e-3, 2, 100000}, RandomCase{5, 6, 1e-3, 2, 100000},
-                                           RandomCase{6, 7, 1e-3, 2, 100000}),
+                                           RandomCase{4, 5, 1e-3, 2, 100000}, RandomCase{5, 6, 1e-3, 2, 30000},
+                                           RandomCase{6, 7, 1e-3, 2, 30000}),
                          [](const auto& pinfo) {
                            return "n" + std::to_string(pinfo.param.n) + "_seed" + std::to_string(pinfo.param.seed);
                          });

@@ -238,8 +238,8 @@ TEST(PaperCase, RosenbrockWAgreesWithTightDormandPrinceInAFifthOfTheSteps) {
   SimulationResult dp = p.run(ControllerKind::RC, FrictionMode::On, -1, Integrator::Dopri5);
   ASSERT_TRUE(ref.ok() && rw.ok() && dp.ok());
   ASSERT_EQ(ref.t.size(), rw.t.size());
-  EXPECT_LT(max_position_difference(ref, rw), 1e-6);  // measured 5.9e-7 at rtol 1e-6 (Dormand–Prince at rtol 1e-6: 1.0e-5)
-  EXPECT_LT(5 * rw.steps, dp.steps);  // measured 19182 against 103391
+  EXPECT_LT(max_position_difference(ref, rw), 1e-6);  // measured 1.7e-7 at rtol 1e-6 (Dormand–Prince at rtol 1e-6: 1.9e-9 since break-aways are located events)
+  EXPECT_LT(5 * rw.steps, dp.steps);  // measured 18468 against 103207
 }
 
 /// The paper's claims hold under either adaptive integrator.
@@ -292,6 +292,29 @@ TEST(PaperCase, FrictionEventsNeitherStallNorChatter) {
   EXPECT_GT(on.events, 50);                        // velocity reversals were crossed…
   EXPECT_LT(on.events, 400);                       // …once each, not chattered
   EXPECT_LT(on.steps + on.rejected, 1.5 * (off.steps + off.rejected));  // and cost no step-size collapse
+}
+
+TEST(PaperCase, StuckJointsBreakAwayAtTheInstantTheirHoldReachesFc) {
+  // A stuck joint is held exactly within a step and the step is cut where the holding torque
+  // reaches ±Fc (a located event, like a velocity reversal): on every sample the friction torque
+  // of a joint at rest stays within [−Fc, Fc], and the steps that used to be rejected at the kink
+  // are gone (1432 rejected before the event was located, 576 after).
+  Paper p;
+  SimulationResult r = p.run(ControllerKind::RC, FrictionMode::On);
+  ASSERT_TRUE(r.ok()) << r.message;
+  const double Fc = 5;  // the case's Coulomb friction (viscous 5 too, times q̇ = 0 while stuck)
+  int stuck = 0;
+  double worst = 0;
+  for (std::size_t s = 1; s < r.t.size(); ++s)
+    for (int i = 0; i < 3; ++i)
+      if (std::fabs(r.q[s][i] - r.q[s - 1][i]) < 1e-12) {  // at rest over a whole sample interval
+        ++stuck;
+        worst = std::max(worst, std::fabs(r.disturbance[s][i]));
+      }
+  EXPECT_GT(stuck, 10);                   // joints do stick in this run
+  EXPECT_LE(worst, Fc * (1 + 1e-9));      // and are never held with more than Fc
+  EXPECT_LT(r.rejected, 0.05 * r.steps);  // measured 576 of 18468
+  EXPECT_GT(r.events, 200);               // reversals and break-aways: 255
 }
 
 TEST(PaperCase, DivergentGainsEndWithAStatusNotNaN) {

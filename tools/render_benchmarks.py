@@ -13,7 +13,9 @@ def ms(b):
 
 def main(d):
     d = pathlib.Path(d)
-    runs = {p.stem: json.loads(p.read_text()) for p in sorted(d.glob("*.json"))}
+    files = {p.stem: json.loads(p.read_text()) for p in sorted(d.glob("*.json"))}
+    runs = {k: v for k, v in files.items() if "benchmarks" in v}  # Google Benchmark output
+    extra = {k: v for k, v in files.items() if "benchmarks" not in v}  # process timings, the scipy loop
     ctx = next(iter(runs.values()))["context"]
     import subprocess
     cpu = subprocess.run(["sh", "-c", "lscpu | sed -n 's/^Model name: *//p'"], capture_output=True, text=True).stdout.strip()
@@ -63,19 +65,76 @@ def main(d):
     b = get("BM_contour_500x500")
     if b:
         out.append(f"| γ contour grid 500×500 | {ms(b):.2f} ms | | ≤ 50 ms |")
-    for arg, name in ((0, "repetitive controller"), (1, "PID")):
-        for ig, iname in ((1, "dopri5"), (2, "Rosenbrock–W (rosw, the default)")):
-            b = get(f"BM_simulate_paper_case/controller:{arg}/integrator:{ig}/iterations:5")
-            if b:
-                out.append(f"| paper case, 50 s, {name}, {iname} rtol 1e-6, exact Coulomb friction | {ms(b):.0f} ms | "
-                           f"{b['steps']:.0f} steps, {b['rejected']:.0f} rejected, {b['events']:.0f} friction events, "
-                           f"{b['realtime_factor']:.0f}× real time; max \\|q − q_ref\\| = {b['max_q_error']:.2g} rad "
-                           f"against dopri5 at rtol 1e-11 | ≤ 100 ms (500× real time) |")
     b = get("BM_tune_main_job/iterations:1")
     if b:
         out.append(f"| main job (`rcgain tune`, no plots) | {ms(b) / 1000:.2f} s | γ = {b['gamma']:.5g}, "
                    f"{b['outer_iterations']:.0f} outer iterations | ≤ 5 s |")
+    out += simulator_section(get, extra)
     print("\n".join(out))
+
+
+def simulator_section(get, extra):
+    """The simulator's benchmarks (tools/bench/bench_simulate.cpp) against issue 16's targets."""
+    out = ["", "## Simulator", "",
+           "Each run's accuracy is max |q − q_ref| over its metric samples against Dormand–Prince at rtol 1e-11 "
+           "(1e-10 for the Panda) on the same model and friction law.", "",
+           "| run | time | steps (rejected) | friction events | max \|q − q_ref\| | real-time factor |",
+           "| --- | --- | --- | --- | --- | --- |"]
+
+    def sim(arg, ig, sm):
+        return get(f"BM_simulate_paper_case/controller:{arg}/integrator:{ig}/smoothed:{sm}/iterations:5")
+
+    for arg, name in ((0, "repetitive controller"), (1, "PID")):
+        for ig, iname in ((2, "rosw (default)"), (1, "dopri5")):
+            for sm, fname in ((0, "exact Coulomb"), (1, "tanh friction, ε = 1e-3")):
+                b = sim(arg, ig, sm)
+                if b:
+                    out.append(f"| paper case 50 s, {name}, {iname}, {fname} | {ms(b):.1f} ms | {b['steps']:.0f} "
+                               f"({b['rejected']:.0f}) | {b['events']:.0f} | {b['max_q_error']:.2g} rad | "
+                               f"{b['realtime_factor']:.0f}× |")
+    p = get("BM_simulate_panda_30s/iterations:3")
+    if p:
+        out.append(f"| panda case 30 s from rest, its gains, continuous controller, rosw | {ms(p):.1f} ms | "
+                   f"{p['steps']:.0f} ({p['rejected']:.0f}) | {p['events']:.0f} | {p['max_q_error']:.2g} rad | "
+                   f"{p['realtime_factor']:.0f}× |")
+    out += ["", "| target (issue 16) | measured | met |", "| --- | --- | --- |"]
+    exact, smooth = sim(0, 2, 0), sim(0, 2, 1)
+    scipy, proc = extra.get("scipy_baseline"), extra.get("process_simulate_paper")
+
+    def row(what, value, ok):
+        out.append(f"| {what} | {value} | {'yes' if ok else '**no**'} |")
+
+    if exact:
+        row("paper case 50 s (default integrator, exact friction) ≤ 30 ms, max \|q − q_ref\| ≤ 1e-6 rad",
+            f"{ms(exact):.1f} ms, {exact['max_q_error']:.2g} rad", ms(exact) <= 30 and exact["max_q_error"] <= 1e-6)
+    if exact and scipy:
+        ratio = scipy["seconds"] / (ms(exact) / 1e3)
+        row("≥ 500× the hand-written scipy loop (LSODA, tanh friction; tools/scipy_baseline.py, same run)",
+            f"{ratio:.0f}× (scipy {scipy['seconds']:.1f} s, {scipy['nfev']} evaluations; its q within "
+            f"{scipy['max_q_difference_vs_rcgain']:.1g} rad of rcgain's on the same smoothed problem)", ratio >= 500)
+    if proc:
+        row("whole `rcgain simulate` process ≤ 50 ms", f"{proc['min_seconds'] * 1e3:.0f} ms (median "
+            f"{proc['median_seconds'] * 1e3:.0f} ms of {proc['runs']})", proc["min_seconds"] <= 0.05)
+    if exact and smooth:
+        r = ms(smooth) / ms(exact)
+        row("smoothed friction ≤ 2× the exact cost at the same accuracy",
+            f"{r:.2f}× ({smooth['max_q_error']:.2g} against {exact['max_q_error']:.2g} rad)",
+            r <= 2 and smooth["max_q_error"] <= 2 * exact["max_q_error"])
+    if p:
+        row("Panda 30 s ≤ 0.3 s", f"{ms(p) / 1e3:.3f} s", ms(p) <= 300 and p["completed"])
+    v = get("BM_verify/panda/iterations:1")
+    if v:
+        row("Panda `verify`, all scenarios and the cross-check, ≤ 5 s",
+            f"{ms(v) / 1e3:.2f} s ({v['scenarios']:.0f} scenarios, {v['agreement_checked']:.0f} cross-checked)",
+            ms(v) <= 5000 and v["agreement_checked"] == v["scenarios"])
+    vp = get("BM_verify/paper/iterations:1")
+    if vp:
+        out.append(f"| (paper case `verify`, for comparison) | {ms(vp) / 1e3:.2f} s | |")
+    one, allc = get("BM_batch_paper_case/1/iterations:2/real_time"), get("BM_batch_paper_case/0/iterations:2/real_time")
+    if one and allc:
+        out.append(f"| batch API throughput, paper case 50 s (16 gain sets) | {one['simulations_per_second']:.1f} "
+                   f"simulations/s on 1 thread, {allc['simulations_per_second']:.1f} on {allc['threads']:.0f} | |")
+    return out
 
 
 if __name__ == "__main__":

@@ -118,7 +118,9 @@ def main(w):
                 kv["seconds"] = line.split(":", 1)[1].strip()
         out.append(f"| {t} | {kv.get('seconds', '')} | {kv.get('number_of_executed_units', '')} | "
                    f"{kv.get('average_exec_per_sec', '')} | {cov} | {kv.get('peak_rss_mb', '')} | {arts} |")
-    out += ["", "## Sanitizers", ""]
+    out += ["", "## Sanitizers", "",
+            "The whole suite under AddressSanitizer + UndefinedBehaviorSanitizer (clang, `-DRCGAIN_SANITIZE=ON`), "
+            "run by `tools/run-tests-sanitized.sh`, which `.ci/run` calls after the Release suite:", ""]
     sp = ROOT / "reports" / "sanitizer.txt"
     out += (["```"] + sp.read_text().strip().splitlines() + ["```"]) if sp.exists() else ["not run"]
     print("\n".join(out))

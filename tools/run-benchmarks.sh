@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Builds (Release), runs every Google Benchmark binary under tools/bench/ and regenerates
-# reports/benchmarks.md from their JSON output, naming the machine. Takes about 5 minutes
+# Builds (Release), runs every Google Benchmark binary under tools/bench/, the process timings and
+# the scipy baseline, and regenerates reports/benchmarks.md from their JSON output, naming the
+# machine. Takes about 8 minutes
 # (puma560's and the larger random robots' bounds run against their time limits).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -8,10 +9,16 @@ tools/setup.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc)" >/dev/null
 mkdir -p reports/bench
-for b in bench_dynamics bench_design bench_bounds; do
+for b in bench_dynamics bench_design bench_simulate bench_bounds; do
   echo "running $b" >&2
   "build/tools/bench/$b" --benchmark_format=json --benchmark_out="reports/bench/$b.json" --benchmark_out_format=json >/dev/null
 done
+# whole processes, and the hand-written scipy loop the simulator is measured against (issue 16),
+# measured here in the same run rather than quoted
+echo "running process timings and tools/scipy_baseline.py (about 2 minutes)" >&2
+/usr/bin/python3 tools/bench/process_time.py reports/bench/process_simulate_paper.json 20 -- \
+  build/rcgain simulate data/cases/paper.json --quiet
+/usr/bin/python3 tools/scipy_baseline.py --t-end 50 --json reports/bench/scipy_baseline.json >/dev/null
 /usr/bin/python3 tools/render_benchmarks.py reports/bench > reports/benchmarks.md.tmp
 mv reports/benchmarks.md.tmp reports/benchmarks.md
 echo "wrote reports/benchmarks.md" >&2

@@ -6,10 +6,20 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/setup.sh
-cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRCGAIN_SANITIZE=ON -DRCGAIN_BUILD_PYTHON=OFF \
-  -DRCGAIN_BUILD_BENCHMARKS=OFF >/dev/null
+# clang: it builds this tree under the sanitizers in 6 min against g++'s 14 on 2 cores (src/bounds.cpp
+# alone 88 s against 173 s), which is what lets CI run this suite beside the Release one.
+# -O2 with line tables: reports carry file:line; -O1 saved little and slowed the suite.
+if [ -f build-asan/CMakeCache.txt ] && ! grep -q "CMAKE_CXX_COMPILER:.*clang++" build-asan/CMakeCache.txt; then
+  rm -rf build-asan
+fi
+CC=clang CXX=clang++ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -gline-tables-only -DNDEBUG" -DRCGAIN_SANITIZE=ON \
+  -DRCGAIN_BUILD_PYTHON=OFF -DRCGAIN_BUILD_BENCHMARKS=OFF >/dev/null
+build_start=$(date +%s)
 cmake --build build-asan -j"$(nproc)"
-export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1
+build_seconds=$(( $(date +%s) - build_start ))
+tests/seed-ctest-costs.sh build-asan
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:malloc_context_size=10
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 start=$(date +%s)
 set +e
@@ -20,10 +30,11 @@ tail -n 40 build-asan/ctest.log
 mkdir -p reports
 {
   echo "sanitizers: address, undefined (no recovery), leak detection on"
-  echo "compiler: $(c++ --version | head -1)"
+  echo "compiler: $(clang++ --version | head -1)"
   echo "date: $(date -u +%Y-%m-%d)"
   grep -E "tests passed|tests failed" build-asan/ctest.log | tail -1
-  echo "seconds: $(( $(date +%s) - start ))"
+  echo "build seconds: $build_seconds"
+  echo "test seconds: $(( $(date +%s) - start ))"
   echo "reports: $(grep -cE "ERROR: AddressSanitizer|runtime error:|ERROR: LeakSanitizer" build-asan/ctest.log || true)"
   echo "excluded: python_module (not built: the interpreter is not instrumented), cmake_package (builds an unsanitized consumer)"
 } >reports/sanitizer.txt

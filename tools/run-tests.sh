@@ -5,4 +5,5 @@ cd "$(dirname "$0")/.."
 tools/setup.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc)"
+tests/seed-ctest-costs.sh build  # long tests first on a fresh clone
 ctest --test-dir build --output-on-failure -j"$(nproc)"

@@ -10,7 +10,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev pybind11-dev python3-dev
   libnlopt-cxx-dev coinor-libipopt-dev
   libmpfr-dev libssl-dev libtinyxml2-dev
-  python3-numpy python3-matplotlib python3-jsonschema
+  python3-numpy python3-scipy python3-matplotlib python3-jsonschema
+  clang libclang-rt-14-dev
 )
 
 missing=()

@@ -47,4 +47,23 @@ inline void control_torque(const Gains& g, Law law, int n, const double* e, cons
   }
 }
 
+/// du/dt of (11) along a trajectory, for all n joints into udot: from q̃̇, q̃̈, ż0 and z̈_k (zdd[k·n + i]),
+///   u̇ = −Kp q̃̇ − Kd q̃̈ − kD1 (‖q̃̇‖ q̃̈ + q̃̇ (q̃̇·q̃̈)/‖q̃̇‖) − KI ż0 − Σ_k Qk z̈_k.
+/// The simulator's peak-torque search models u over a step by the cubic through u and u̇ at its ends.
+inline void control_torque_rate(const Gains& g, Law law, int n, const double* ed, const double* edd, const double* z0d,
+                                const double* zdd, double* udot) {
+  const int N = law == Law::Repetitive ? g.N : 0;
+  const double kd1 = law == Law::Repetitive ? g.kD1 : 0.0;
+  double nu2 = 0, dot = 0;
+  for (int i = 0; i < n; ++i) {
+    nu2 += ed[i] * ed[i];
+    dot += ed[i] * edd[i];
+  }
+  const double nu = std::sqrt(nu2), proj = nu > 0 ? dot / nu : 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double y2d = oscillator_output(g, i, n, N, z0d[i], zdd);
+    udot[i] = -g.Kp[i] * ed[i] - g.Kd[i] * edd[i] - kd1 * (nu * edd[i] + ed[i] * proj) - y2d;
+  }
+}
+
 }  // namespace rcgain

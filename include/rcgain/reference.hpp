@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "rcgain/json_field.hpp"
@@ -37,10 +38,38 @@ struct Reference {
       if (qd) qd[i] = T(0.0);
       if (qdd) qdd[i] = T(0.0);
     }
+    // For double, cos kωt and sin kωt come from those of ωt by the angle-addition recurrence while
+    // the harmonics are consecutive (one sincos per evaluation instead of one per harmonic; the
+    // rounding grows like k·ε, below 1e-14 for k ≤ 40), directly after a gap. Other scalars
+    // (intervals) evaluate each harmonic directly.
+    [[maybe_unused]] double c1 = 1, s1 = 0, ck = 1, sk = 0;
+    [[maybe_unused]] int kc = 0;
+    if constexpr (std::is_same_v<T, double>) {
+      c1 = std::cos(omega * t);
+      s1 = std::sin(omega * t);
+    }
     for (const Harmonic& h : harmonics) {
       T w = T(static_cast<double>(h.k)) * T(omega);  // kω
-      T arg = w * t;
-      T c = cos(arg), s = sin(arg);
+      T c, s;
+      if constexpr (std::is_same_v<T, double>) {
+        if (h.k >= kc && h.k - kc <= 4 && h.k <= 40) {
+          for (; kc < h.k; ++kc) {
+            const double cn = ck * c1 - sk * s1;
+            sk = sk * c1 + ck * s1;
+            ck = cn;
+          }
+        } else {
+          ck = std::cos(w * t);
+          sk = std::sin(w * t);
+          kc = h.k;
+        }
+        c = ck;
+        s = sk;
+      } else {
+        T arg = w * t;
+        c = cos(arg);
+        s = sin(arg);
+      }
       for (int i = 0; i < n; ++i) {
         T A(h.a[i]), B(h.b[i]);
         if (q) q[i] = q[i] + A * c + B * s;

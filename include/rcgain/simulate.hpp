@@ -76,6 +76,9 @@ struct SimulationOptions {
   /// this rate with the torque held between samples; the plant is integrated as before, the
   /// integrator restarted at every sample.
   double control_rate = 0;
+  /// false: the metrics only (periods, peaks, status); the per-sample vectors of the result stay
+  /// empty. Batches of runs (batch.hpp) keep only metrics by default.
+  bool keep_samples = true;
 };
 
 /// "continuous" or "sampled at R Hz (zero-order hold)": how every report names the controller's timing.

@@ -262,7 +262,7 @@ void forbid_non_finite(CLI::App& app) {
         }
         return {};
       },
-      "FINITE");
+      "");  // no description: "FINITE" after every option's type in --help said nothing a user needs
   for (CLI::App* sub : app.get_subcommands({}))
     for (CLI::Option* opt : sub->get_options()) {
       bool file = false;
