@@ -56,15 +56,14 @@ namespace {
 /// case: 1,900 instructions per factor-and-solve against 260 here).
 class SmallCholesky {
  public:
-  /// Factors the row-major n × n matrix A; false when a pivot is not positive (then solve gives NaN).
-  bool compute(const double* A, int n) {
+  /// Factors the row-major n × n matrix A. A pivot that is not positive gives NaN, which the solve
+  /// carries into the state, where the simulator's divergence check ends the run.
+  void compute(const double* A, int n) {
     n_ = n;
     L_.assign(A, A + n * n);
-    bool ok = true;
     for (int j = 0; j < n; ++j) {
       double d = L_[j * n + j];
       for (int k = 0; k < j; ++k) d -= L_[j * n + k] * L_[j * n + k];
-      if (!(d > 0)) ok = false;
       const double ljj = std::sqrt(d);  // NaN when d ≤ 0: propagates into the solve
       L_[j * n + j] = ljj;
       for (int i = j + 1; i < n; ++i) {
@@ -73,7 +72,6 @@ class SmallCholesky {
         L_[i * n + j] = v / ljj;
       }
     }
-    return ok;
   }
   /// b ← A⁻¹ b.
   void solve(double* b) const {
@@ -441,7 +439,8 @@ class ClosedLoopRhs {
     }
   }
 
-  /// Stuck joints S (mode 0): friction f_S ∈ [−Fc, Fc] chosen so that (M⁻¹(τ + f))_S = 0.
+  /// Stuck joints S (mode 0): the friction f_S that keeps them at rest, (M⁻¹(τ + f))_S = 0 (exact;
+  /// the step is cut where |f_i| reaches Fc_i, so it stays within [−Fc, Fc] on accepted steps).
   void hold_stuck_joints() {
     stuck_.clear();
     for (int i = 0; i < n_; ++i)
@@ -704,11 +703,13 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   std::vector<int>& mode = f.modes();
   // At q̇_i = 0: stuck if the friction torque that holds the joint (q̈_i = 0) is within ±Fc;
   // otherwise it slips the way the rest of the torque pushes it, against the holding torque.
+  // a joint released from rest slips against the torque that held it
+  auto slip_against = [](double holding) { return holding > 0 ? -1 : 1; };
   auto settle_mode = [&](int i, double t, const std::vector<double>& state) {
     mode[i] = 0;
     f(t, state.data(), tmp.data());
     const double req = f.required(i);
-    if (std::fabs(req) > f.Fc()[i]) mode[i] = req > 0 ? -1 : 1;
+    if (std::fabs(req) > f.Fc()[i]) mode[i] = slip_against(req);
   };
   for (int i = 0; i < n; ++i) {
     if (!f.exact_coulomb() || f.Fc()[i] == 0) {
@@ -756,8 +757,8 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   // only complete periods are kept at the end)
   const long per = o.samples_per_period;
   long recorded = 0;
-  std::vector<PeriodMetrics> acc;
-  std::vector<double> acc_sum;
+  std::vector<PeriodMetrics> acc;  // rms fields hold sums of squares until the end
+  std::vector<double> record_error(n);
   auto record = [&](double t, const double* state) {
     const std::vector<double>& u = f.control(t, state);  // also evaluates the reference at t
     const std::vector<double>& qref = f.q_ref();
@@ -767,31 +768,28 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       acc.emplace_back();
       acc.back().max_per_joint.assign(n, 0.0);
       acc.back().rms_per_joint.assign(n, 0.0);
-      acc_sum.push_back(0.0);
     }
     PeriodMetrics& m = acc[p];
+    std::vector<double>& e = record_error;
     double e2 = 0;
     for (int i = 0; i < n; ++i) {
-      const double e = state[i] - qref[i];
-      e2 += e * e;
-      m.max_per_joint[i] = std::max(m.max_per_joint[i], std::fabs(e));
-      m.rms_per_joint[i] += e * e;
+      e[i] = state[i] - qref[i];
+      e2 += e[i] * e[i];
+      m.max_per_joint[i] = std::max(m.max_per_joint[i], std::fabs(e[i]));
+      m.rms_per_joint[i] += e[i] * e[i];
       if (std::fabs(u[i]) > r.peak_torque[i]) note_peak(i, t, std::fabs(u[i]), state);
       if (std::fabs(u[i]) >= loop.torque_limits[i]) ++at_limit[i];
     }
     m.max_error = std::max(m.max_error, std::sqrt(e2));
-    acc_sum[p] += e2;
+    m.rms_error += e2;
     ++recorded;
     if (!o.keep_samples) return;
-    std::vector<double> qs(state, state + n), e(n), us(u.begin(), u.end()), ed(n);
-    for (int i = 0; i < n; ++i) {
-      e[i] = state[i] - qref[i];
-      ed[i] = state[n + i] - vref[i];
-    }
+    std::vector<double> qs(state, state + n), us(u.begin(), u.end()), ed(n);
+    for (int i = 0; i < n; ++i) ed[i] = state[n + i] - vref[i];
     r.t.push_back(t);
     r.q.push_back(std::move(qs));
     r.q_ref.push_back(qref);
-    r.error.push_back(std::move(e));
+    r.error.push_back(e);
     r.u.push_back(std::move(us));
     r.error_rate.push_back(std::move(ed));
     r.u_memory.push_back(f.memory());
@@ -974,6 +972,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       double theta_cut = 2;
       int joint = -1;
       bool breakaway = false;
+      double required_start = 0;  // the holding torque at the step's start, when it is already beyond Fc
       std::copy(f.required_all().begin(), f.required_all().end(), required_end.begin());  // at (t + h, x1)
       for (int i = 0; i < n; ++i) {
         if (mode[i] != 0 || !(std::fabs(required_end[i]) > f.Fc()[i])) continue;
@@ -986,6 +985,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
           return std::fabs(f.required(i)) - f.Fc()[i];
         };
         double lo = 0, hi = 1, glo = excess(0), ghi = std::fabs(required_end[i]) - f.Fc()[i];
+        const double held_at_start = f.required(i);
         if (!(glo < 0)) {
           hi = 0;
         } else {
@@ -1011,6 +1011,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
           theta_cut = hi;
           joint = i;
           breakaway = true;
+          required_start = held_at_start;
         }
       }
       for (int i = 0; i < n; ++i) {
@@ -1030,7 +1031,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       }
       if (joint >= 0 && breakaway && theta_cut * h < h_min) {
         // the holding torque already exceeds Fc at the step's start: break away there, redo the step
-        mode[joint] = required_end[joint] > 0 ? -1 : 1;
+        mode[joint] = slip_against(required_start);
         f(t, x.data(), dx.data());
         ++r.events;
         continue;
@@ -1054,7 +1055,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
         if (breakaway) {
           // slips the way the holding torque was pushing against: the friction now opposes it
           f(t + h, x1.data(), f1.data());
-          mode[joint] = f.required(joint) > 0 ? -1 : 1;
+          mode[joint] = slip_against(f.required(joint));
         } else {
           x1[n + joint] = 0.0;
           settle_mode(joint, t + h, x1);
@@ -1100,7 +1101,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
     if (f.exact_coulomb())
       for (int i = 0; i < n; ++i)
         if (mode[i] == 0 && std::fabs(required_end[i]) > f.Fc()[i]) {
-          mode[i] = required_end[i] > 0 ? -1 : 1;
+          mode[i] = slip_against(required_end[i]);
           f(t, x.data(), dx.data());
           std::copy(f.required_all().begin(), f.required_all().end(), required_end.begin());
         }
@@ -1129,7 +1130,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   const long full = (recorded - 1) / per;
   for (long p = 0; p < full; ++p) {
     PeriodMetrics& m = acc[p];
-    m.rms_error = std::sqrt(acc_sum[p] / per);
+    m.rms_error = std::sqrt(m.rms_error / per);
     for (double& v : m.rms_per_joint) v = std::sqrt(v / per);
     r.periods.push_back(std::move(m));
   }
