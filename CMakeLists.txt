@@ -41,6 +41,8 @@ find_package(Threads REQUIRED)
 find_package(NLopt REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+# rcgain serve's HTTP server (Debian's libcpp-httplib-dev, built as a library); the CLI only
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 # Warnings for project code only.
 # -ffp-contract=off: the interval error-free transformations need every operation rounded as written.
@@ -76,6 +78,8 @@ add_library(rcgain
   src/gainset.cpp
   src/optimize.cpp
   src/tune.cpp
+  src/pareto.cpp
+  src/design_session.cpp
   src/tune_diagnosis.cpp
 )
 add_library(rcgain::rcgain ALIAS rcgain)
@@ -97,10 +101,12 @@ add_executable(rcgain_cli
   src/cli/cmd_certify.cpp
   src/cli/cmd_simulate.cpp
   src/cli/cmd_tune.cpp
+  src/cli/cmd_pareto.cpp
+  src/cli/cmd_serve.cpp
 )
 set_target_properties(rcgain_cli PROPERTIES OUTPUT_NAME rcgain)
 target_compile_options(rcgain_cli PRIVATE ${RCGAIN_WARNINGS})
-target_link_libraries(rcgain_cli PRIVATE rcgain CLI11::CLI11)
+target_link_libraries(rcgain_cli PRIVATE rcgain CLI11::CLI11 PkgConfig::HTTPLIB)
 target_compile_definitions(rcgain_cli PRIVATE RCGAIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # The embedding example: the controller in a 1 kHz loop against the simulated plant.

@@ -23,33 +23,6 @@ namespace {
 /// (40)'s right-hand side (l2_gain.hpp), short for the constraints below.
 double r40(const DesignScalars& c, double a, double kp, double* da, double* dkp) { return condition40_rhs(c, a, kp, da, dkp); }
 
-/// The conditions (38)–(40) that do not hold with the relative margin (52pd is implied by them).
-std::vector<const Condition*> short_of_margin(const Certificate& cert, double margin) {
-  std::vector<const Condition*> out;
-  for (const auto& cd : cert.conditions)
-    if (cd.id != "52pd" && !(cd.lhs >= (1 + margin) * cd.rhs * (1 - 1e-9))) out.push_back(&cd);
-  return out;
-}
-
-/// δ = num/den of (52)–(53) and its gradient in (α, kp, kd); −∞ where den ≤ 0.
-double delta_of(const DesignScalars& c, double a, double kp, double kd, double* g) {
-  auto t = l2_gain_terms<double>(c.c1, c.c2, c.lambda_max_M, a, kp, kd);
-  if (!(t.den > 0)) {
-    if (g) g[0] = g[1] = g[2] = 0;
-    return -1e6;
-  }
-  if (g) {
-    const double da[3][3] = {{-c.lambda_max_M, kp - c.c1, 2 * c.c2}, {0, a, 0}, {1, 0, 0}};
-    for (int v = 0; v < 3; ++v) {
-      double dnum = da[v][0] * t.a2 + t.a1 * da[v][1] - 0.5 * t.a3 * da[v][2];
-      double dal = v == 0 ? 1.0 : 0.0;
-      double dden = da[v][1] + 2 * a * dal * t.a1 + a * a * da[v][0] + dal * t.a3 + a * da[v][2];
-      g[v] = (dnum * t.den - t.num * dden) / (t.den * t.den);
-    }
-  }
-  return t.num / t.den;
-}
-
 /// The scalar-gain problem's variables (α, λm{Kp}, λm{Kd}) with their box: (38) with kD1 at most
 /// its bound caps α, (39) with margin floors λm{Kp}.
 SmoothProblem scalar_gain_box(const DesignScalars& c, const GainBox& box, double margin) {
@@ -68,6 +41,31 @@ SolverSummary run(const SmoothProblem& p, const std::string& solver) {
 }
 
 }  // namespace
+
+std::vector<const Condition*> short_of_margin(const Certificate& cert, double margin) {
+  std::vector<const Condition*> out;
+  for (const auto& cd : cert.conditions)
+    if (cd.id != "52pd" && !(cd.lhs >= (1 + margin) * cd.rhs * (1 - 1e-9))) out.push_back(&cd);
+  return out;
+}
+
+double delta_of(const DesignScalars& c, double a, double kp, double kd, double* g) {
+  auto t = l2_gain_terms<double>(c.c1, c.c2, c.lambda_max_M, a, kp, kd);
+  if (!(t.den > 0)) {
+    if (g) g[0] = g[1] = g[2] = 0;
+    return -1e6;
+  }
+  if (g) {
+    const double da[3][3] = {{-c.lambda_max_M, kp - c.c1, 2 * c.c2}, {0, a, 0}, {1, 0, 0}};
+    for (int v = 0; v < 3; ++v) {
+      double dnum = da[v][0] * t.a2 + t.a1 * da[v][1] - 0.5 * t.a3 * da[v][2];
+      double dal = v == 0 ? 1.0 : 0.0;
+      double dden = da[v][1] + 2 * a * dal * t.a1 + a * a * da[v][0] + dal * t.a3 + a * da[v][2];
+      g[v] = (dnum * t.den - t.num * dden) / (t.den * t.den);
+    }
+  }
+  return t.num / t.den;
+}
 
 SolverSummary minimize_gamma(const DesignScalars& c, const GainBox& box, double margin, const std::vector<TorqueCut>& cuts,
                              const std::string& solver, bool diagonal, int n, const std::vector<double>& x0) {
@@ -195,8 +193,6 @@ SolverSummary minimize_kd(const DesignScalars& c, double kp, double gamma_target
   return run(P, solver);
 }
 
-namespace {
-
 Gains gains_from(const Gains& base, const std::vector<double>& x, double kc1, double margin, bool diagonal, int n) {
   Gains g = base;
   g.alpha = x[0];
@@ -210,6 +206,23 @@ Gains gains_from(const Gains& base, const std::vector<double>& x, double kc1, do
   g.kD1 = (1 + margin) * x[0] * kc1;
   return g;
 }
+
+std::vector<TorqueCut> initial_torque_cuts(const Case& c, const CaseSimulation& cs, double tm) {
+  const int n = c.robot.dof();
+  std::vector<TorqueCut> cuts;
+  for (const Scenario& sc : cs.scenarios) {
+    std::vector<double> qr(n), vr(n);
+    c.reference.eval(0.0, qr.data(), vr.data(), static_cast<double*>(nullptr));
+    double nu = 0;
+    for (int i = 0; i < n; ++i) nu += (sc.qd0[i] - vr[i]) * (sc.qd0[i] - vr[i]);
+    for (int i = 0; i < n; ++i)
+      if (std::isfinite(cs.loop.torque_limits[i]))
+        cuts.push_back({i, sc.q0[i] - qr[i], sc.qd0[i] - vr[i], std::sqrt(nu), 0.0, 0.995 * (1 - tm) * cs.loop.torque_limits[i]});
+  }
+  return cuts;
+}
+
+namespace {
 
 struct TorqueCheck {
   bool ok = true;
@@ -281,16 +294,16 @@ std::pair<double, double> rate_gain_caps(double rate, double mu, double margin) 
   return {kp_max, kd_max};
 }
 
-TuneResult tune(const Case& c, const TuneOptions& options) {
-  const auto t0 = std::chrono::steady_clock::now();
-  TuneOptions o = options;  // the case's gain bounds replace the defaults
+TuneSetup tune_setup(const Case& c, const TuneOptions& options) {
+  TuneSetup s;
+  s.options = options;
+  TuneOptions& o = s.options;  // the case's gain bounds replace the defaults
   const GainBounds& cb = c.tuning_bounds;
   if (cb.alpha) std::tie(o.box.alpha_lo, o.box.alpha_hi) = std::pair((*cb.alpha)[0], (*cb.alpha)[1]);
   if (cb.Kp) std::tie(o.box.kp_lo, o.box.kp_hi) = std::pair((*cb.Kp)[0], (*cb.Kp)[1]);
   if (cb.Kd) std::tie(o.box.kd_lo, o.box.kd_hi) = std::pair((*cb.Kd)[0], (*cb.Kd)[1]);
   if (cb.kD1) std::tie(o.box.kD1_lo, o.box.kD1_hi) = std::pair((*cb.kD1)[0], (*cb.kD1)[1]);
   if (o.box.alpha_lo <= 0) o.box.alpha_lo = 1e-3;
-  TuneResult res;
   double rate_mu = 0;
   const double box_kp_hi = o.box.kp_hi, box_kd_hi = o.box.kd_hi;
   if (c.control_rate > 0) {
@@ -309,50 +322,206 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
     } else {
       m << "control rate " << c.control_rate << " Hz stated, but M(q_d(t)) is singular on the reference: no cap";
     }
-    res.gain_caps.push_back(m.str());
+    s.gain_caps.push_back(m.str());
   }
-  auto say = [&](const std::string& s) {
-    if (o.progress) o.progress(s);
+  auto say = [&](const std::string& text) {
+    if (o.progress) o.progress(text);
   };
-  for (const std::string& cap : res.gain_caps) say(cap);
-  const int n = c.robot.dof();
+  for (const std::string& cap : s.gain_caps) say(cap);
   CertifyOptions co;
   co.source = o.constants;
   co.bounds = o.bounds;
   co.given_bounds = o.given_bounds;
   co.bounds_file = o.bounds_file;
   say(o.given_bounds ? "bound constants from " + o.bounds_file : "certifying the bound constants");
-  SupNorm qd, qdd;
-  std::vector<UsedConstant> constants = design_constants(c, co, &qd, &qdd);
-  Certificate probe = certify_gains(constants, gain_scalars(c.gains), o.constants);
-  const DesignScalars dc = probe.design();
-  CaseSimulation cs = case_simulation(c);
-  const double tm = o.torque_margin >= 0 ? o.torque_margin : (cs.torque_margin > 0 ? cs.torque_margin : 0.01);
-  res.torque_limits = cs.loop.torque_limits;
+  s.constants = design_constants(c, co, &s.qd, &s.qdd);
+  s.design = certify_gains(s.constants, gain_scalars(c.gains), o.constants).design();
+  s.sim = case_simulation(c);
+  s.torque_margin = o.torque_margin >= 0 ? o.torque_margin : (s.sim.torque_margin > 0 ? s.sim.torque_margin : 0.01);
   {
     DiagnosisInputs di;
-    for (const UsedConstant& k : constants) {
+    for (const UsedConstant& k : s.constants) {
       if (k.name == "kg") di.kg = k.value;
       else if (k.name == "kM") di.kM = k.value;
       else if (k.name == "kc1") di.kc1 = k.value;
       else if (k.name == "kc2") di.kc2 = k.value;
       else if (k.name == "lambda_max_M") di.lambda_max_M = k.value;
     }
-    di.qd_norm = qd.upper;
-    di.qdd_norm = qdd.upper;
+    di.qd_norm = s.qd.upper;
+    di.qdd_norm = s.qdd.upper;
     di.alpha_lo = o.box.alpha_lo;
     di.alpha_hi = o.box.alpha_hi;
     di.kp_hi = box_kp_hi;  // the diagnosis applies the rate's caps itself
     di.kd_hi = box_kd_hi;
     di.margin = o.margin;
-    di.torque_margin = tm;
+    di.torque_margin = s.torque_margin;
     di.control_rate = c.control_rate;
     di.mu = rate_mu;
     if (o.constants == ConstantsSource::Certified || (c.reported.kg && c.reported.kM && c.reported.kc1 && c.reported.kc2)) {
       say("checking the necessary conditions");
-      res.diagnosis = diagnose(cs, di);
+      s.diagnosis = diagnose(s.sim, di);
     }
   }
+  return s;
+}
+
+TuneResult TuneSetup::result() const {
+  TuneResult r;
+  r.torque_limits = sim.loop.torque_limits;
+  r.diagnosis = diagnosis;
+  r.gain_caps = gain_caps;
+  return r;
+}
+
+std::vector<double> minimize_gamma_simulated(const Case& c, const TuneSetup& setup, TuneResult& res) {
+  const TuneOptions& o = setup.options;
+  const DesignScalars& dc = setup.design;
+  const CaseSimulation& cs = setup.sim;
+  const double tm = setup.torque_margin;
+  const int n = c.robot.dof();
+  auto say = [&](const std::string& text) {
+    if (o.progress) o.progress(text);
+  };
+  // Ipopt on the smooth surrogate, cuts refined by simulation
+  // The initial instant of every scenario gives exact cuts before any simulation: there the
+  // integrator and oscillators are at rest, so u(0) = −Kp q̃(0) − Kd q̃̇(0) − kD1‖q̃̇(0)‖q̃̇(0).
+  std::vector<TorqueCut> cuts = initial_torque_cuts(c, cs, tm);
+  std::vector<double> best_x, last;
+  SolverSummary best_solver;
+  double best_gamma = std::numeric_limits<double>::infinity();
+  std::vector<double> closest_peak;
+  double closest_excess = std::numeric_limits<double>::infinity();
+  for (int it = 1; it <= o.max_outer; ++it) {
+    SolverSummary s = minimize_gamma(dc, o.box, o.margin, cuts, "ipopt", o.diagonal, n, last);
+    res.solver = s;
+    res.outer_iterations = it;
+    if (s.x.empty()) break;
+    last = s.x;
+    Gains g = gains_from(c.gains, s.x, dc.kc1, o.margin, o.diagonal, n);
+    // a candidate counts only when it keeps the margins on (38)–(40) and δ > 0
+    Certificate cand = certify_gains(setup.constants, gain_scalars(g), o.constants);
+    const bool conditions_ok = cand.certified && s.success && short_of_margin(cand, o.margin).empty();
+    TorqueCheck tc = check_torques(cs, g, tm);
+    tc.ok = tc.ok && conditions_ok;
+    double gamma = cand.gamma ? *cand.gamma : std::numeric_limits<double>::infinity();
+    double excess = 0;
+    for (int i = 0; i < n; ++i) excess = std::max(excess, tc.peak[i] / ((1 - tm) * cs.loop.torque_limits[i]));
+    std::ostringstream m;
+    m << "iteration " << it << ": gamma " << gamma << (tc.ok ? " feasible" : " infeasible") << ", peak torques";
+    for (double p : tc.peak) m << " " << p;
+    m << " (" << cuts.size() << " cuts; " << s.solver << ": " << s.status << ")";
+    if (std::isfinite(best_gamma) || tc.ok) m << "; best feasible gamma " << std::min(best_gamma, tc.ok ? gamma : best_gamma);
+    say(m.str());
+    if (excess < closest_excess || res.gains.Kp.empty()) {
+      closest_excess = excess;
+      closest_peak = tc.peak;
+      res.gains = g;
+      res.certificate = cand;
+      res.have_attempt = true;
+    }
+    // The first iterate that meets the limits in simulation solves the surrogate with every cut
+    // so far: stop there (Kelley's cutting planes; a cut taken on the iterate's own trajectory
+    // is exact at that iterate, so an infeasible iterate is always cut off).
+    bool settled = false;
+    if (tc.ok) {
+      settled = true;
+      if (gamma < best_gamma) {
+        best_gamma = gamma;
+        best_x = s.x;
+        best_solver = s;
+      }
+    }
+    if (settled) break;
+    std::size_t before = cuts.size();
+    add_cuts(tc, cs.loop.torque_limits, tm, c.reference.period(), cuts);
+    if (tc.ok && cuts.size() == before) break;  // nothing binds: the smooth optimum is feasible
+    if (!tc.ok && cuts.size() == before) break;  // no cut to add: give up
+  }
+  if (best_x.empty()) {
+    res.success = false;
+    if (res.have_attempt) {  // shown, never returned as a success: no agreement run, status "failed"
+      say("simulating the closest attempt");
+      VerifyOptions vo;
+      vo.check_agreement = false;
+      vo.torque_margin = tm;
+      res.verification = verify(c, res.gains, vo);
+    }
+    res.peak_torque = closest_peak;
+    std::ostringstream m;
+    m << "no gain set meets (38)-(40) with the margin " << o.margin << " and the torque limits (margin " << tm
+      << ") in simulation";
+    if (res.have_attempt) {
+      m << "; the closest attempt (alpha " << res.certificate.gains.alpha << ", lambda_min(Kp) " << res.certificate.gains.kp
+        << ", lambda_min(Kd) " << res.certificate.gains.kd << ") had peak torques";
+      for (int i = 0; i < n; ++i) m << " " << (closest_peak.empty() ? 0.0 : closest_peak[i]) << "/" << cs.loop.torque_limits[i];
+      m << " N m";
+      for (const Condition* cd : short_of_margin(res.certificate, o.margin))
+        m << "; (" << cd->id << ") short: " << cd->lhs << " against " << (1 + o.margin) * cd->rhs << " with the margin";
+    }
+    res.message = m.str();
+    return {};
+  }
+  res.solver = best_solver;
+  return best_x;
+}
+
+void certify_and_verify(const Case& c, const TuneSetup& setup, const std::vector<double>& x, bool diagonal, TuneResult& res) {
+  const TuneOptions& o = setup.options;
+  auto say = [&](const std::string& text) {
+    if (o.progress) o.progress(text);
+  };
+  const int n = c.robot.dof();
+  res.gains = gains_from(c.gains, x, setup.design.kc1, o.margin, diagonal, n);
+  if (x.size() >= 3 && x[1] >= o.box.kp_hi * (1 - 1e-6)) res.at_box.push_back("Kp");
+  if (x.size() >= 3 && x[2] >= o.box.kd_hi * (1 - 1e-6)) res.at_box.push_back("Kd");
+  res.certificate = certify_gains(setup.constants, gain_scalars(res.gains), o.constants);
+  res.certificate.qd_dot = setup.qd;
+  res.certificate.qd_ddot = setup.qdd;
+  res.certificate.bounds_file = o.given_bounds ? o.bounds_file : "";
+  say("verifying in simulation");
+  VerifyOptions vo;
+  vo.check_agreement = o.verify_agreement;
+  vo.torque_margin = setup.torque_margin;
+  // the certificate's γ, held to the L2 gain measured from the equilibrium (Proposition 4)
+  vo.measure_l2 = o.verify_agreement && res.certificate.certified && res.certificate.gamma;
+  if (vo.measure_l2) {
+    vo.gamma = *res.certificate.gamma;
+    vo.gamma_constants = o.constants == ConstantsSource::Certified ? "certified" : "reported";
+  }
+  res.verification = verify(c, res.gains, vo);
+  res.peak_torque = res.verification->scenarios.front().peak_torque;
+  const bool margins_ok = res.certificate.certified && short_of_margin(res.certificate, o.margin).empty();
+  res.success = margins_ok && res.verification->pass() && res.solver.success;
+  if (!res.success) {
+    std::ostringstream m;
+    if (!res.solver.success) m << "the solver did not converge (" << res.solver.status << "); ";
+    if (!margins_ok) {
+      m << "the result does not keep the requested " << o.margin << " margin on (38)-(40):";
+      for (const auto& cd : res.certificate.conditions) m << " (" << cd.id << ") ratio " << cd.ratio();
+      m << "; ";
+    }
+    if (!res.verification->pass()) {
+      m << "the result failed verification in simulation";
+      if (res.verification->l2 && !res.verification->l2->ok())
+        m << " (the measured L2 gain " << res.verification->l2->max_ratio() << " exceeds the certificate's gamma "
+          << res.verification->l2->gamma << ": a failed certificate)";
+    }
+    res.message = m.str();
+  }
+}
+
+TuneResult tune(const Case& c, const TuneOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const TuneSetup setup = tune_setup(c, options);
+  const TuneOptions& o = setup.options;
+  const DesignScalars& dc = setup.design;
+  const CaseSimulation& cs = setup.sim;
+  const double tm = setup.torque_margin;
+  const int n = c.robot.dof();
+  TuneResult res = setup.result();
+  auto say = [&](const std::string& text) {
+    if (o.progress) o.progress(text);
+  };
   if (o.diagnose_only) {
     res.message = res.diagnosis.infeasible() ? "the necessary conditions fail" : "the necessary conditions hold";
     return res;
@@ -414,134 +583,13 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
     res.outer_iterations = res.solver.iterations;
   } else {
     // Ipopt on the smooth surrogate, cuts refined by simulation
-    // The initial instant of every scenario gives exact cuts before any simulation: there the
-    // integrator and oscillators are at rest, so u(0) = −Kp q̃(0) − Kd q̃̇(0) − kD1‖q̃̇(0)‖q̃̇(0).
-    std::vector<TorqueCut> cuts;
-    for (const Scenario& sc : cs.scenarios) {
-      std::vector<double> qr(n), vr(n);
-      c.reference.eval(0.0, qr.data(), vr.data(), static_cast<double*>(nullptr));
-      double nu = 0;
-      for (int i = 0; i < n; ++i) nu += (sc.qd0[i] - vr[i]) * (sc.qd0[i] - vr[i]);
-      for (int i = 0; i < n; ++i)
-        if (std::isfinite(cs.loop.torque_limits[i]))
-          cuts.push_back({i, sc.q0[i] - qr[i], sc.qd0[i] - vr[i], std::sqrt(nu), 0.0, 0.995 * (1 - tm) * cs.loop.torque_limits[i]});
-    }
-    std::vector<double> best_x, last;
-    SolverSummary best_solver;
-    double best_gamma = std::numeric_limits<double>::infinity();
-    std::vector<double> closest_peak;
-    double closest_excess = std::numeric_limits<double>::infinity();
-    for (int it = 1; it <= o.max_outer; ++it) {
-      SolverSummary s = minimize_gamma(dc, o.box, o.margin, cuts, "ipopt", o.diagonal, n, last);
-      res.solver = s;
-      res.outer_iterations = it;
-      if (s.x.empty()) break;
-      last = s.x;
-      Gains g = gains_from(c.gains, s.x, dc.kc1, o.margin, o.diagonal, n);
-      // a candidate counts only when it keeps the margins on (38)–(40) and δ > 0
-      Certificate cand = certify_gains(constants, gain_scalars(g), o.constants);
-      const bool conditions_ok = cand.certified && s.success && short_of_margin(cand, o.margin).empty();
-      TorqueCheck tc = check_torques(cs, g, tm);
-      tc.ok = tc.ok && conditions_ok;
-      double gamma = cand.gamma ? *cand.gamma : std::numeric_limits<double>::infinity();
-      double excess = 0;
-      for (int i = 0; i < n; ++i) excess = std::max(excess, tc.peak[i] / ((1 - tm) * cs.loop.torque_limits[i]));
-      std::ostringstream m;
-      m << "iteration " << it << ": gamma " << gamma << (tc.ok ? " feasible" : " infeasible") << ", peak torques";
-      for (double p : tc.peak) m << " " << p;
-      m << " (" << cuts.size() << " cuts; " << s.solver << ": " << s.status << ")";
-      if (std::isfinite(best_gamma) || tc.ok) m << "; best feasible gamma " << std::min(best_gamma, tc.ok ? gamma : best_gamma);
-      say(m.str());
-      if (excess < closest_excess || res.gains.Kp.empty()) {
-        closest_excess = excess;
-        closest_peak = tc.peak;
-        res.gains = g;
-        res.certificate = cand;
-        res.have_attempt = true;
-      }
-      // The first iterate that meets the limits in simulation solves the surrogate with every cut
-      // so far: stop there (Kelley's cutting planes; a cut taken on the iterate's own trajectory
-      // is exact at that iterate, so an infeasible iterate is always cut off).
-      bool settled = false;
-      if (tc.ok) {
-        settled = true;
-        if (gamma < best_gamma) {
-          best_gamma = gamma;
-          best_x = s.x;
-          best_solver = s;
-        }
-      }
-      if (settled) break;
-      std::size_t before = cuts.size();
-      add_cuts(tc, cs.loop.torque_limits, tm, c.reference.period(), cuts);
-      if (tc.ok && cuts.size() == before) break;  // nothing binds: the smooth optimum is feasible
-      if (!tc.ok && cuts.size() == before) break;  // no cut to add: give up
-    }
-    if (best_x.empty()) {
-      res.success = false;
-      if (res.have_attempt) {  // shown, never returned as a success: no agreement run, status "failed"
-        say("simulating the closest attempt");
-        VerifyOptions vo;
-        vo.check_agreement = false;
-        vo.torque_margin = tm;
-        res.verification = verify(c, res.gains, vo);
-      }
-      res.peak_torque = closest_peak;
-      std::ostringstream m;
-      m << "no gain set meets (38)-(40) with the margin " << o.margin << " and the torque limits (margin " << tm
-        << ") in simulation";
-      if (res.have_attempt) {
-        m << "; the closest attempt (alpha " << res.certificate.gains.alpha << ", lambda_min(Kp) " << res.certificate.gains.kp
-          << ", lambda_min(Kd) " << res.certificate.gains.kd << ") had peak torques";
-        for (int i = 0; i < n; ++i) m << " " << (closest_peak.empty() ? 0.0 : closest_peak[i]) << "/" << cs.loop.torque_limits[i];
-        m << " N m";
-        for (const Condition* cd : short_of_margin(res.certificate, o.margin))
-          m << "; (" << cd->id << ") short: " << cd->lhs << " against " << (1 + o.margin) * cd->rhs << " with the margin";
-      }
-      res.message = m.str();
+    x = minimize_gamma_simulated(c, setup, res);
+    if (x.empty()) {
       res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       return res;
     }
-    x = best_x;
-    res.solver = best_solver;
   }
-  res.gains = gains_from(c.gains, x, dc.kc1, o.margin, o.diagonal && !o.target_gamma && o.solver != "nlopt", n);
-  if (x.size() >= 3 && x[1] >= o.box.kp_hi * (1 - 1e-6)) res.at_box.push_back("Kp");
-  if (x.size() >= 3 && x[2] >= o.box.kd_hi * (1 - 1e-6)) res.at_box.push_back("Kd");
-  res.certificate = certify_gains(constants, gain_scalars(res.gains), o.constants);
-  res.certificate.qd_dot = qd;
-  res.certificate.qd_ddot = qdd;
-  res.certificate.bounds_file = o.given_bounds ? o.bounds_file : "";
-  say("verifying in simulation");
-  VerifyOptions vo;
-  vo.check_agreement = o.verify_agreement;
-  vo.torque_margin = tm;
-  // the certificate's γ, held to the L2 gain measured from the equilibrium (Proposition 4)
-  vo.measure_l2 = o.verify_agreement && res.certificate.certified && res.certificate.gamma;
-  if (vo.measure_l2) {
-    vo.gamma = *res.certificate.gamma;
-    vo.gamma_constants = o.constants == ConstantsSource::Certified ? "certified" : "reported";
-  }
-  res.verification = verify(c, res.gains, vo);
-  res.peak_torque = res.verification->scenarios.front().peak_torque;
-  const bool margins_ok = res.certificate.certified && short_of_margin(res.certificate, o.margin).empty();
-  res.success = margins_ok && res.verification->pass() && res.solver.success;
-  if (!res.success) {
-    std::ostringstream m;
-    if (!res.solver.success) m << "the solver did not converge (" << res.solver.status << "); ";
-    if (!margins_ok) {
-      m << "the result does not keep the requested " << o.margin << " margin on (38)-(40):";
-      for (const auto& cd : res.certificate.conditions) m << " (" << cd.id << ") ratio " << cd.ratio();
-      m << "; ";
-    }
-    if (!res.verification->pass()) {
-      m << "the result failed verification in simulation";
-      if (res.verification->l2 && !res.verification->l2->ok())
-        m << " (the measured L2 gain " << res.verification->l2->max_ratio() << " exceeds the certificate's gamma "
-          << res.verification->l2->gamma << ": a failed certificate)";
-    }
-    res.message = m.str();
-  }
+  certify_and_verify(c, setup, x, o.diagonal && !o.target_gamma && o.solver != "nlopt", res);
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return res;
 }

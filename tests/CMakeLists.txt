@@ -25,6 +25,8 @@ add_executable(rcgain_tests
   test_controller.cpp
   test_bad_inputs.cpp
   test_batch.cpp
+  test_pareto.cpp
+  test_design_session.cpp
 )
 target_compile_options(rcgain_tests PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_tests PRIVATE rcgain GTest::gtest_main mpfr ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
@@ -61,3 +63,14 @@ gtest_discover_tests(rcgain_controller_alloc DISCOVERY_TIMEOUT 60 NO_PRETTY_VALU
 # Six periods of the Puma560 case at its 1 kHz rate: the error falls (measured 3.1e-2 to 2.6e-3 rad).
 add_test(NAME example_embed_controller COMMAND embed_controller ${PROJECT_SOURCE_DIR}/data/cases/puma560.json 63)
 set_tests_properties(example_embed_controller PROPERTIES PASS_REGULAR_EXPRESSION "period 6: max \\|q - q_d\\| = [0-9.]+e-0[3-9]")
+
+# The design page in a real browser (issue 15): Debian's chromium driven by playwright-core from
+# npm (tools/setup.sh installs both); exit 77 (skipped, with a message) where neither can be had.
+# tools/make_design_screenshot.sh runs the same test to refresh reports/figures/design-page.png.
+find_program(NODE_EXECUTABLE node)
+if(NODE_EXECUTABLE)
+  add_test(NAME browser_design_loop
+           COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/design_loop.mjs $<TARGET_FILE:rcgain_cli>
+                   ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/design-page.png)
+  set_tests_properties(browser_design_loop PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+endif()

@@ -14,6 +14,11 @@ v robot "$root"/data/robots/*.json
 v case "$root"/data/cases/*.json
 "$cli" tune "$root/data/cases/paper.json" --no-plots --quiet --out "$tmp/out" >/dev/null
 v gainset "$tmp/out/certified_gains.json"
+# a short front (exit 1: fewer than 8 points) is still a complete document
+"$cli" pareto "$root/data/cases/paper.json" --points 3 --grid 3 --max-evals 8 --no-agreement --no-plots --quiet \
+  --out "$tmp/pareto" >/dev/null || [ $? -eq 1 ]
+v pareto "$tmp/pareto/pareto.json"
+v gainset "$tmp"/pareto/pareto/point-*.json
 /usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); del d['gamma']; json.dump(d, open(sys.argv[2],'w'))" \
   "$tmp/reported.json" "$tmp/broken.json"
 if v certificate "$tmp/broken.json" >/dev/null; then

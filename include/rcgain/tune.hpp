@@ -25,6 +25,7 @@
 #include "rcgain/case.hpp"
 #include "rcgain/certificate.hpp"
 #include "rcgain/optimize.hpp"
+#include "rcgain/simulate.hpp"
 #include "rcgain/tune_diagnosis.hpp"
 #include "rcgain/verify.hpp"
 
@@ -78,6 +79,51 @@ struct TuneResult {
   int outer_iterations = 0;
   double seconds = 0;
 };
+
+/// What every tuning run derives from the case before it optimises: the options with the case's
+/// gain box and the control rate's caps applied, the certified (or reported) constants with
+/// ‖q̇d‖, ‖q̈d‖, the design scalars of (38)–(40) and (52)–(53), the closed loop to simulate, the
+/// torque margin and the necessary-condition diagnosis. tune and pareto share it.
+struct TuneSetup {
+  TuneOptions options;  ///< effective: box from the case, Kp/Kd upper ends capped by the rate
+  std::vector<UsedConstant> constants;
+  SupNorm qd, qdd;
+  DesignScalars design;
+  CaseSimulation sim;
+  double torque_margin = 0.01;
+  std::vector<std::string> gain_caps;
+  Diagnosis diagnosis;
+  /// An empty result carrying the torque limits, the diagnosis and the gain caps.
+  TuneResult result() const;
+};
+
+TuneSetup tune_setup(const Case& c, const TuneOptions& options);
+
+/// The torque-constrained γ minimum: Ipopt on the smooth problem with linear torque cuts refined by
+/// simulation (Kelley's cutting planes, see above). Returns x = (α, λm{Kp}, λm{Kd}[, Kp_i, Kd_i]) of
+/// the first iterate that meets the limits in simulation, res.solver its summary; empty when none
+/// did (then res holds the closest attempt, its simulation and the message).
+std::vector<double> minimize_gamma_simulated(const Case& c, const TuneSetup& setup, TuneResult& res);
+
+/// Fills res with the gains of x (kD1 = (1 + margin)·α·kc1), their certificate and their
+/// verification in simulation (with the agreement run and the measured L2 gain when the options
+/// ask), and res.success / res.message; res.solver is kept.
+void certify_and_verify(const Case& c, const TuneSetup& setup, const std::vector<double>& x, bool diagonal, TuneResult& res);
+
+/// The conditions (38)–(40) that do not hold with the relative margin (52pd is implied by them).
+std::vector<const Condition*> short_of_margin(const Certificate& cert, double margin);
+
+/// δ = num/den of (52)–(53) (γ = 1/δ) and its gradient in (α, λm{Kp}, λm{Kd}); −1e6 where den ≤ 0.
+double delta_of(const DesignScalars& c, double alpha, double kp, double kd, double* grad = nullptr);
+
+/// The gains of x = (α, λm{Kp}, λm{Kd}[, Kp_1..n, Kd_1..n]) over `base` (KI, Qk, N kept), with
+/// kD1 = (1 + margin)·α·kc1, the least value (38) admits with the margin.
+Gains gains_from(const Gains& base, const std::vector<double>& x, double kc1, double margin, bool diagonal, int n);
+
+/// The exact torque cuts at every scenario's initial instant, where the integrator and oscillators
+/// are at rest: u(0) = −Kp q̃(0) − Kd q̃̇(0) − kD1‖q̃̇(0)‖q̃̇(0), aimed half a percent inside
+/// (1 − tm)·τmax (joints without a limit have none).
+std::vector<TorqueCut> initial_torque_cuts(const Case& c, const CaseSimulation& cs, double tm);
 
 /// The smooth problem: maximise δ (minimise γ) over (α, λm{Kp}, λm{Kd}) under (39), (40) with
 /// margin, the box, and linear torque cuts. Returns the solver summary; x = (α, kp, kd[, Kp_i, Kd_i]).

@@ -14,6 +14,10 @@
 #include <iostream>
 #include <sstream>
 
+#include <cerrno>
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "rcgain/bounds_json.hpp"
@@ -208,6 +212,31 @@ void apply_bounds_source(const BoundsSource& s, const Case& c, bool quiet, Certi
   co.bounds.max_seconds = s.max_seconds;
 }
 
+void add_design_command_options(CLI::App* sub, DesignCommandOptions& o, const std::string& out_help) {
+  sub->add_option("case", o.case_file, "case file (default: data/cases/paper.json)");
+  sub->add_option("--margin", o.margin, "relative margin on (38)-(40) (default 0.01)")->check(in_range(0.0, 1.0));
+  sub->add_option("--torque-margin", o.torque_margin, "peak |u| <= (1 - margin) tau_max (default: the case's, else 0.01)")
+      ->check(in_range(0.0, 0.99));
+  sub->add_option("--constants", o.constants, "certified (default) or reported")->check(CLI::IsMember({"certified", "reported"}));
+  sub->add_option("--out", o.out, out_help);
+  sub->add_flag("--quiet", o.quiet, "no progress on stderr");
+  add_bounds_source(sub, o.bounds);
+}
+
+Case read_design_case(const DesignCommandOptions& o, TuneOptions& to) {
+  check_output_directory(o.out);
+  Case c = read_case(o.case_file.empty() ? default_case() : o.case_file);
+  CertifyOptions co;
+  apply_bounds_source(o.bounds, c, o.quiet, co);
+  to.bounds = co.bounds;
+  to.given_bounds = co.given_bounds;
+  to.bounds_file = co.bounds_file;
+  to.margin = o.margin;
+  to.torque_margin = o.torque_margin;
+  to.constants = o.constants == "reported" ? ConstantsSource::Reported : ConstantsSource::Certified;
+  return c;
+}
+
 namespace {
 RobotReadOptions g_robot_read_options;  // the parsed --strict; one parse per process
 }  // namespace
@@ -271,5 +300,27 @@ void forbid_non_finite(CLI::App& app) {
       opt->check(finite);
     }
 }
+
+bool run_program(const std::vector<std::string>& args, bool silent) {
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  if (silent) {
+    posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+  }
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) return false;
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) return false;
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
+bool have_matplotlib() { return run_program({"/usr/bin/python3", "-c", "import matplotlib"}, true); }
 
 }  // namespace rcgain::cli

@@ -10,6 +10,7 @@
 
 #include "rcgain/bounds.hpp"
 #include "rcgain/robot.hpp"
+#include "rcgain/tune.hpp"
 
 namespace rcgain {
 struct Case;
@@ -54,6 +55,20 @@ void add_bounds_source(CLI::App* sub, BoundsSource& s);
 /// Fills co.bounds (with progress unless quiet) or co.given_bounds from `s` for case `c`.
 void apply_bounds_source(const BoundsSource& s, const Case& c, bool quiet, CertifyOptions& co);
 
+/// What tune, pareto and serve share: the case (default the paper's), the output directory, the
+/// margin on (38)-(40), the torque margin, the constants' source and where certified constants
+/// come from, and --quiet.
+struct DesignCommandOptions {
+  std::string case_file, constants = "certified", out = "out";
+  double margin = 0.01, torque_margin = -1;
+  BoundsSource bounds;
+  bool quiet = false;
+};
+void add_design_command_options(CLI::App* sub, DesignCommandOptions& o, const std::string& out_help);
+/// Checks the output directory before any work, reads the case and sets `to`'s margins, constants
+/// source and bounds from `o`.
+Case read_design_case(const DesignCommandOptions& o, TuneOptions& to);
+
 /// Adds to every option of every subcommand that takes a value (file and output options aside) a
 /// check that any number in it is finite: "nan" and "inf" pass CLI11's range checks (every
 /// comparison with NaN is false), then would be used or ignored.
@@ -86,6 +101,13 @@ void check_output_directory(const std::string& dir);
 /// the case's "control": {"rate"}).
 void add_rate_option(CLI::App* sub, double& rate);
 
+/// Runs a program with an argument vector (posix_spawn, no shell: no user text is ever parsed as
+/// a command, whatever characters the paths hold); true when it exits 0. Output to /dev/null when
+/// `silent`.
+bool run_program(const std::vector<std::string>& args, bool silent = false);
+/// /usr/bin/python3 can import matplotlib (the plotting scripts in tools/ need it).
+bool have_matplotlib();
+
 /// Each subcommand adds itself to the app; its callback sets `exit_code`.
 void add_dynamics(CLI::App& app, int& exit_code);
 void add_bounds(CLI::App& app, int& exit_code);
@@ -95,5 +117,9 @@ void add_simulate(CLI::App& app, int& exit_code);
 void add_verify(CLI::App& app, int& exit_code);
 void add_tune(CLI::App& app, int& exit_code);
 void add_design(CLI::App& app, int& exit_code);
+void add_pareto(CLI::App& app, int& exit_code);
+void add_serve(CLI::App& app, int& exit_code);
+/// data/cases/paper.json of the source tree (tune and pareto default to it).
+std::string default_case();
 
 }  // namespace rcgain::cli

@@ -1,16 +1,10 @@
 // rcgain tune [CASE] [--solver ipopt|nlopt] [--diagonal] [--margin M] [--torque-margin M]
 //   [--constants certified|reported] [--target-gamma G [--kp V]] [--out DIR] [--no-plots] [--quiet]
-#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <vector>
-
-#include <fcntl.h>
-#include <spawn.h>
-#include <unistd.h>
-#include <sys/wait.h>
 
 #include "cli_common.hpp"
 #include "rcgain/contour.hpp"
@@ -23,37 +17,12 @@ namespace rcgain::cli {
 
 namespace {
 
-struct TuneCliOptions {
-  std::string case_file, solver = "ipopt", constants = "certified", out = "out";
-  double margin = 0.01, torque_margin = -1, target_gamma = 0, kp = 0;
-  BoundsSource bounds;
-  bool diagonal = false, no_plots = false, quiet = false;
+struct TuneCliOptions : DesignCommandOptions {
+  std::string solver = "ipopt";
+  double target_gamma = 0, kp = 0;
+  bool diagonal = false, no_plots = false;
 };
 
-/// Runs a program with an argument vector (posix_spawn, no shell: no user text is ever parsed as
-/// a command, whatever characters the paths hold); true when it exits 0. Output to /dev/null when
-/// `silent`.
-bool run_program(const std::vector<std::string>& args, bool silent = false) {
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  if (silent) {
-    posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-    posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
-  }
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) return false;
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0)
-    if (errno != EINTR) return false;
-  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
-}
-
-bool have_matplotlib() { return run_program({"/usr/bin/python3", "-c", "import matplotlib"}, true); }
 
 /// Contour map and simulation figures of the tuned gains (PNG, SVG) in `dir`.
 void write_plots(const std::string& dir, const Case& c, const TuneResult& r, bool quiet) {
@@ -90,38 +59,19 @@ std::string default_case() { return std::string(RCGAIN_SOURCE_DIR) + "/data/case
 void add_tune(CLI::App& app, int& exit_code) {
   auto o = std::make_shared<TuneCliOptions>();
   CLI::App* sub = app.add_subcommand("tune", "tune, certify and verify gains (the main job; default: the paper case)");
-  sub->add_option("case", o->case_file, "case file (default: data/cases/paper.json)");
+  add_design_command_options(sub, *o, "output directory (default out/)");
   sub->add_option("--solver", o->solver, "ipopt (default: outer loop on a smooth torque surrogate) or nlopt (COBYLA on the simulated torques)")
       ->check(CLI::IsMember({"ipopt", "nlopt"}));
   sub->add_flag("--diagonal", o->diagonal, "per-joint diagonal Kp, Kd");
-  sub->add_option("--margin", o->margin, "relative margin on (38)-(40) (default 0.01)")->check(in_range(0.0, 1.0));
-  sub->add_option("--torque-margin", o->torque_margin, "peak |u| <= (1 - margin) tau_max (default: the case's, else 0.01)")
-      ->check(in_range(0.0, 0.99));
-  sub->add_option("--constants", o->constants, "certified (default) or reported")->check(CLI::IsMember({"certified", "reported"}));
   sub->add_option("--target-gamma", o->target_gamma, "the paper's form: reach this gamma with the smallest lambda_min(Kd)")
       ->check(positive_number());
   sub->add_option("--kp", o->kp, "with --target-gamma: lambda_min(Kp) (default: the case's)")->check(positive_number());
-  sub->add_option("--out", o->out, "output directory (default out/)");
   sub->add_flag("--no-plots", o->no_plots, "skip the contour and simulation figures");
-  sub->add_flag("--quiet", o->quiet, "no progress on stderr");
-  add_bounds_source(sub, o->bounds);
   sub->callback([o, &exit_code] {
-    check_output_directory(o->out);
-    const std::string file = o->case_file.empty() ? default_case() : o->case_file;
-    Case c = read_case(file);
     TuneOptions to;
-    {
-      CertifyOptions co;
-      apply_bounds_source(o->bounds, c, o->quiet, co);
-      to.bounds = co.bounds;
-      to.given_bounds = co.given_bounds;
-      to.bounds_file = co.bounds_file;
-    }
+    Case c = read_design_case(*o, to);
     to.solver = o->solver;
     to.diagonal = o->diagonal;
-    to.margin = o->margin;
-    to.torque_margin = o->torque_margin;
-    to.constants = o->constants == "reported" ? ConstantsSource::Reported : ConstantsSource::Certified;
     if (o->target_gamma > 0) to.target_gamma = o->target_gamma;
     if (o->kp > 0) to.kp = o->kp;
     const bool show = progress_enabled(o->quiet);

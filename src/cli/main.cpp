@@ -20,6 +20,8 @@ int main(int argc, char** argv) {
   add_verify(app, exit_code);
   add_tune(app, exit_code);
   add_design(app, exit_code);
+  add_pareto(app, exit_code);
+  add_serve(app, exit_code);
   add_strict_flag(app);
   forbid_non_finite(app);
   try {
@@ -33,7 +35,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::RequiredError& e) {
     if (app.get_subcommands().empty()) {
       std::cerr << "rcgain: " << (argc > 1 ? "unknown subcommand '" + std::string(argv[1]).substr(0, 40) + "'; " : std::string())
-                << "a subcommand is required: dynamics, bounds, certify, contour, simulate, verify, tune or design "
+                << "a subcommand is required: dynamics, bounds, certify, contour, simulate, verify, tune, design, pareto or serve "
                    "(rcgain --help; rcgain SUBCOMMAND --help)\n";
       return kBadInput;
     }
