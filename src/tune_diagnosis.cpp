@@ -274,7 +274,10 @@ Diagnosis diagnose(const CaseSimulation& cs, const DiagnosisInputs& in) {
                " kg m^2): every necessary condition then holds";
     } else {
       r.value = 0;
-      r.text = "no control rate up to 1 MHz suffices (the case's gain box or the torque limits bind as well)";
+      // which limit binds even then: the first necessary condition still failing at 1 MHz
+      const std::vector<Finding> left = findings_for(cs, in, Scaling{}, limits_at(in, 1e6));
+      r.text = "no control rate up to 1 MHz suffices: at 1 MHz, still " +
+               (left.empty() ? std::string("infeasible") : left.front().text);
     }
     d.remedies.push_back(r);
   }

@@ -27,6 +27,17 @@ double rk4_step(const CaseSimulation& cs, const Gains& g, const Scenario& sc) {
   std::vector<double> vr(n);
   ref.eval(0.0, q.data(), vr.data(), static_cast<double*>(nullptr));
   for (int i = 0; i < n; ++i) v = std::max(v, std::fabs(sc.qd0[i] - vr[i]));
+  if (cs.options.control_rate > 0) {
+    // sampled-data: the law runs at the samples and its torque is held between them, so RK4
+    // integrates the plant alone, whose fastest rate is its friction's, max_i (Fv_i + Fc_i/ε)/μ
+    double rate = 0;
+    const SimulationOptions& o = cs.options;
+    for (int i = 0; o.friction != FrictionMode::Off && i < n; ++i) {
+      const double fv = i < static_cast<int>(o.Fv.size()) ? o.Fv[i] : 0, fc = i < static_cast<int>(o.Fc.size()) ? o.Fc[i] : 0;
+      rate = std::max(rate, (fv + (o.friction_smoothing > 0 ? fc / o.friction_smoothing : 0)) / mu);
+    }
+    return rate > 0 ? std::min(cs.rk4_dt, 1 / rate) : cs.rk4_dt;
+  }
   const double kd = *std::max_element(g.Kd.begin(), g.Kd.end()), kp = *std::max_element(g.Kp.begin(), g.Kp.end());
   const double rho = (kd + g.kD1 * v) / mu + std::sqrt(std::max(0.0, kp) / mu) + g.N * ref.omega;
   return std::min(cs.rk4_dt, 1 / rho);

@@ -36,6 +36,11 @@ target_compile_definitions(rcgain_tests PRIVATE
   RCGAIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   RCGAIN_CLI="$<TARGET_FILE:rcgain_cli>")
 add_dependencies(rcgain_tests rcgain_cli)
+# Under the sanitizers the simulations run ~12x slower: the few tests that run hundreds of them
+# (the Pareto front) run a smaller instance there and keep their structural assertions.
+if(RCGAIN_SANITIZE)
+  target_compile_definitions(rcgain_tests PRIVATE RCGAIN_SANITIZED=1)
+endif()
 # NO_PRETTY_VALUES: test names without the "# GetParam() = ..." suffix (it printed addresses for
 # some parameters, so names changed from build to build and ctest's cost data never matched).
 gtest_discover_tests(rcgain_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)

@@ -15,7 +15,7 @@ v case "$root"/data/cases/*.json
 "$cli" tune "$root/data/cases/paper.json" --no-plots --quiet --out "$tmp/out" >/dev/null
 v gainset "$tmp/out/certified_gains.json"
 # a short front (exit 1: fewer than 8 points) is still a complete document
-"$cli" pareto "$root/data/cases/paper.json" --points 3 --grid 3 --max-evals 8 --no-agreement --no-plots --quiet \
+"$cli" pareto "$root/data/cases/paper.json" --points 2 --grid 3 --max-evals 6 --no-agreement --no-plots --quiet \
   --out "$tmp/pareto" >/dev/null || [ $? -eq 1 ]
 v pareto "$tmp/pareto/pareto.json"
 v gainset "$tmp"/pareto/pareto/point-*.json

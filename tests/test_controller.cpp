@@ -205,6 +205,41 @@ TEST(SampledData, VerifyAtTheRateFailsWhereTheContinuousLoopPasses) {
   EXPECT_EQ(verify(c, c.gains, vo).timing, "continuous");
 }
 
+TEST(SampledData, RK4CrossCheckStepsOverThePlantAloneWhenTheControllerIsSampled) {
+  // tune's γ end of the paper case (within the torque limits; passes at 1 kHz)
+  Case c = test::paper_case();
+  Gains g = c.gains;
+  g.alpha = 0.994568;
+  g.Kp.assign(3, 2803.7);
+  g.Kd.assign(3, 119.462);
+  g.kD1 = 16.0389;
+  CaseSimulation cs = case_simulation(c);
+  const Scenario& sc = cs.scenarios.front();
+  const double mu = min_inertia_along(cs.loop.plant_model, cs.loop.reference, 24);
+  // continuous: the loop's rate ρ = (λM{Kd} + kD1 v)/μ + √(λM{Kp}/μ) + Nω, v = |q̇_d(0)| from rest
+  std::vector<double> q(3), v(3);
+  c.reference.eval(0.0, q.data(), v.data(), static_cast<double*>(nullptr));
+  double vmax = 0;
+  for (double x : v) vmax = std::max(vmax, std::fabs(x));
+  const double rho = (119.462 + 16.0389 * vmax) / mu + std::sqrt(2803.7 / mu) + g.N * c.reference.omega;
+  EXPECT_NEAR(rk4_step(cs, g, sc), std::min(cs.rk4_dt, 1 / rho), 1e-15);
+  EXPECT_LT(rk4_step(cs, g, sc), 2e-4);
+  // sampled: the torque is held, RK4 integrates the plant, whose rate is the friction's Fv/μ (5/0.137)
+  cs.options.control_rate = 1000;
+  EXPECT_DOUBLE_EQ(rk4_step(cs, g, sc), std::min(cs.rk4_dt, mu / 5));
+  cs.options.friction_smoothing = 1e-3;  // then Fc/ε adds 5000 1/s of slope
+  EXPECT_NEAR(rk4_step(cs, g, sc), mu / (5 + 5 / 1e-3), 1e-15);
+  // and the sampled verification's cross-check agrees at that step
+  VerifyOptions vo;
+  vo.control_rate = 1000;
+  const VerifyReport r = verify(c, g, vo);
+  ASSERT_FALSE(r.scenarios.empty());
+  EXPECT_TRUE(r.scenarios.front().agreement_checked);
+  EXPECT_DOUBLE_EQ(r.scenarios.front().rk4_dt, std::min(case_simulation(c).rk4_dt, mu / 5));
+  EXPECT_LT(r.scenarios.front().integrator_difference, 1e-7);
+  EXPECT_TRUE(r.pass());
+}
+
 }  // namespace
 }  // namespace rcgain
 

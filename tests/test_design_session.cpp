@@ -15,6 +15,7 @@
 #include "rcgain/l2_gain.hpp"
 #include "rcgain/simulate.hpp"
 #include "test_paper_case.hpp"
+#include "test_util.hpp"
 
 namespace rcgain {
 namespace {
@@ -190,6 +191,29 @@ TEST(DesignSession, AFrontBeingComputedIsCancelledByTheDestructor) {
   }
   // the front takes tens of seconds; a cancelled one ends within the simulations already started
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 20.0);
+}
+
+TEST(DesignSession, ServeRefusesBadOptionsBeforeServing) {
+  const std::string dir = test::private_temp("serve_cli");
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string paper = test::data_path("cases/paper.json");
+  struct Bad {
+    std::string args, says;
+  };
+  for (const Bad& b : {Bad{"--port 70000", "--port"}, Bad{"--port -1", "--port"}, Bad{"--margin 2", "--margin"},
+                       Bad{"--pareto " + dir + "/none.json", "none.json"}, Bad{"--frobnicate", "frobnicate"}}) {
+    const test::CliRun r = test::rcgain_cli("serve " + paper + " --out " + dir + "/out " + b.args, dir);
+    EXPECT_EQ(r.code, 2) << b.args << ": " << r.out << r.err;
+    EXPECT_NE(r.err.find(b.says), std::string::npos) << b.args << ": " << r.err;
+    EXPECT_EQ(r.out.find("rcgain serve: http"), std::string::npos) << b.args;  // never started serving
+  }
+  // a front that is not a pareto.json: the file and the field named
+  write_file_atomic(dir + "/front.json", R"({"schema_version": 1, "points": [{"role": "x"}]})");
+  const test::CliRun r = test::rcgain_cli("serve " + paper + " --out " + dir + "/out --pareto " + dir + "/front.json", dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("front.json: /points/0"), std::string::npos) << r.err;
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

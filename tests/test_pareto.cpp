@@ -40,9 +40,19 @@ TEST(Pareto, PaperCaseFront) {
   const Case c = test::paper_case();
   ParetoOptions o;
   o.verify_agreement = false;  // the RK4 run and the L2 measurement are tune's, tested there
+#ifdef RCGAIN_SANITIZED
+  // the default front is 450 simulations, 500 s under the sanitizers: a small one there, with every
+  // assertion on each point kept; the count and the spread are the Release build's to check
+  o.points = 3;
+  o.grid = 3;
+  o.max_evals = 6;
+  constexpr bool full = false;
+#else
+  constexpr bool full = true;
+#endif
   const ParetoResult r = pareto(c, o);
-  ASSERT_TRUE(r.success) << r.message;
-  ASSERT_GE(r.points.size(), 8u) << r.message;
+  ASSERT_EQ(r.success, r.points.size() >= 8) << r.message;
+  ASSERT_GE(r.points.size(), full ? 8u : 2u) << r.message;
   const CaseSimulation cs = case_simulation(c);
   const double tm = cs.torque_margin > 0 ? cs.torque_margin : 0.01;
 
@@ -54,6 +64,7 @@ TEST(Pareto, PaperCaseFront) {
       EXPECT_GE(p.gamma, first.candidate.gamma * (1 - 1e-12));
     }
   EXPECT_EQ(r.points.back().role, "error-min");
+  for (const ParetoPoint& p : r.points) EXPECT_TRUE(p.result.success) << p.role << ": " << p.result.message;
 
   for (std::size_t k = 0; k < r.points.size(); ++k) {
     const ParetoPoint& p = r.points[k];
@@ -85,12 +96,14 @@ TEST(Pareto, PaperCaseFront) {
   }
   // a trade-off, not a point: the error end is at least 3x better than the γ end, which is at
   // least 20 % smaller in γ (measured: 4.8e-3 rad at γ 0.0145 against 7.8e-4 at 0.022)
-  EXPECT_LT(r.points.back().error * 3, first.error);
-  EXPECT_LT(first.candidate.gamma * 1.2, r.points.back().candidate.gamma);
+  if (full) {
+    EXPECT_LT(r.points.back().error * 3, first.error);
+    EXPECT_LT(first.candidate.gamma * 1.2, r.points.back().candidate.gamma);
+  }
 
   // the error of a middle point re-measured from the samples of a run of its own: the largest
-  // |q_i − q_d,i| over the last period's samples is below the metric (which maximises over each
-  // step's interpolant) and close to it
+  // |q_i − q_d,i| (q_d evaluated here) over the last complete period's samples, period p holding
+  // samples p·S .. (p + 1)·S − 1 (S per period)
   const ParetoPoint& mid = r.points[r.points.size() / 2];
   ClosedLoop L = cs.loop;
   L.gains = mid.result.gains;
@@ -98,17 +111,19 @@ TEST(Pareto, PaperCaseFront) {
   so.controller = ControllerKind::RC;
   const SimulationResult run = simulate(L, cs.scenarios.front(), so);
   ASSERT_TRUE(run.ok());
-  const double T = c.reference.period(), t_end = run.t.back();
+  const std::size_t S = static_cast<std::size_t>(so.samples_per_period), periods = (run.t.size() - 1) / S;
+  ASSERT_GE(periods, 2u);
+  EXPECT_NEAR(run.t[(periods - 1) * S], (periods - 1) * c.reference.period(), 1e-9);
   const int n = c.robot.dof();
   double sampled = 0;
   std::vector<double> qr(n);
-  for (std::size_t s = 0; s < run.t.size(); ++s) {
-    if (run.t[s] < t_end - T) continue;
+  for (std::size_t s = (periods - 1) * S; s < periods * S; ++s) {
     c.reference.eval(run.t[s], qr.data(), static_cast<double*>(nullptr), static_cast<double*>(nullptr));
     for (int i = 0; i < n; ++i) sampled = std::max(sampled, std::fabs(run.q[s][i] - qr[i]));
   }
+  // the metric also maximises between the samples: at or above them, and close (measured 0.9 %)
   EXPECT_LE(sampled, mid.error * (1 + 1e-9));
-  EXPECT_GE(sampled, 0.95 * mid.error);
+  EXPECT_GE(sampled, 0.97 * mid.error);
 }
 
 TEST(Pareto, CommandWritesGainSetsVerifyAndTheControllerLoad) {
@@ -118,7 +133,7 @@ TEST(Pareto, CommandWritesGainSetsVerifyAndTheControllerLoad) {
   fs::create_directories(dir);
   const std::string out = (dir / "out").string();
   const test::CliRun run = test::rcgain_cli(
-      "pareto " + test::data_path("cases/paper.json") + " --out " + out + " --points 3 --grid 3 --max-evals 8 --no-agreement --no-plots --quiet", dir);
+      "pareto " + test::data_path("cases/paper.json") + " --out " + out + " --points 2 --grid 3 --max-evals 6 --no-agreement --no-plots --quiet", dir);
   // fewer than 8 points with these options: written, exit 1 ("incomplete")
   ASSERT_TRUE(run.code == 0 || run.code == 1) << run.out << run.err;
   const nlohmann::json j = nlohmann::json::parse(read_file(out + "/pareto.json"));

@@ -149,6 +149,12 @@ TEST(RealArms, Ur5AndPandaAtOneKilohertzAreDiagnosed) {
               std::string::npos)
         << r.out;
     EXPECT_NE(r.out.find("no slower reference suffices"), std::string::npos) << r.out;
+    // Panda: which limit binds even at 1 MHz: a wrist's torque at the initial instant
+    if (std::string(robot) == "panda") {
+      EXPECT_NE(r.out.find("at 1 MHz, still scenario 'rest', joint 5: every gain set meeting (38)-(40) needs |u(0)| >= "),
+                std::string::npos)
+          << r.out;
+    }
     EXPECT_FALSE(fs::exists(out + "/certified_gains.json"));
   }
   // the numbers: Kp's bound is 1.01 c1 and the rate is where the cap reaches it

@@ -80,7 +80,9 @@ nlohmann::json lowest_rate_json(const LowestRate& r, double lo, double hi, doubl
 /// closed loop's fastest rate along the reference, ρ = (λM{Kd} + kD1 v)/μ + √(λM{Kp}/μ) + Nω (μ the
 /// smallest eigenvalue of M(q_d(t)) sampled over a period, v the scenario's largest initial
 /// velocity error): RK4 is stable for |λ dt| < 2.78 on the negative real axis, so dt = 1/ρ keeps
-/// every linearised mode inside it with room.
+/// every linearised mode inside it with room. With the controller sampled (a control rate), the
+/// torque is held between samples and RK4 integrates the plant alone: ρ = max_i (Fv_i + Fc_i/ε)/μ,
+/// the friction's rate (ε the smoothing; exact Coulomb friction is a located event, not a rate).
 double rk4_step(const CaseSimulation& cs, const Gains& gains, const Scenario& sc);
 
 /// Verifies `gains` (the case's when null) on the case's scenarios.

@@ -60,9 +60,9 @@ void add_pareto(CLI::App& app, int& exit_code) {
     const nlohmann::json j = pareto_json(c, r);
     std::vector<std::pair<std::string, std::string>> files{{o->out + "/pareto.json", j.dump(2) + "\n"}};
     for (std::size_t k = 0; k < j["points"].size(); ++k) files.push_back({point_file(o->out, k), j["points"][k]["gain_set"].dump(2) + "\n"});
+    write_files_atomic(files);
     // a longer front from an earlier run must not leave its extra points beside this one
     for (std::size_t k = j["points"].size(); std::filesystem::exists(point_file(o->out, k)); ++k) std::filesystem::remove(point_file(o->out, k));
-    write_files_atomic(files);
     std::printf("%-4s %-18s %12s %12s %10s %10s %10s  %s\n", "", "role", "gamma", "error rad", "alpha", "Kp", "Kd", "peak |u|/tau_max");
     for (std::size_t k = 0; k < r.points.size(); ++k) {
       const ParetoPoint& p = r.points[k];

@@ -68,12 +68,12 @@ async function certify() {
     tb.replaceChildren();
     for (const cd of c.condition_ratios) {
       const tr = document.createElement("tr");
-      const cells = ["(" + cd.id + ")", fmt(cd.lhs, 5), cd.rhs === null ? "unbounded" : fmt(cd.rhs, 5), fmt(cd.ratio, 4),
-        cd.holds ? (cd.keeps_margin ? "yes" : "yes, under the margin") : "NO"];
+      const cells = ["(" + cd.id + ")", fmt(cd.lhs, 5), cd.rhs === null ? "unbounded" : fmt(cd.rhs, 5),
+        cd.rhs === null ? "–" : fmt(cd.lhs - cd.rhs, 4), fmt(cd.ratio, 4), cd.holds ? (cd.keeps_margin ? "yes" : "yes, under the margin") : "NO"];
       cells.forEach((t, i) => {
         const td = document.createElement("td");
         td.textContent = t;
-        if (i === 4) td.className = cd.holds ? "ok" : "bad";
+        if (i === 5) td.className = cd.holds ? "ok" : "bad";
         if (i === 0) td.title = cd.statement;
         tr.appendChild(td);
       });

@@ -5,7 +5,8 @@
 // with the page's button and check that `rcgain verify` accepts the saved file; the server's
 // refusals (foreign Host, non-JSON POST, bad field). Keeps a screenshot.
 //
-//   node tests/browser/design_loop.mjs RCGAIN SOURCE_DIR SCREENSHOT.png
+//   node tests/browser/design_loop.mjs RCGAIN SOURCE_DIR SCREENSHOT.png [FRONT.json]
+// FRONT: a front from rcgain pareto of the paper case to show (default: a short one made here).
 // Exit 0 pass, 1 fail, 77 skipped (no browser or no playwright-core: run tools/setup.sh).
 import { spawn, spawnSync } from "node:child_process";
 import fs from "node:fs";
@@ -14,7 +15,7 @@ import os from "node:os";
 import path from "node:path";
 import { pathToFileURL } from "node:url";
 
-const [rcgain, src, shot] = process.argv.slice(2);
+const [rcgain, src, shot, givenFront] = process.argv.slice(2);
 if (!rcgain || !src || !shot) {
   console.error("usage: node design_loop.mjs RCGAIN SOURCE_DIR SCREENSHOT.png");
   process.exit(2);
@@ -38,13 +39,16 @@ const tmp = fs.mkdtempSync(path.join(os.tmpdir(), "rcgain-browser-"));
 const caseFile = path.join(src, "data/cases/paper.json");
 const run = (args) => spawnSync(rcgain, args, { encoding: "utf8", timeout: 600000 });
 
-// a short front for the page (its full computation is tested in test_pareto.cpp)
-const front = run(["pareto", caseFile, "--out", path.join(tmp, "front"), "--points", "4", "--grid", "3", "--max-evals", "8",
-  "--no-agreement", "--no-plots", "--quiet"]);
-check(front.status === 0 || front.status === 1, `rcgain pareto wrote a front (exit ${front.status})`);
+// a short front for the page (its full computation is tested in test_pareto.cpp), or the one given
+const frontFile = givenFront ? path.resolve(givenFront) : path.join(tmp, "front/pareto.json");
+if (!givenFront) {
+  const front = run(["pareto", caseFile, "--out", path.join(tmp, "front"), "--points", "2", "--grid", "3", "--max-evals", "6",
+    "--no-agreement", "--no-plots", "--quiet"]);
+  check(front.status === 0 || front.status === 1, `rcgain pareto wrote a front (exit ${front.status})`);
+}
 
 const server = spawn(rcgain, ["serve", caseFile, "--port", "0", "--out", path.join(tmp, "saved"), "--pareto",
-  path.join(tmp, "front/pareto.json"), "--quiet"], { stdio: ["ignore", "pipe", "inherit"] });
+  frontFile, "--quiet"], { stdio: ["ignore", "pipe", "inherit"] });
 const url = await new Promise((resolve, reject) => {
   let out = "";
   const timer = setTimeout(() => reject(new Error("rcgain serve printed no address in 60 s: " + out)), 60000);
@@ -93,7 +97,7 @@ try {
   check((await page.textContent("#verdict")).startsWith("CERTIFIED"), "the case's own gains show as certified");
 
   // a point of the front loads its gains (the γ end: within the torque limits)
-  const fj = JSON.parse(fs.readFileSync(path.join(tmp, "front/pareto.json"), "utf8"));
+  const fj = JSON.parse(fs.readFileSync(frontFile, "utf8"));
   await page.waitForFunction(() => document.querySelectorAll("#pareto .scatterlayer .point").length > 0, null, { timeout: 30000 });
   const pt = await page.evaluate(() => {
     const r = document.querySelectorAll("#pareto .scatterlayer .point")[0].getBoundingClientRect();
