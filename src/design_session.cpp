@@ -47,7 +47,6 @@ DesignSession::DesignSession(Case c, DesignSessionOptions options) : case_(std::
     // a front written by rcgain pareto for this case
     const json j = parse_json(read_file(options_.pareto_file), options_.pareto_file);
     const Field f(j, options_.pareto_file);
-    f.at("schema_version");
     if (f.at("schema_version").integer() != 1) f.at("schema_version").fail("must be 1");
     const Field pts = f.at("points");
     for (std::size_t k = 0; k < pts.size(); ++k) {

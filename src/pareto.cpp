@@ -402,6 +402,10 @@ ParetoResult pareto(const Case& c, const ParetoOptions& options) {
                               "scenarios and control rate; no surrogate) s.t. (40) with the margin, (39) and (38) as bounds, "
                               "the simulated peak torques and the exact initial-instant torques within (1 - " +
                               fmt(setup.torque_margin) + ") tau_max";
+  // the setup the points are verified with: the options' agreement choice, no progress lines
+  TuneSetup verify_setup = setup;
+  verify_setup.options.verify_agreement = options.verify_agreement;
+  verify_setup.options.progress = nullptr;
   bool all_ok = true;
   int index = 0;
   for (long i : kept) {
@@ -441,10 +445,7 @@ ParetoResult pareto(const Case& c, const ParetoOptions& options) {
     say("verifying point " + std::to_string(index) + " of " + std::to_string(kept.size()) + " (gamma " + fmt(p.gamma) + ", error " +
         fmt(p.error) + ")");
     const auto tv = std::chrono::steady_clock::now();
-    TuneSetup vs = setup;
-    vs.options.verify_agreement = options.verify_agreement;
-    vs.options.progress = nullptr;
-    certify_and_verify(c, vs, {p.alpha, p.kp, p.kd}, false, pt.result);
+    certify_and_verify(c, verify_setup, {p.alpha, p.kp, p.kd}, false, pt.result);
     pt.result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tv).count();
     const int n = c.robot.dof();
     pt.torque_fraction.assign(n, 0.0);
