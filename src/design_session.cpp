@@ -280,18 +280,8 @@ json DesignSession::save(const json& request) const {
   TuneResult res = setup_.result();
   res.gains = g;
   res.solver = {"design-page", "chosen on the design page", true, 0, 0, {g.alpha, g.lambda_min_Kp(), g.lambda_min_Kd()}, 0};
-  res.certificate = certify_gains(setup_.constants, gain_scalars(g), setup_.options.constants);
-  res.certificate.qd_dot = setup_.qd;
-  res.certificate.qd_ddot = setup_.qdd;
-  res.certificate.bounds_file = setup_.options.given_bounds ? setup_.options.bounds_file : "";
-  VerifyOptions vo;
-  vo.torque_margin = setup_.torque_margin;
-  vo.measure_l2 = res.certificate.certified && res.certificate.gamma;
-  if (vo.measure_l2) {
-    vo.gamma = *res.certificate.gamma;
-    vo.gamma_constants = setup_.options.constants == ConstantsSource::Certified ? "certified" : "reported";
-  }
-  res.verification = verify(case_, g, vo);
+  res.certificate = setup_.certificate(g);
+  res.verification = verify(case_, g, setup_.verify_options(res.certificate));
   res.peak_torque = res.verification->scenarios.front().peak_torque;
   res.success = res.certificate.certified && res.verification->pass();
   if (!res.certificate.certified) res.message = "not certified: (" + res.certificate.failing + ") fails";

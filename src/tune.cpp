@@ -373,6 +373,27 @@ TuneResult TuneSetup::result() const {
   return r;
 }
 
+Certificate TuneSetup::certificate(const Gains& g) const {
+  Certificate cert = certify_gains(constants, gain_scalars(g), options.constants);
+  cert.qd_dot = qd;
+  cert.qd_ddot = qdd;
+  cert.bounds_file = options.given_bounds ? options.bounds_file : "";
+  return cert;
+}
+
+VerifyOptions TuneSetup::verify_options(const Certificate& cert) const {
+  VerifyOptions vo;
+  vo.check_agreement = options.verify_agreement;
+  vo.torque_margin = torque_margin;
+  // the certificate's γ, held to the L2 gain measured from the equilibrium (Proposition 4)
+  vo.measure_l2 = options.verify_agreement && cert.certified && cert.gamma;
+  if (vo.measure_l2) {
+    vo.gamma = *cert.gamma;
+    vo.gamma_constants = options.constants == ConstantsSource::Certified ? "certified" : "reported";
+  }
+  return vo;
+}
+
 std::vector<double> minimize_gamma_simulated(const Case& c, const TuneSetup& setup, TuneResult& res) {
   const TuneOptions& o = setup.options;
   const DesignScalars& dc = setup.design;
@@ -474,21 +495,9 @@ void certify_and_verify(const Case& c, const TuneSetup& setup, const std::vector
   res.gains = gains_from(c.gains, x, setup.design.kc1, o.margin, diagonal, n);
   if (x.size() >= 3 && x[1] >= o.box.kp_hi * (1 - 1e-6)) res.at_box.push_back("Kp");
   if (x.size() >= 3 && x[2] >= o.box.kd_hi * (1 - 1e-6)) res.at_box.push_back("Kd");
-  res.certificate = certify_gains(setup.constants, gain_scalars(res.gains), o.constants);
-  res.certificate.qd_dot = setup.qd;
-  res.certificate.qd_ddot = setup.qdd;
-  res.certificate.bounds_file = o.given_bounds ? o.bounds_file : "";
+  res.certificate = setup.certificate(res.gains);
   say("verifying in simulation");
-  VerifyOptions vo;
-  vo.check_agreement = o.verify_agreement;
-  vo.torque_margin = setup.torque_margin;
-  // the certificate's γ, held to the L2 gain measured from the equilibrium (Proposition 4)
-  vo.measure_l2 = o.verify_agreement && res.certificate.certified && res.certificate.gamma;
-  if (vo.measure_l2) {
-    vo.gamma = *res.certificate.gamma;
-    vo.gamma_constants = o.constants == ConstantsSource::Certified ? "certified" : "reported";
-  }
-  res.verification = verify(c, res.gains, vo);
+  res.verification = verify(c, res.gains, setup.verify_options(res.certificate));
   res.peak_torque = res.verification->scenarios.front().peak_torque;
   const bool margins_ok = res.certificate.certified && short_of_margin(res.certificate, o.margin).empty();
   res.success = margins_ok && res.verification->pass() && res.solver.success;

@@ -95,6 +95,11 @@ struct TuneSetup {
   Diagnosis diagnosis;
   /// An empty result carrying the torque limits, the diagnosis and the gain caps.
   TuneResult result() const;
+  /// The certificate of `g` against these constants, with ‖q̇d‖, ‖q̈d‖ and the bounds file named.
+  Certificate certificate(const Gains& g) const;
+  /// How tune verifies a result: the torque margin; with options.verify_agreement, the RK4 run and
+  /// the L2 gain measured from the equilibrium against `cert`'s γ where it is certified.
+  VerifyOptions verify_options(const Certificate& cert) const;
 };
 
 TuneSetup tune_setup(const Case& c, const TuneOptions& options);
