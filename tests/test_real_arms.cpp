@@ -1,6 +1,7 @@
 // Real arms end to end (issue 12): the bundled cases tune or fail with a diagnosis whose numbers
 // are checked against the certificate code (random admissible gain sets) and against tune itself
 // (the remedy it proposes makes the case tunable); the control rate caps the gains.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <chrono>
@@ -50,6 +51,27 @@ TEST(RealArms, Puma560TunesWithinTheControlRateCaps) {
   EXPECT_EQ(r.at_box[0], "Kp");
   ASSERT_EQ(r.gain_caps.size(), 1u);
   for (const auto& s : r.verification->scenarios)
+    for (std::size_t i = 0; i < s.peak_torque.size(); ++i) EXPECT_LE(s.peak_torque[i], 0.99 * s.torque_limits[i]) << s.name << i;
+
+  // Per-joint gains (--diagonal): the Puma's limits run from 20.1 N m (wrist) to 186.4 N m
+  // (shoulder). gamma depends on lambda_min(Kp), lambda_min(Kd) and alpha only, so it equals the
+  // scalar optimum, while the joints with headroom take a larger Kd of their own.
+  TuneOptions od = options_with_bounds(c, "puma560");
+  od.diagonal = true;
+  const TuneResult d = tune(c, od);
+  ASSERT_TRUE(d.success) << d.message;
+  EXPECT_TRUE(d.certificate.certified);
+  ASSERT_TRUE(d.verification && d.verification->pass());
+  ASSERT_TRUE(r.certificate.gamma && d.certificate.gamma);
+  EXPECT_NEAR(*d.certificate.gamma, *r.certificate.gamma, 1e-6 * *r.certificate.gamma);
+  ASSERT_EQ(d.gains.Kd.size(), 6u);
+  const auto [kd_lo, kd_hi] = std::minmax_element(d.gains.Kd.begin(), d.gains.Kd.end());
+  EXPECT_DOUBLE_EQ(*kd_lo, d.gains.lambda_min_Kd());
+  EXPECT_NEAR(*kd_lo, r.gains.lambda_min_Kd(), 1e-6 * r.gains.lambda_min_Kd());  // the wrist binds both
+  EXPECT_GT(*kd_hi, 2 * *kd_lo);  // the shoulder and elbow use their own headroom
+  for (double kd : d.gains.Kd) EXPECT_LE(kd, kd_max * (1 + 1e-9));
+  for (double kp : d.gains.Kp) EXPECT_LE(kp, kp_max * (1 + 1e-9));
+  for (const auto& s : d.verification->scenarios)
     for (std::size_t i = 0; i < s.peak_torque.size(); ++i) EXPECT_LE(s.peak_torque[i], 0.99 * s.torque_limits[i]) << s.name << i;
 }
 

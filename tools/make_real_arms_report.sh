@@ -21,6 +21,10 @@ for r in puma560 ur5 panda; do
     --out "$tmp/$r" >"$tmp/$r.tune.txt" 2>/dev/null || code=$?
   echo "$code" >"$tmp/$r.tune.code"
   if [ -f "$tmp/$r/certified_gains.json" ]; then
+    # per-joint (diagonal) Kp, Kd: the robot's limits differ by joint
+    echo "tune $r --diagonal" >&2
+    /usr/bin/time -f "%e" -o "$tmp/$r.diag.time" "$rc" tune "data/cases/$r.json" --bounds "data/bounds/$r.json" --diagonal \
+      --no-plots --quiet --out "$tmp/$r.diag" >/dev/null 2>&1 || true
     # the tuned gains in the case, simulated under the repetitive controller and under PID
     /usr/bin/python3 - "data/cases/$r.json" "$tmp/$r/certified_gains.json" "$tmp/$r.tuned.json" <<'PY'
 import json, os, sys
@@ -81,6 +85,29 @@ for r in ["puma560", "ur5", "panda"]:
             pid = json.load(open(f"{tmp}/{r}.pid.{s['name']}.json"))["final_period_max_error"]
             print(f"| {s['name']} | {use} | {rc_:.3e} | {pid:.3e} | {s['rk4_dopri5_max_difference']:.1e} (dt {s['rk4_dt']:.1e} s) |")
         print()
+        d = f"{tmp}/{r}.diag/certified_gains.json"
+        dsecs = float(open(f"{tmp}/{r}.diag.time").read().split()[-1])
+        if not os.path.exists(d):
+            print(f"Per-joint gains (`--diagonal`, {dsecs:.1f} s): tune wrote no certified gain set.\n")
+        else:
+            dg = json.load(open(d))
+            dc = dg["certificate"]
+            print(f"Per-joint gains (`rcgain tune --diagonal`, {dsecs:.1f} s): γ ≤ {dc['gamma']:.4g} (the scalar run: {cert['gamma']:.4g}; "
+                  "γ depends on λm{Kp}, λm{Kd} and α only, so each joint's own headroom changes the tracking and the torque use, not γ).\n")
+            sc = {s["name"]: s for s in g["verification"]["scenarios"]}
+            dsc = {s["name"]: s for s in dg["verification"]["scenarios"]}
+            names_ = list(dsc)
+            print("| joint | limit (N m) | Kp | Kd | " + " | ".join(f"peak {s}: scalar / per-joint (N m)" for s in names_) + " |")
+            print("| --- | --- | --- | --- | " + " | ".join("---" for _ in names_) + " |")
+            for i, lim in enumerate(dsc[names_[0]]["torque_limits"]):
+                peaks = " | ".join(f"{sc[s]['peak_torque'][i]:.1f} / {dsc[s]['peak_torque'][i]:.1f}" for s in names_)
+                print(f"| {i + 1} | {lim:.1f} | {dg['gains']['Kp'][i]:.6g} | {dg['gains']['Kd'][i]:.4g} | {peaks} |")
+            print()
+            for s in names_:
+                print(f"- {s}: max error over the first period {sc[s]['first_period_max_error']:.3e} rad scalar, "
+                      f"{dsc[s]['first_period_max_error']:.3e} per-joint; final period {sc[s]['final_period_max_error']:.3e} and "
+                      f"{dsc[s]['final_period_max_error']:.3e} rad; verification {'passed' if dsc[s]['pass'] else 'FAILED'}.")
+            print()
     else:
         print("```")
         print(text.strip())
