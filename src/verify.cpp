@@ -65,7 +65,9 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
   o.controller = ControllerKind::RC;
   std::vector<BatchJob> main_jobs;
   for (const Scenario& sc : cs.scenarios) main_jobs.push_back({std::nullopt, sc, o});
-  const std::vector<SimulationResult> runs = simulate_batch(cs.loop, main_jobs, o);
+  BatchOptions main_batch;
+  main_batch.keep_samples = vo.check_agreement;  // the run itself is compared with the reference
+  const std::vector<SimulationResult> runs = simulate_batch(cs.loop, main_jobs, o, main_batch);
   std::vector<BatchJob> reference_jobs;
   std::vector<std::size_t> checked;  // scenario index of each pair of reference jobs
   for (std::size_t k = 0; k < cs.scenarios.size(); ++k) {
@@ -121,9 +123,12 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
       ScenarioVerdict& v = rep.scenarios[checked[k]];
       v.integrator_difference =
           a.ok() && b.ok() ? max_position_difference(a, b) : std::numeric_limits<double>::infinity();
+      // the run the verdict is read from, against the same reference: the two reference runs
+      // agreeing says nothing about the run's own accuracy
+      v.run_difference = a.ok() ? max_position_difference(runs[checked[k]], a) : std::numeric_limits<double>::infinity();
       if (!a.ok()) v.agreement_note = "the Dormand-Prince reference run ended " + a.status + ": " + a.message;
       else if (!b.ok()) v.agreement_note = "the RK4 reference run ended " + b.status + ": " + b.message;
-      v.agreement_ok = v.integrator_difference <= cs.agreement_tolerance;
+      v.agreement_ok = v.integrator_difference <= cs.agreement_tolerance && v.run_difference <= cs.agreement_tolerance;
       v.agreement_checked = true;
     }
   }
@@ -214,6 +219,8 @@ nlohmann::json verify_json(const VerifyReport& r) {
                   {"convergence_rate", s.convergence_rate},
                   {"rk4_dopri5_max_difference",
                    s.agreement_checked && std::isfinite(s.integrator_difference) ? json(s.integrator_difference) : json(nullptr)},
+                  {"run_dopri5_max_difference",
+                   s.agreement_checked && std::isfinite(s.run_difference) ? json(s.run_difference) : json(nullptr)},
                   {"agreement_checked", s.agreement_checked},
                   {"agreement_note", s.agreement_note},
                   {"rk4_dt", s.rk4_dt},
@@ -268,8 +275,12 @@ std::string verify_text(const VerifyReport& r) {
     if (!s.agreement_note.empty()) {
       o << "  RK4 vs Dormand-Prince: " << s.agreement_note << " NOT MET\n";
     } else if (s.agreement_checked) {
+      const double tol = s.agreement_tolerance;
       std::snprintf(buf, sizeof buf, "  RK4 (dt %.2e s) vs Dormand-Prince: max difference %.3e rad (tolerance %.1e) %s\n",
-                    s.rk4_dt, s.integrator_difference, s.agreement_tolerance, s.agreement_ok ? "ok" : "NOT MET");
+                    s.rk4_dt, s.integrator_difference, tol, s.integrator_difference <= tol ? "ok" : "NOT MET");
+      o << buf;
+      std::snprintf(buf, sizeof buf, "  this run vs Dormand-Prince: max difference %.3e rad (tolerance %.1e) %s\n",
+                    s.run_difference, tol, s.run_difference <= tol ? "ok" : "NOT MET");
       o << buf;
     } else {
       o << "  RK4 vs Dormand-Prince: not checked (--no-agreement)\n";

@@ -406,5 +406,47 @@ TEST(Controller, FromAGainSetFileAndItsBadInput) {
   std::filesystem::remove_all(dir);
 }
 
+// The agreement check compares the run the verdict is read from (the case's integrator and
+// tolerances) with the Dormand–Prince reference, not only RK4 with it: the difference equals one
+// computed here from two independent simulate() calls, and a loose run fails the check although
+// RK4 and Dormand–Prince still agree with each other.
+TEST(Verify, TheVerdictsOwnRunIsComparedWithTheReference) {
+  Case c = test::paper_case();
+  VerifyOptions vo;
+  vo.measure_l2 = false;
+  const VerifyReport r = verify(c, c.gains, vo);
+  ASSERT_EQ(r.scenarios.size(), 1u);
+  const ScenarioVerdict& v = r.scenarios.front();
+  ASSERT_TRUE(v.agreement_checked);
+  CaseSimulation cs = case_simulation(c);
+  SimulationOptions o = cs.options;
+  o.controller = ControllerKind::RC;
+  const SimulationResult run = simulate(cs.loop, cs.scenarios.front(), o);
+  o.integrator = Integrator::Dopri5;
+  o.rtol = 1e-10;
+  o.atol = 1e-12;
+  const SimulationResult ref = simulate(cs.loop, cs.scenarios.front(), o);
+  ASSERT_TRUE(run.ok() && ref.ok());
+  EXPECT_DOUBLE_EQ(v.run_difference, max_position_difference(run, ref));
+  EXPECT_GT(v.run_difference, 1e-8);  // rosw at rtol 1e-6: measured 1.7e-7 rad
+  EXPECT_LT(v.run_difference, 1e-6);
+  EXPECT_TRUE(v.agreement_ok);  // (the paper's own gains fail on its torque limits, not here)
+  EXPECT_NE(verify_text(r).find("this run vs Dormand-Prince: max difference"), std::string::npos);
+  EXPECT_TRUE(verify_json(r)["scenarios"][0]["run_dopri5_max_difference"].is_number());
+
+  c.simulation["rtol"] = 0.3;  // a run far from its reference
+  c.simulation["atol"] = 1e-2;
+  const VerifyReport loose = verify(c, c.gains, vo);
+  const ScenarioVerdict& w = loose.scenarios.front();
+  ASSERT_TRUE(w.agreement_checked);
+  EXPECT_LT(w.integrator_difference, w.agreement_tolerance);  // RK4 and Dormand-Prince still agree
+  EXPECT_GT(w.run_difference, w.agreement_tolerance);
+  EXPECT_FALSE(w.agreement_ok);
+  EXPECT_FALSE(w.pass());
+  const std::string text = verify_text(loose);
+  EXPECT_NE(text.find("this run vs Dormand-Prince"), std::string::npos);
+  EXPECT_NE(text.find("NOT MET"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace rcgain

@@ -26,6 +26,9 @@ struct ScenarioVerdict {
   double final_period_max_error = 0, first_period_max_error = 0, error_tolerance = 0;
   bool error_ok = false;
   double integrator_difference = 0, agreement_tolerance = 0;  ///< max |q_RK4 − q_DP| over the run
+  /// max |q − q_DP| between the run the verdict is read from (the case's integrator and
+  /// tolerances) and the Dormand–Prince reference; agreement_ok needs both within the tolerance
+  double run_difference = 0;
   bool agreement_ok = false;
   bool agreement_checked = false;  ///< false with --no-agreement
   std::string agreement_note;      ///< why the agreement failed when not by the difference (a run ended early, too stiff)
