@@ -586,7 +586,7 @@ class TrigEigenEvaluator {
 /// c_ijk = ½(∂M_kj/∂q_i + ∂M_ki/∂q_j − ∂M_ij/∂q_k) as in derivatives.hpp; symmetric in i, j, so
 /// only i ≤ j; likewise M_ij with i ≤ j.
 std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free,
-                                   const SetupDeadline& dl = {}) {
+                                   const SetupDeadline& dl = {}, const std::vector<TrigPoly>* mass_polys = nullptr) {
   const int n = model.n;
   DataTpl<I> data(n);
   std::vector<I> q(n, I(0.0));
@@ -611,7 +611,9 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
   }
   std::vector<int> vars;
   for (int j = 1; j < n; ++j) vars.push_back(j);
-  const std::vector<TrigPoly> M = mass_matrix_polys(model, dl);
+  std::vector<TrigPoly> own;
+  if (!mass_polys) own = mass_matrix_polys(model, dl);
+  const std::vector<TrigPoly>& M = mass_polys ? *mass_polys : own;
   auto m = [&](int i, int j) -> const TrigPoly& { return M[i * n + j]; };
   // dM[k][i n + j] = ∂M_ij/∂q_k
   std::vector<std::vector<TrigPoly>> dM(n);
@@ -620,20 +622,24 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j) dM[k].push_back(derivative(m(i, j), k));
   }
+  // Each entry is kept on the joints it depends on (compact): an entry whose smallest index is m
+  // varies only with the joints after m, so it holds 5^(n−1−m) coefficients, not 5^(n−1). The
+  // search compacts every polynomial anyway (trig_max.cpp), so the values are the same; what
+  // changes is the memory held between set-up and search (7 joints with a payload range: 1.1 GB).
   if (kind == Kind::kM) {
     for (int k : vars)
       for (int i = 0; i < n; ++i)
-        for (int j = i; j < n; ++j) out.push_back(dM[k][i * n + j]);
+        for (int j = i; j < n; ++j) out.push_back(compact(dM[k][i * n + j]));
     return out;
   }
   for (int i = 0; i < n; ++i)
     for (int j = i; j < n; ++j)
       for (int k = 0; k < n; ++k) {
         dl.check();
-        TrigPoly c = combine({{0.5, &dM[i][k * n + j]}, {0.5, &dM[j][k * n + i]}, {-0.5, &dM[k][i * n + j]}});
+        TrigPoly c = compact(combine({{0.5, &dM[i][k * n + j]}, {0.5, &dM[j][k * n + i]}, {-0.5, &dM[k][i * n + j]}}));
         if (kind == Kind::kc1) out.push_back(std::move(c));
         else
-          for (int l : vars) out.push_back(derivative(c, l));
+          for (int l : vars) out.push_back(compact(derivative(c, l)));
       }
   return out;
 }
@@ -725,17 +731,36 @@ struct PreparedSearch {
   bool setup_timed_out = false;  ///< the time ran out during the trigonometric set-up
 };
 
+/// M(q)'s entry polynomials per payload mass, interpolated once and shared by the set-ups of kM,
+/// kc1, kc2 and the eigenvalue searches: the interpolation (5^(n−1) interval CRBA evaluations and
+/// their transform) is most of a large robot's set-up (52 % of a random 8-joint robot's, perf),
+/// and it was repeated for every constant. Not thread-safe: one per sequential set-up.
+class MassPolyCache {
+ public:
+  const std::vector<TrigPoly>& get(const ModelTpl<I>& model, double mass, const SetupDeadline& dl) {
+    for (const auto& [m, polys] : entries_)
+      if (m == mass) return polys;
+    entries_.emplace_back(mass, mass_matrix_polys(model, dl));  // a SetupTimeout leaves no entry
+    return entries_.back().second;
+  }
+
+ private:
+  std::vector<std::pair<double, std::vector<TrigPoly>>> entries_;
+};
+
 /// Sets up one search. When the trigonometric set-up would run past `deadline` it is abandoned
 /// and the search falls back to the interval dynamics (which needs no set-up), so the command's
-/// time limit holds whatever the robot's size.
-PreparedSearch prepare_search(const Robot& robot, Kind kind, double mass, BoundMethod method, const SetupDeadline& dl) {
+/// time limit holds whatever the robot's size. `cache` (may be null) shares M's polynomials.
+PreparedSearch prepare_search(const Robot& robot, Kind kind, double mass, BoundMethod method, const SetupDeadline& dl,
+                              MassPolyCache* cache = nullptr) {
   PreparedSearch p{kind, mass, build_model<I>(robot, I(mass)), {}, {}, method, false};
   check_model_finite(robot, p.model);
   p.free = free_joints(kind, p.model);
   if (method == BoundMethod::Trigonometric) {
     try {
-      p.polys = is_eigen(kind) ? mass_matrix_polys(p.model, dl)
-                                                                    : trig_entries(kind, p.model, p.free, dl);
+      const std::vector<TrigPoly>* M = cache && kind != Kind::kg ? &cache->get(p.model, mass, dl) : nullptr;
+      if (is_eigen(kind)) p.polys = M ? *M : mass_matrix_polys(p.model, dl);
+      else p.polys = trig_entries(kind, p.model, p.free, dl, M);
     } catch (const SetupTimeout&) {
       p.polys.clear();
       p.method = BoundMethod::IntervalDynamics;
@@ -903,12 +928,12 @@ void check_dof(const Robot& robot) {
 }
 
 std::vector<PreparedSearch> prepare_constant(const Robot& robot, const std::string& name, const BoundsOptions& o,
-                                             Clock::time_point start) {
+                                             Clock::time_point start, MassPolyCache* cache = nullptr) {
   SetupDeadline dl;
   if (std::isfinite(o.max_seconds) && o.max_seconds < 1e9)
     dl.at = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.max_seconds));
   std::vector<PreparedSearch> preps;
-  for (double mass : search_masses(robot)) preps.push_back(prepare_search(robot, kind_of(name), mass, o.method, dl));
+  for (double mass : search_masses(robot)) preps.push_back(prepare_search(robot, kind_of(name), mass, o.method, dl, cache));
   return preps;
 }
 
@@ -1038,7 +1063,10 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
     // Large robots: everything set up first, then one constant at a time with the boxes evaluated
     // in parallel, each search getting an even share of the time left.
     std::vector<std::vector<PreparedSearch>> preps;
-    for (const auto& name : names) preps.push_back(prepare_constant(robot, name, options, start));
+    {
+      MassPolyCache cache;  // released before the searches
+      for (const auto& name : names) preps.push_back(prepare_constant(robot, name, options, start, &cache));
+    }
     int searches_after = 0;
     for (const auto& p : preps) searches_after += static_cast<int>(p.size());
     for (std::size_t k = 0; k < names.size(); ++k) {

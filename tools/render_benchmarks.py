@@ -61,6 +61,7 @@ def main(d):
         if b:
             gaps = " | ".join(f"{b['gap_' + c]:.1e} ({b['s_' + c]:.1f} s)" for c in ("kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"))
             out.append(f"| 1e-{e} | {lim} s | {ms(b) / 1000:.1f} s | {'yes' if b['complete'] else 'no'} | {gaps} |")
+    out += growth_section(d / "bounds_growth.jsonl")
     out += ["", "## Design and simulation", "", "| benchmark | time | notes | target |", "| --- | --- | --- | --- |"]
     b = get("BM_contour_500x500")
     if b:
@@ -71,6 +72,65 @@ def main(d):
                    f"{b['outer_iterations']:.0f} outer iterations | ≤ 5 s |")
     out += simulator_section(get, extra)
     print("\n".join(out))
+
+
+UPPER = ("kg", "kM", "kc1", "kc2", "lambda_max_M")
+LABEL = {"kg": "kg", "kM": "kM", "kc1": "kc1", "kc2": "kc2", "lambda_max_M": "λM{M}"}
+
+
+def setup(rs):
+    """Time outside the constants' searches: up to 4 joints the constants run side by side, each
+    with its own set-up, so there is no such share to show."""
+    if rs[0]["n"] <= 4:
+        return "—"
+    return "%.1f" % max(max(0.0, r["seconds"] - sum(c["seconds"] for c in r["constants"].values())) for r in rs)
+
+
+def growth_section(path):
+    """The growth table of tools/bench/bounds_growth.sh (issue 11): all six constants per process."""
+    if not path.exists():
+        return []
+    lines = [json.loads(l) for l in path.read_text().splitlines() if l.strip()]
+    head, runs = lines[0], lines[1:]
+    out = ["", "### Growth with the number of joints, and the bundled 6- and 7-joint arms", "",
+           f"`tools/bench/bounds_growth.sh` (one process per run, so each peak memory is that run's own); machine: "
+           f"{head['machine']}, {head['cpus']} CPUs; run {head['date']}. All six constants, the time limit for the whole "
+           "search. λm{M} is searched only until M(q) ≻ 0 is proven (it enters none of (38)–(40)), so the gaps below are "
+           "those of the five upper bounds.", "",
+           "Random robots of the tests' generator (tests/random_robots.hpp: standard or modified DH, motors on about half "
+           "the joints, a 0–2 kg payload range on about half the robots), seeds 1, 2, 3, at most 60 s each:", "",
+           "| n | tolerance | time per seed (s) | set-up, outside the searches (s, largest) | peak memory (MB, largest) | complete | "
+           "largest gap | slowest search (s, largest) |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    rand = [r for r in runs if r["robot"] == "random"]
+    for tol in sorted({r["tolerance"] for r in rand}, reverse=True):
+        for n in sorted({r["n"] for r in rand}):
+            rs = sorted((r for r in rand if r["n"] == n and r["tolerance"] == tol), key=lambda r: r["seed"])
+            if not rs:
+                continue
+            gap = max(r["constants"][c]["gap"] for r in rs for c in UPPER)
+            slow = max(((c, r["constants"][c]["seconds"]) for r in rs for c in UPPER), key=lambda x: x[1])
+            times = " / ".join("%.2f" % r["seconds"] for r in rs)
+            out.append(f"| {n} | {tol:.0e} | {times} | {setup(rs)} | "
+                       f"{max(r['peak_rss_mb'] for r in rs):.0f} | {sum(r['complete'] for r in rs)} of {len(rs)} | "
+                       f"{gap:.2e} | {LABEL[slow[0]]} ({slow[1]:.1f}) |")
+    arms = [r for r in runs if r["robot"] != "random"]
+    if arms:
+        out += ["", "The bundled arms (targets at 1e-3: a 6-joint arm ≤ 60 s, a 7-joint arm ≤ 120 s, peak memory ≤ 1 GB; "
+                "each gap is |bound − attained| / attained, with the constant's own search time):", "",
+                "| robot | n | tolerance | limit | time | peak memory | complete | " + " | ".join(LABEL[c] for c in UPPER) +
+                " | M(q) ≻ 0 | target met |",
+                "| --- | --- | --- | --- | --- | --- | --- | " + " | ".join("---" for _ in UPPER) + " | --- | --- |"]
+        for r in arms:
+            name = pathlib.Path(r["robot"]).stem
+            gaps = " | ".join(f"{r['constants'][c]['gap']:.1e} ({r['constants'][c]['seconds']:.1f} s)" for c in UPPER)
+            target = 60 if r["n"] <= 6 else 120
+            met = ("yes" if r["complete"] and r["seconds"] <= target and r["peak_rss_mb"] <= 1024 else "**no**") \
+                if r["tolerance"] <= 1e-3 else ""
+            pos = "proven" if r["constants"]["lambda_min_M"]["complete"] else "NOT proven"
+            out.append(f"| {name} | {r['n']} | {r['tolerance']:.0e} | {r['max_seconds']:.0f} s | {r['seconds']:.1f} s | "
+                       f"{r['peak_rss_mb']:.0f} MB | {'yes' if r['complete'] else 'no'} | {gaps} | {pos} | {met} |")
+    return out
 
 
 def simulator_section(get, extra):
