@@ -38,16 +38,22 @@ int main(int argc, char** argv) {
   }
   const auto t0 = std::chrono::steady_clock::now();
   rcgain::Robot robot;
-  if (n > 0) {
-    std::mt19937 rng(seed);
-    robot = rcgain::test::random_robot(rng, n);
-  } else {
-    robot = rcgain::load_robot(robot_file);
+  rcgain::BoundsReport r;
+  try {
+    if (n > 0) {
+      std::mt19937 rng(seed);
+      robot = rcgain::test::random_robot(rng, n);
+    } else {
+      robot = rcgain::load_robot(robot_file);
+    }
+    rcgain::BoundsOptions o;
+    o.tolerance = tol;
+    o.max_seconds = max_seconds;
+    r = rcgain::compute_bounds(robot, o);
+  } catch (const std::exception& e) {  // a bad robot file: its message (file, pointer, reason)
+    std::cerr << "bounds_growth: " << e.what() << "\n";
+    return 2;
   }
-  rcgain::BoundsOptions o;
-  o.tolerance = tol;
-  o.max_seconds = max_seconds;
-  const rcgain::BoundsReport r = rcgain::compute_bounds(robot, o);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);

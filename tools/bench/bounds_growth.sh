@@ -4,7 +4,7 @@
 # arms, at tolerances 1e-2 and 1e-3, one process per run so each run's peak memory is its own.
 # Random robots stop at 60 s, the 6-joint arms at 60 s and the 7-joint arms at 120 s (issue 11's
 # targets). Writes reports/bench/bounds_growth.jsonl (a header line naming the machine, then a line
-# per run); tools/render_benchmarks.py renders it into reports/benchmarks.md. About 25 minutes.
+# per run); tools/render_benchmarks.py renders it into reports/benchmarks.md. About 30 minutes (29 measured here).
 #   tools/bench/bounds_growth.sh [BUILD_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
