@@ -17,7 +17,7 @@ bool VerifyReport::pass() const {
   return !l2 || l2->ok();
 }
 
-double rk4_step(const CaseSimulation& cs, const Gains& g, const Scenario& sc) {
+double rk4_step(const CaseSimulation& cs, const Gains& g, const Scenario& sc, double reach) {
   const int n = cs.loop.plant_model.n;
   const Reference& ref = cs.loop.reference;
   const double mu = min_inertia_along(cs.loop.plant_model, ref, 24);
@@ -36,11 +36,11 @@ double rk4_step(const CaseSimulation& cs, const Gains& g, const Scenario& sc) {
       const double fv = i < static_cast<int>(o.Fv.size()) ? o.Fv[i] : 0, fc = i < static_cast<int>(o.Fc.size()) ? o.Fc[i] : 0;
       rate = std::max(rate, (fv + (o.friction_smoothing > 0 ? fc / o.friction_smoothing : 0)) / mu);
     }
-    return rate > 0 ? std::min(cs.rk4_dt, 1 / rate) : cs.rk4_dt;
+    return rate > 0 ? std::min(cs.rk4_dt, reach / rate) : cs.rk4_dt;
   }
   const double kd = *std::max_element(g.Kd.begin(), g.Kd.end()), kp = *std::max_element(g.Kp.begin(), g.Kp.end());
   const double rho = (kd + g.kD1 * v) / mu + std::sqrt(std::max(0.0, kp) / mu) + g.N * ref.omega;
-  return std::min(cs.rk4_dt, 1 / rho);
+  return std::min(cs.rk4_dt, reach / rho);
 }
 
 VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) {
@@ -94,14 +94,15 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
       tight.rtol = 1e-10;
       tight.atol = 1e-12;
       fixed.integrator = Integrator::RK4;
-      fixed.dt = v.rk4_dt = rk4_step(cs, gains, sc);
+      fixed.dt = v.rk4_dt = rk4_step(cs, gains, sc, kRk4FirstReach);
       // the reference runs get a budget from the run they check: a stiff loop cannot hang them
       tight.max_wall_seconds = fixed.max_wall_seconds = std::min(vo.max_wall_seconds, std::max(30.0, 50 * r.wall_seconds));
       const double t_end = sc.t_end > 0 ? sc.t_end : o.t_end;
-      if (t_end / fixed.dt > double(fixed.max_steps)) {
+      // checkable at all: at the conservative step 1/ρ the retry would take
+      if (t_end / rk4_step(cs, gains, sc) > double(fixed.max_steps)) {
         char buf[200];
         std::snprintf(buf, sizeof buf, "not checkable: RK4 would need dt = %.3g s (%.3g steps, at most %.3g) for gains this stiff",
-                      fixed.dt, t_end / fixed.dt, double(fixed.max_steps));
+                      rk4_step(cs, gains, sc), t_end / rk4_step(cs, gains, sc), double(fixed.max_steps));
         v.agreement_note = buf;
         v.agreement_checked = false;
         v.agreement_ok = false;
@@ -116,7 +117,34 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
   if (!reference_jobs.empty()) {
     BatchOptions keep;
     keep.keep_samples = true;  // the agreement compares q sample by sample
-    const std::vector<SimulationResult> refs = simulate_batch(cs.loop, reference_jobs, o, keep);
+    std::vector<SimulationResult> refs = simulate_batch(cs.loop, reference_jobs, o, keep);
+    // RK4 at the first reach that ended early or disagreed: again at 1/ρ (all retries side by side)
+    const double tol = cs.agreement_tolerance;
+    std::vector<BatchJob> retry_jobs;
+    std::vector<std::size_t> retried;  // index into `checked`
+    for (std::size_t k = 0; k < checked.size(); ++k) {
+      const SimulationResult& a = refs[2 * k];
+      const SimulationResult& b = refs[2 * k + 1];
+      const Scenario& sc = cs.scenarios[checked[k]];
+      const double dt1 = rk4_step(cs, gains, sc);
+      const bool agreed = a.ok() && b.ok() && max_position_difference(a, b) <= tol;
+      if (!agreed && a.ok() && dt1 < reference_jobs[2 * k + 1].options->dt) {
+        BatchJob j = reference_jobs[2 * k + 1];
+        j.options->dt = dt1;
+        retry_jobs.push_back(j);
+        retried.push_back(k);
+      }
+    }
+    if (!retry_jobs.empty()) {
+      std::vector<SimulationResult> again = simulate_batch(cs.loop, retry_jobs, o, keep);
+      for (std::size_t r = 0; r < retried.size(); ++r) {
+        const std::size_t k = retried[r];
+        refs[2 * k + 1] = std::move(again[r]);
+        ScenarioVerdict& v = rep.scenarios[checked[k]];
+        v.rk4_dt = retry_jobs[r].options->dt;
+        v.rk4_retried = true;
+      }
+    }
     for (std::size_t k = 0; k < checked.size(); ++k) {
       const SimulationResult& a = refs[2 * k];
       const SimulationResult& b = refs[2 * k + 1];
@@ -128,7 +156,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
       v.run_difference = a.ok() ? max_position_difference(runs[checked[k]], a) : std::numeric_limits<double>::infinity();
       if (!a.ok()) v.agreement_note = "the Dormand-Prince reference run ended " + a.status + ": " + a.message;
       else if (!b.ok()) v.agreement_note = "the RK4 reference run ended " + b.status + ": " + b.message;
-      v.agreement_ok = v.integrator_difference <= cs.agreement_tolerance && v.run_difference <= cs.agreement_tolerance;
+      v.agreement_ok = v.integrator_difference <= tol && v.run_difference <= tol;
       v.agreement_checked = true;
     }
   }
@@ -224,6 +252,7 @@ nlohmann::json verify_json(const VerifyReport& r) {
                   {"agreement_checked", s.agreement_checked},
                   {"agreement_note", s.agreement_note},
                   {"rk4_dt", s.rk4_dt},
+                  {"rk4_retried", s.rk4_retried},
                   {"agreement_tolerance", s.agreement_tolerance},
                   {"agreement_ok", s.agreement_ok}});
   }
@@ -276,8 +305,9 @@ std::string verify_text(const VerifyReport& r) {
       o << "  RK4 vs Dormand-Prince: " << s.agreement_note << " NOT MET\n";
     } else if (s.agreement_checked) {
       const double tol = s.agreement_tolerance;
-      std::snprintf(buf, sizeof buf, "  RK4 (dt %.2e s) vs Dormand-Prince: max difference %.3e rad (tolerance %.1e) %s\n",
-                    s.rk4_dt, s.integrator_difference, tol, s.integrator_difference <= tol ? "ok" : "NOT MET");
+      std::snprintf(buf, sizeof buf, "  RK4 (dt %.2e s%s) vs Dormand-Prince: max difference %.3e rad (tolerance %.1e) %s\n",
+                    s.rk4_dt, s.rk4_retried ? ", retried at 1/rho" : "", s.integrator_difference, tol,
+                    s.integrator_difference <= tol ? "ok" : "NOT MET");
       o << buf;
       std::snprintf(buf, sizeof buf, "  this run vs Dormand-Prince: max difference %.3e rad (tolerance %.1e) %s\n",
                     s.run_difference, tol, s.run_difference <= tol ? "ok" : "NOT MET");

@@ -235,9 +235,49 @@ TEST(SampledData, RK4CrossCheckStepsOverThePlantAloneWhenTheControllerIsSampled)
   const VerifyReport r = verify(c, g, vo);
   ASSERT_FALSE(r.scenarios.empty());
   EXPECT_TRUE(r.scenarios.front().agreement_checked);
-  EXPECT_DOUBLE_EQ(r.scenarios.front().rk4_dt, std::min(case_simulation(c).rk4_dt, mu / 5));
+  // (the first reach, 2/ρ: it agrees, so there is no retry at 1/ρ)
+  EXPECT_DOUBLE_EQ(r.scenarios.front().rk4_dt, std::min(case_simulation(c).rk4_dt, kRk4FirstReach * mu / 5));
+  EXPECT_FALSE(r.scenarios.front().rk4_retried);
   EXPECT_LT(r.scenarios.front().integrator_difference, 1e-7);
   EXPECT_TRUE(r.pass());
+}
+
+// The cross-check's RK4 run is first taken at 2/ρ; when it disagrees with the reference it is run
+// again at 1/ρ, and the verdict is read from that run. Here both steps are ρ's (the case's rk4_dt
+// cap raised above them), and an agreement tolerance below what either step reaches forces the
+// retry.
+TEST(Verify, RetriesTheRk4CrossCheckAtTheConservativeStep) {
+  Case c = test::paper_case();
+  Gains g = c.gains;
+  g.alpha = 0.994568;
+  g.Kp.assign(3, 2803.7);
+  g.Kd.assign(3, 119.462);
+  g.kD1 = 16.0389;
+  c.simulation["t_end"] = 6.3;
+  c.simulation["verify"] = {{"rk4_dt", 0.01}};  // no cap below ρ's steps
+  const CaseSimulation cs = case_simulation(c);
+  const Scenario& sc = cs.scenarios.front();
+  const double dt1 = rk4_step(cs, g, sc), dt2 = rk4_step(cs, g, sc, kRk4FirstReach);
+  ASSERT_LT(dt2, cs.rk4_dt);  // so both reaches are set by ρ
+  EXPECT_DOUBLE_EQ(dt2, kRk4FirstReach * dt1);
+  VerifyOptions vo;
+  vo.control_rate = 0;
+  const VerifyReport first = verify(c, g, vo);
+  const ScenarioVerdict& a = first.scenarios.front();
+  ASSERT_TRUE(a.agreement_checked);
+  EXPECT_FALSE(a.rk4_retried);
+  EXPECT_DOUBLE_EQ(a.rk4_dt, dt2);
+  EXPECT_GT(a.integrator_difference, 0);
+  // a tolerance the 2/ρ run misses: retried at 1/ρ, whose RK4 is closer to the reference
+  c.simulation["verify"] = {{"rk4_dt", 0.01}, {"agreement_tolerance", a.integrator_difference / 2}};
+  const VerifyReport again = verify(c, g, vo);
+  const ScenarioVerdict& b = again.scenarios.front();
+  ASSERT_TRUE(b.agreement_checked);
+  EXPECT_TRUE(b.rk4_retried);
+  EXPECT_DOUBLE_EQ(b.rk4_dt, dt1);
+  EXPECT_LT(b.integrator_difference, a.integrator_difference);  // RK4's error falls with its step
+  EXPECT_TRUE(verify_json(again)["scenarios"][0]["rk4_retried"].get<bool>());
+  EXPECT_NE(verify_text(again).find("retried at 1/rho"), std::string::npos);
 }
 
 }  // namespace

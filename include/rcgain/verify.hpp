@@ -32,7 +32,9 @@ struct ScenarioVerdict {
   bool agreement_ok = false;
   bool agreement_checked = false;  ///< false with --no-agreement
   std::string agreement_note;      ///< why the agreement failed when not by the difference (a run ended early, too stiff)
-  double rk4_dt = 0;               ///< the step the RK4 run took (rk4_step)
+  double rk4_dt = 0;               ///< the step of the RK4 run the agreement was read from (rk4_step)
+  /// The RK4 run at rk4_step's first reach (2/ρ) disagreed or ended early, and was retried at 1/ρ.
+  bool rk4_retried = false;
   double convergence_rate = 0;
   bool pass() const { return status == "completed" && torque_ok && error_ok && agreement_ok; }
 };
@@ -86,7 +88,15 @@ nlohmann::json lowest_rate_json(const LowestRate& r, double lo, double hi, doubl
 /// every linearised mode inside it with room. With the controller sampled (a control rate), the
 /// torque is held between samples and RK4 integrates the plant alone: ρ = max_i (Fv_i + Fc_i/ε)/μ,
 /// the friction's rate (ε the smoothing; exact Coulomb friction is a located event, not a rate).
-double rk4_step(const CaseSimulation& cs, const Gains& gains, const Scenario& sc);
+/// `reach` scales the step to reach/ρ: verify first runs RK4 at kRk4FirstReach/ρ, and only when that
+/// run ends early or disagrees with the reference runs it again at 1/ρ. A coarser RK4 step can only
+/// make agreement harder (RK4 is less accurate), never easier, so the check is as strict as before.
+double rk4_step(const CaseSimulation& cs, const Gains& gains, const Scenario& sc, double reach = 1);
+
+/// RK4's stability region holds the left half-disc |z| ≤ 2.616 (its boundary's nearest point in
+/// Re z ≤ 0; 2.785 on the negative real axis, 2.828 on the imaginary): reach 2 keeps every mode the
+/// estimate ρ covers within it, with 30 % to spare for what ρ leaves out (C(q, q̇), g).
+constexpr double kRk4FirstReach = 2.0;
 
 /// Verifies `gains` (the case's when null) on the case's scenarios.
 VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& options = {});
