@@ -7,14 +7,19 @@ namespace rcgain {
 
 void rk4_step(const OdeRhs& f, double t, const std::vector<double>& x, double h, std::vector<double>& x_out,
               std::vector<double>& k1, std::vector<double>& s) {
+  k1.resize(x.size());
+  f(t, x.data(), k1.data());
+  rk4_step_from(f, t, x, k1, h, x_out, s);
+}
+
+void rk4_step_from(const OdeRhs& f, double t, const std::vector<double>& x, const std::vector<double>& k1, double h,
+                   std::vector<double>& x_out, std::vector<double>& s) {
   const std::size_t n = x.size();
   s.resize(4 * n);
   double* k2 = s.data();
   double* k3 = k2 + n;
   double* k4 = k3 + n;
   double* y = k4 + n;
-  k1.resize(n);
-  f(t, x.data(), k1.data());
   for (std::size_t i = 0; i < n; ++i) y[i] = x[i] + 0.5 * h * k1[i];
   f(t + 0.5 * h, y, k2);
   for (std::size_t i = 0; i < n; ++i) y[i] = x[i] + 0.5 * h * k2[i];

@@ -539,7 +539,8 @@ class Stepper {
       case Integrator::RosenbrockW: return rw_.try_step(t, x0, f0, h, x1, f1, h_next);
       case Integrator::RK4: break;
     }
-    rk4_step([this](double tt, const double* x, double* dx) { f_(tt, x, dx); }, t, x0, h, x1, k1_, scratch_);
+    // f0 = f(t, x0) under the current friction modes (the simulator keeps it so across events)
+    rk4_step_from([this](double tt, const double* x, double* dx) { f_(tt, x, dx); }, t, x0, f0, h, x1, scratch_);
     f1.resize(x1.size());
     f_(t + h, x1.data(), f1.data());
     rk4_interpolant_.set(h, x0, f0, x1, f1);
@@ -581,7 +582,7 @@ class Stepper {
   DormandPrince dp_;
   RosenbrockW rw_;
   HermiteStep rk4_interpolant_;
-  std::vector<double> k1_, scratch_;
+  std::vector<double> scratch_;
 };
 
 /// Least-squares slope of ln(max error per period) against time, over the converging periods.
@@ -1064,7 +1065,8 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
         std::copy(f.required_all().begin(), f.required_all().end(), required_end.begin());
       }
     }
-    if (!f.sampled()) scan_step(t, h, h_interp, x.data(), x1.data(), dx.data(), f1.data(), f.has_rate() && !event);
+    if (!f.sampled() && o.peak_search)
+      scan_step(t, h, h_interp, x.data(), x1.data(), dx.data(), f1.data(), f.has_rate() && !event);
     // samples in (t, t + h]
     while (next_sample < total_samples && next_sample * ds <= t + h * (1 + 1e-12)) {
       double ts = next_sample * ds;

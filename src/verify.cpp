@@ -93,6 +93,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
       tight.integrator = Integrator::Dopri5;
       tight.rtol = 1e-10;
       tight.atol = 1e-12;
+      tight.peak_search = fixed.peak_search = false;  // compared for q alone
       fixed.integrator = Integrator::RK4;
       fixed.dt = v.rk4_dt = rk4_step(cs, gains, sc, kRk4FirstReach);
       // the reference runs get a budget from the run they check: a stiff loop cannot hang them

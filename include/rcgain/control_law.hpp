@@ -23,16 +23,20 @@ S joint_torque(const S& kp, const S& kd, const S& kd1, double e, double ed, doub
   return -kp * e - kd * ed - kd1 * (nu * ed) - memory;
 }
 
-/// y2_i = KI_i z0_i + Σ_k Q_k,i ż_k,i: the oscillator bank's output on joint i, (11)–(13). `zd` holds
-/// ż_k,i at zd[k·n + i].
-inline double oscillator_output(const Gains& g, int i, int n, int N, double z0_i, const double* zd) {
-  double y = g.KI[i] * z0_i;
-  for (int k = 0; k < N; ++k) y += g.Q[k][i] * zd[k * n + i];
-  return y;
+/// y2_i = KI_i z0_i + Σ_k Q_k,i ż_k,i for all n joints into y: the oscillator bank's output, (11)–(13).
+/// `zd` holds ż_k,i at zd[k·n + i]. The sum runs over k in order for each joint; the loops go
+/// oscillator by oscillator, so each Q_k is read once and not once per joint.
+inline void oscillator_outputs(const Gains& g, int n, int N, const double* z0, const double* zd, double* y) {
+  for (int i = 0; i < n; ++i) y[i] = g.KI[i] * z0[i];
+  for (int k = 0; k < N; ++k) {
+    const double* Qk = g.Q[k].data();
+    const double* zk = zd + k * n;
+    for (int i = 0; i < n; ++i) y[i] += Qk[i] * zk[i];
+  }
 }
 
 /// u of (11) for all n joints into u (and y2 into memory when not null), from q̃, q̃̇ and the
-/// oscillator states z0 and ż_k (zd[k·n + i]). No allocation.
+/// oscillator states z0 and ż_k (zd[k·n + i]). No allocation; u must not alias the inputs.
 inline void control_torque(const Gains& g, Law law, int n, const double* e, const double* ed, const double* z0,
                            const double* zd, double* u, double* memory = nullptr) {
   const int N = law == Law::Repetitive ? g.N : 0;
@@ -40,8 +44,9 @@ inline void control_torque(const Gains& g, Law law, int n, const double* e, cons
   double nu2 = 0;
   for (int i = 0; i < n; ++i) nu2 += ed[i] * ed[i];
   const double nu = std::sqrt(nu2);
+  oscillator_outputs(g, n, N, z0, zd, u);  // y2 into u first
   for (int i = 0; i < n; ++i) {
-    const double y2 = oscillator_output(g, i, n, N, z0[i], zd);
+    const double y2 = u[i];
     u[i] = joint_torque(g.Kp[i], g.Kd[i], kd1, e[i], ed[i], nu, y2);
     if (memory) memory[i] = y2;
   }
@@ -60,8 +65,9 @@ inline void control_torque_rate(const Gains& g, Law law, int n, const double* ed
     dot += ed[i] * edd[i];
   }
   const double nu = std::sqrt(nu2), proj = nu > 0 ? dot / nu : 0.0;
+  oscillator_outputs(g, n, N, z0d, zdd, udot);  // ẏ2 into udot first
   for (int i = 0; i < n; ++i) {
-    const double y2d = oscillator_output(g, i, n, N, z0d[i], zdd);
+    const double y2d = udot[i];
     udot[i] = -g.Kp[i] * ed[i] - g.Kd[i] * edd[i] - kd1 * (nu * edd[i] + ed[i] * proj) - y2d;
   }
 }

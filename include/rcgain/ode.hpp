@@ -18,6 +18,10 @@ using OdeRhs = std::function<void(double t, const double* x, double* dxdt)>;
 /// One classical RK4 step of size h from (t, x) into x_out; `k` is scratch (4 × dim).
 void rk4_step(const OdeRhs& f, double t, const std::vector<double>& x, double h, std::vector<double>& x_out,
               std::vector<double>& k1, std::vector<double>& scratch);
+/// The same step with its first stage k1 = f(t, x) given (the previous step's end derivative):
+/// three evaluations of f instead of four.
+void rk4_step_from(const OdeRhs& f, double t, const std::vector<double>& x, const std::vector<double>& k1, double h,
+                   std::vector<double>& x_out, std::vector<double>& scratch);
 
 /// Hairer's starting step size for a method of the given order: h₀ = 0.01·‖x‖/‖f‖ in the
 /// scaled norm (atol + rtol|x|), refined by one explicit Euler step's change of f; at most h_max.

@@ -79,6 +79,10 @@ struct SimulationOptions {
   /// false: the metrics only (periods, peaks, status); the per-sample vectors of the result stay
   /// empty. Batches of runs (batch.hpp) keep only metrics by default.
   bool keep_samples = true;
+  /// false: no search for the torque peaks between samples (peak_torque then holds the samples'
+  /// largest |u_i| only). For runs read for their trajectory alone, such as verify's reference runs,
+  /// whose fixed or tight steps make the per-step search a tenth of their cost.
+  bool peak_search = true;
 };
 
 /// "continuous" or "sampled at R Hz (zero-order hold)": how every report names the controller's timing.
