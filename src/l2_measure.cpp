@@ -109,6 +109,7 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
     o.control_rate = 0;  // the theorem's continuous loop
     o.friction = friction ? FrictionMode::On : FrictionMode::Off;
     o.saturate = false;
+    o.peak_search = false;  // the norms come from the samples alone
     o.disturbance = terms;
     double horizon = mo.horizon > 0 ? mo.horizon : ref.period();
     if (mo.horizon <= 0 && nu > 0) horizon = std::max(horizon, std::min(20 * 2 * M_PI / nu, 4 * ref.period()));
