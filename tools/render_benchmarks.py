@@ -45,14 +45,6 @@ def main(d):
         b = get(f"BM_bounds_paper_arm/{e}/iterations:3")
         if b:
             out.append(f"| 1e-{e} | {ms(b):.1f} ms | {b['max_gap']:.2e} | {'yes' if b['complete'] else 'no'} |")
-    out += ["", "Random robots (standard DH, motors), tolerance 1e-3, at most 60 s per constant: growth with n:", "",
-            "| n | time | largest gap | complete | slowest constant |", "| --- | --- | --- | --- | --- |"]
-    for n in range(2, 7):
-        b = get(f"BM_bounds_random_robot/{n}/iterations:1")
-        if b:
-            slow = max((k for k in b if k.startswith("s_")), key=lambda k: b[k])
-            out.append(f"| {n} | {ms(b) / 1000:.2f} s | {b['max_gap']:.2e} | {'yes' if b['complete'] else 'no'} | "
-                       f"{slow[2:]} ({b[slow]:.2f} s) |")
     out += ["", "puma560 (target: tolerance 1e-3 in ≤ 60 s): gap reached against the tolerance and the time limit per constant:", "",
             "| tolerance | limit per constant | total | complete | kg | kM | kc1 | kc2 | λM{M} | λm{M} |",
             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]

@@ -1,8 +1,9 @@
 // Certified bound constants: the paper arm at 1e-6 (target ≤ 50 ms), the growth with the
-// tolerance and with n (random robots), and puma560 at 1e-3 (target ≤ 60 s; gap reached).
+// tolerance, and puma560 at 1e-3 (target ≤ 60 s; gap reached). The growth with n (random robots of
+// the tests' generator) and the 6- and 7-joint arms are tools/bench/bounds_growth.sh's: one process
+// per run, so that each peak memory is its own.
 #include <algorithm>
 #include <cmath>
-#include <random>
 
 #include <benchmark/benchmark.h>
 
@@ -32,38 +33,6 @@ void BM_bounds_paper_arm(benchmark::State& st) {
   report(st, r);
 }
 BENCHMARK(BM_bounds_paper_arm)->DenseRange(2, 6)->Unit(benchmark::kMillisecond)->Iterations(3);
-
-rcgain::Robot random_robot(int n, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(-1, 1), pos(0.2, 1);
-  rcgain::Robot r;
-  r.name = "random";
-  r.gravity = {0, 0, -9.81};
-  for (int i = 0; i < n; ++i) {
-    rcgain::JointDesc j;
-    j.name = "j" + std::to_string(i);
-    j.dh = {0.2 * u(rng), 0.4 * pos(rng), (i % 2 ? 1 : -1) * M_PI / 2 * (rng() % 2), 0};
-    j.link.mass = 4 * pos(rng);
-    j.link.com = {0.1 * u(rng), 0.1 * u(rng), 0.1 * u(rng)};
-    double sx = 0.02 * pos(rng), sy = 0.02 * pos(rng), sz = 0.02 * pos(rng);
-    j.link.inertia = {sy + sz, sx + sz, sx + sy, 0, 0, 0};
-    j.motor_inertia = 1e-4;
-    j.gear_ratio = 50;
-    r.joints.push_back(j);
-  }
-  return r;
-}
-
-void BM_bounds_random_robot(benchmark::State& st) {
-  rcgain::Robot robot = random_robot(static_cast<int>(st.range(0)), 42);
-  rcgain::BoundsOptions o;
-  o.tolerance = 1e-3;
-  o.max_seconds = 60;
-  rcgain::BoundsReport r;
-  for (auto _ : st) r = rcgain::compute_bounds(robot, o);
-  report(st, r);
-}
-BENCHMARK(BM_bounds_random_robot)->DenseRange(2, 6)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 void BM_bounds_puma560(benchmark::State& st) {
   rcgain::Robot robot = load("robots/puma560.json");
