@@ -35,8 +35,9 @@ cpu=$(lscpu | sed -n 's/^Model name:[[:space:]]*//p' | head -1)
   echo "best (and both payload-mass ends). A violation is a certified upper bound below the sampled"
   echo "maximum (or a λm lower bound above the sampled minimum) by more than 1e-12 relative."
   echo
-  echo "Tolerance 1e-3 with a time limit of 0.5 s per constant: the 5- to 7-joint bounds mostly stop at"
-  echo "the limit (\"incomplete\"), sound but loose; the smallest relative margin shows how close a"
+  echo "Tolerance 1e-3 with a time limit of 0.5 s on each robot's whole search (all six constants, the"
+  echo "limit compute_bounds and \`rcgain bounds --max-seconds\` apply): the 4- to 7-joint bounds mostly stop"
+  echo "at the limit (\"incomplete\"), sound but loose; the smallest relative margin shows how close a"
   echo "bound came to the sampled value (0: touching)."
   echo
   cat "$tmp"
