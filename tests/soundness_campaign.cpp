@@ -295,7 +295,7 @@ int main(int argc, char** argv) {
                 total.seconds);
   md << buf;
   std::snprintf(buf, sizeof buf,
-                "\n%d robots (%d with n = 2..4, %d with n = 5..7), seed %u, tolerance %.0e, time limit %.3g s per constant, "
+                "\n%d robots (%d with n = 2..4, %d with n = 5..7), seed %u, tolerance %.0e, time limit %.3g s on each robot's whole search, "
                 "%d samples + compass refinement per constant; %.0f s wall on %d threads.\n",
                 total.robots, o.small, o.large, o.seed, o.tol, o.max_seconds, o.samples, seconds, o.threads);
   md << buf;

@@ -205,14 +205,19 @@ TEST(SampledData, VerifyAtTheRateFailsWhereTheContinuousLoopPasses) {
   EXPECT_EQ(verify(c, c.gains, vo).timing, "continuous");
 }
 
-TEST(SampledData, RK4CrossCheckStepsOverThePlantAloneWhenTheControllerIsSampled) {
-  // tune's γ end of the paper case (within the torque limits; passes at 1 kHz)
-  Case c = test::paper_case();
+/// tune's γ end of the paper case (within the torque limits; passes at 1 kHz).
+Gains paper_gamma_end_gains(const Case& c) {
   Gains g = c.gains;
   g.alpha = 0.994568;
   g.Kp.assign(3, 2803.7);
   g.Kd.assign(3, 119.462);
   g.kD1 = 16.0389;
+  return g;
+}
+
+TEST(SampledData, RK4CrossCheckStepsOverThePlantAloneWhenTheControllerIsSampled) {
+  Case c = test::paper_case();
+  const Gains g = paper_gamma_end_gains(c);
   CaseSimulation cs = case_simulation(c);
   const Scenario& sc = cs.scenarios.front();
   const double mu = min_inertia_along(cs.loop.plant_model, cs.loop.reference, 24);
@@ -248,11 +253,7 @@ TEST(SampledData, RK4CrossCheckStepsOverThePlantAloneWhenTheControllerIsSampled)
 // retry.
 TEST(Verify, RetriesTheRk4CrossCheckAtTheConservativeStep) {
   Case c = test::paper_case();
-  Gains g = c.gains;
-  g.alpha = 0.994568;
-  g.Kp.assign(3, 2803.7);
-  g.Kd.assign(3, 119.462);
-  g.kD1 = 16.0389;
+  const Gains g = paper_gamma_end_gains(c);
   c.simulation["t_end"] = 6.3;
   c.simulation["verify"] = {{"rk4_dt", 0.01}};  // no cap below ρ's steps
   const CaseSimulation cs = case_simulation(c);
