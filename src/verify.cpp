@@ -70,6 +70,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
   const std::vector<SimulationResult> runs = simulate_batch(cs.loop, main_jobs, o, main_batch);
   std::vector<BatchJob> reference_jobs;
   std::vector<std::size_t> checked;  // scenario index of each pair of reference jobs
+  std::vector<double> retry_dt;      // its RK4 step at 1/ρ, should the first reach disagree
   for (std::size_t k = 0; k < cs.scenarios.size(); ++k) {
     const Scenario& sc = cs.scenarios[k];
     const SimulationResult& r = runs[k];
@@ -100,10 +101,11 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
       tight.max_wall_seconds = fixed.max_wall_seconds = std::min(vo.max_wall_seconds, std::max(30.0, 50 * r.wall_seconds));
       const double t_end = sc.t_end > 0 ? sc.t_end : o.t_end;
       // checkable at all: at the conservative step 1/ρ the retry would take
-      if (t_end / rk4_step(cs, gains, sc) > double(fixed.max_steps)) {
+      const double dt1 = rk4_step(cs, gains, sc);
+      if (t_end / dt1 > double(fixed.max_steps)) {
         char buf[200];
         std::snprintf(buf, sizeof buf, "not checkable: RK4 would need dt = %.3g s (%.3g steps, at most %.3g) for gains this stiff",
-                      rk4_step(cs, gains, sc), t_end / rk4_step(cs, gains, sc), double(fixed.max_steps));
+                      dt1, t_end / dt1, double(fixed.max_steps));
         v.agreement_note = buf;
         v.agreement_checked = false;
         v.agreement_ok = false;
@@ -111,6 +113,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
         reference_jobs.push_back({std::nullopt, sc, tight});
         reference_jobs.push_back({std::nullopt, sc, fixed});
         checked.push_back(k);
+        retry_dt.push_back(dt1);
       }
     }
     rep.scenarios.push_back(v);
@@ -126,8 +129,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
     for (std::size_t k = 0; k < checked.size(); ++k) {
       const SimulationResult& a = refs[2 * k];
       const SimulationResult& b = refs[2 * k + 1];
-      const Scenario& sc = cs.scenarios[checked[k]];
-      const double dt1 = rk4_step(cs, gains, sc);
+      const double dt1 = retry_dt[k];
       const bool agreed = a.ok() && b.ok() && max_position_difference(a, b) <= tol;
       if (!agreed && a.ok() && dt1 < reference_jobs[2 * k + 1].options->dt) {
         BatchJob j = reference_jobs[2 * k + 1];
