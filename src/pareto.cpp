@@ -422,7 +422,11 @@ ParetoResult pareto(const Case& c, const ParetoOptions& options) {
       return kInf;
     }();
     pt.gamma_cap = i == e_end ? kInf : cap;
-    pt.role = p.origin == "gamma-min" ? "gamma-min" : (i == e_end ? "error-min" : "gamma <= " + fmt(cap));
+    // the γ end is "gamma-min" whichever run found it: tune's Ipopt minimum holds only to Ipopt's
+    // tolerance, and a COBYLA run under the first cap (γ_min itself) may simulate a point a few
+    // parts in 10⁹ below it with a smaller error, which then dominates it
+    const bool gamma_end = p.origin == "gamma-min" || (!res.caps.empty() && cap == res.caps.front());
+    pt.role = gamma_end ? "gamma-min" : (i == e_end ? "error-min" : "gamma <= " + fmt(cap));
     pt.result = setup.result();
     if (p.origin == "gamma-min") {
       pt.result.solver = gamma_solver;

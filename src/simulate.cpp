@@ -49,27 +49,37 @@ const char* friction_name(FrictionMode k) {
 
 namespace {
 
-/// Cholesky factorisation A = LLᵀ of a small symmetric positive definite matrix and its solves
-/// (Golub and Van Loan, Matrix Computations, Alg. 4.2.1). Hand-written, not Eigen's LLT: the
-/// simulator factors M(q) at every right-hand side, and at n ≤ 7 Eigen's dynamic-size LLT and
-/// triangular solves spent several times the arithmetic in size dispatch (callgrind on the paper
-/// case: 1,900 instructions per factor-and-solve against 260 here).
-class SmallCholesky {
+/// LDLᵀ factorisation of a small symmetric positive definite matrix, A = L D Lᵀ with L unit
+/// lower triangular, and its solves (Golub and Van Loan, Matrix Computations, Alg. 4.1.2), with
+/// the pivots' reciprocals kept: one division per column and none in the solves. Hand-written, not
+/// Eigen's LDLT: the simulator factors M(q) at every right-hand side, and at n ≤ 7 Eigen's
+/// dynamic-size LDLT (pivoting, size dispatch) costs several times the arithmetic; and no square
+/// roots: on the Panda the 7×7 Cholesky's sqrt and division chains were a fifth of an evaluation.
+class SmallLdlt {
  public:
-  /// Factors the row-major n × n matrix A. A pivot that is not positive gives NaN, which the solve
-  /// carries into the state, where the simulator's divergence check ends the run.
+  /// Factors the row-major n × n matrix A (its lower triangle is read). A pivot that is not
+  /// positive gives NaN, which the solve carries into the state, where the simulator's divergence
+  /// check ends the run.
   void compute(const double* A, int n) {
     n_ = n;
-    L_.assign(A, A + n * n);
+    L_.resize(static_cast<std::size_t>(n) * n);
+    W_.resize(static_cast<std::size_t>(n) * n);
+    dinv_.resize(n);
+    double* L = L_.data();
+    double* W = W_.data();
     for (int j = 0; j < n; ++j) {
-      double d = L_[j * n + j];
-      for (int k = 0; k < j; ++k) d -= L_[j * n + k] * L_[j * n + k];
-      const double ljj = std::sqrt(d);  // NaN when d ≤ 0: propagates into the solve
-      L_[j * n + j] = ljj;
+      const double* Lj = L + j * n;
+      const double* Wj = W + j * n;
+      double d = A[j * n + j];
+      for (int k = 0; k < j; ++k) d -= Lj[k] * Wj[k];
+      const double di = d > 0 ? 1.0 / d : std::numeric_limits<double>::quiet_NaN();
+      dinv_[j] = di;
       for (int i = j + 1; i < n; ++i) {
-        double v = L_[i * n + j];
-        for (int k = 0; k < j; ++k) v -= L_[i * n + k] * L_[j * n + k];
-        L_[i * n + j] = v / ljj;
+        const double* Li = L + i * n;
+        double v = A[i * n + j];
+        for (int k = 0; k < j; ++k) v -= Li[k] * Wj[k];
+        W[i * n + j] = v;       // L_ij d_j
+        L[i * n + j] = v * di;  // L_ij
       }
     }
   }
@@ -79,18 +89,21 @@ class SmallCholesky {
     for (int i = 0; i < n; ++i) {
       double v = b[i];
       for (int k = 0; k < i; ++k) v -= L_[i * n + k] * b[k];
-      b[i] = v / L_[i * n + i];
+      b[i] = v;
     }
+    for (int i = 0; i < n; ++i) b[i] *= dinv_[i];
     for (int i = n - 1; i >= 0; --i) {
       double v = b[i];
       for (int k = i + 1; k < n; ++k) v -= L_[k * n + i] * b[k];
-      b[i] = v / L_[i * n + i];
+      b[i] = v;
     }
   }
 
  private:
   int n_ = 0;
-  std::vector<double> L_;
+  std::vector<double> L_;     ///< L, strictly below the diagonal (row-major)
+  std::vector<double> W_;     ///< L D, strictly below the diagonal
+  std::vector<double> dinv_;  ///< 1 / d_j
 };
 
 /// The closed-loop right-hand side. State x = [q, q̇, z0, z_1..z_N, ż_1..ż_N] (each n long).
@@ -493,7 +506,7 @@ class ClosedLoopRhs {
   Data plant_, ctrl_;
   Eigen::MatrixXd M_;
   std::vector<double> M_q_;  ///< the q at which M_ was last formed (w_point reuses it)
-  SmallCholesky chol_;  ///< of the plant's M(q) at the last right-hand side
+  SmallLdlt chol_;  ///< of the plant's M(q) at the last right-hand side
   Eigen::MatrixXd hold_A_;
   Eigen::VectorXd hold_b_, hold_f_;
   std::vector<double> hold_a_, hold_col_;

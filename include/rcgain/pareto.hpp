@@ -60,7 +60,7 @@ struct ParetoCandidate {
 };
 
 struct ParetoPoint {
-  std::string role;        ///< "gamma-min" (tune's point), "error-min", or "gamma <= cap"
+  std::string role;        ///< "gamma-min" (the γ end: tune's point, or a simulated point at or below its γ), "error-min", or "gamma <= cap"
   double gamma_cap = 0;    ///< the cap it was chosen under (∞ for the error end)
   std::string method;      ///< how its candidate was found, in words
   ParetoCandidate candidate;
