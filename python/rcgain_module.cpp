@@ -265,8 +265,8 @@ PYBIND11_MODULE(rcgain, m) {
         }();
         py::object d = to_python(rcgain::simulation_json(r, cs.options));
         d["t"] = r.t;
-        d["error"] = r.error;
-        d["u"] = r.u;
+        d["error"] = r.error.nested();
+        d["u"] = r.u.nested();
         return d;
       },
       py::arg("case"), py::arg("controller") = "rc", py::arg("friction") = "on", py::arg("integrator") = "",

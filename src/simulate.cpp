@@ -78,34 +78,46 @@ class SmallLdlt {
         const double* Li = L + i * n;
         double v = A[i * n + j];
         for (int k = 0; k < j; ++k) v -= Li[k] * Wj[k];
-        W[i * n + j] = v;       // L_ij d_j
-        L[i * n + j] = v * di;  // L_ij
+        const double l = v * di;
+        W[i * n + j] = v;  // L_ij d_j
+        L[i * n + j] = l;  // L_ij
+        W[j * n + i] = l;  // and as row j of Lᵀ, for the forward substitution
       }
     }
   }
-  /// b ← A⁻¹ b.
+  /// b ← A⁻¹ b: L y = b, then D z = y, then Lᵀ x = z. Both substitutions by columns (each
+  /// solved unknown updates the rest at once): the updates are independent, where the dot product
+  /// of a row-by-row substitution is one chain of dependent subtractions.
   void solve(double* b) const {
     const int n = n_;
-    for (int i = 0; i < n; ++i) {
-      double v = b[i];
-      for (int k = 0; k < i; ++k) v -= L_[i * n + k] * b[k];
-      b[i] = v;
+    const double* Lt = W_.data();  // Lᵀ, row k holding column k of L
+    for (int k = 0; k < n; ++k) {
+      const double bk = b[k];
+      const double* c = Lt + k * n;
+      for (int i = k + 1; i < n; ++i) b[i] -= c[i] * bk;
     }
     for (int i = 0; i < n; ++i) b[i] *= dinv_[i];
-    for (int i = n - 1; i >= 0; --i) {
-      double v = b[i];
-      for (int k = i + 1; k < n; ++k) v -= L_[k * n + i] * b[k];
-      b[i] = v;
+    for (int k = n - 1; k > 0; --k) {
+      const double bk = b[k];
+      const double* r = L_.data() + k * n;
+      for (int i = 0; i < k; ++i) b[i] -= r[i] * bk;
     }
   }
 
  private:
   int n_ = 0;
   std::vector<double> L_;     ///< L, strictly below the diagonal (row-major)
-  std::vector<double> W_;     ///< L D, strictly below the diagonal
+  std::vector<double> W_;     ///< L D strictly below the diagonal; Lᵀ strictly above it
   std::vector<double> dinv_;  ///< 1 / d_j
 };
 
+/// Every |x_i| ≤ limit (false for NaN and ±∞). One pass without early exit or branches, which the
+/// compiler vectorises: it runs on every step.
+bool within_limit(const std::vector<double>& x, double limit) {
+  int over = 0;
+  for (double v : x) over |= !(std::fabs(v) <= limit);
+  return over == 0;
+}
 /// The closed-loop right-hand side. State x = [q, q̇, z0, z_1..z_N, ż_1..ż_N] (each n long).
 class ClosedLoopRhs {
  public:
@@ -281,8 +293,8 @@ class ClosedLoopRhs {
       for (const DisturbanceTerm& w : o_.disturbance)
         if (w.joint == i) d += w.at(t, L_.reference.omega);
       tau_[i] = applied(i, u[i]) + d - h[i];
-      for (int j = 0; j < n; ++j) M_(i, j) = M[i * n + j];
     }
+    std::copy(M.begin(), M.end(), M_.data());  // symmetric: its row-major entries are its column-major ones
     M_q_.assign(q, q + n);
     chol_.compute(M.data(), n);
     if (exact_coulomb()) hold_stuck_joints();
@@ -558,9 +570,7 @@ class Stepper {
     f_(t + h, x1.data(), f1.data());
     rk4_interpolant_.set(h, x0, f0, x1, f1);
     *h_next = o_.dt;
-    bool finite = true;
-    for (double v : x1) finite = finite && std::isfinite(v);
-    return finite;
+    return within_limit(x1, std::numeric_limits<double>::max());  // finite
   }
 
   /// Component i of the state at t0 + θh on the accepted step.
@@ -740,7 +750,10 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   long next_sample = 0;
   const long total_samples = static_cast<long>(std::floor(t_end / ds + 1e-9)) + 1;
   if (o.keep_samples) {
-    for (auto* v : {&r.q, &r.q_ref, &r.error, &r.u, &r.error_rate, &r.u_memory, &r.disturbance}) v->reserve(total_samples);
+    for (auto* v : {&r.q, &r.q_ref, &r.error, &r.u, &r.error_rate, &r.u_memory, &r.disturbance}) {
+      v->set_columns(n);
+      v->reserve(total_samples);
+    }
     r.t.reserve(total_samples);
   }
   r.peak_torque.assign(n, 0.0);
@@ -772,7 +785,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   const long per = o.samples_per_period;
   long recorded = 0;
   std::vector<PeriodMetrics> acc;  // rms fields hold sums of squares until the end
-  std::vector<double> record_error(n);
+  std::vector<double> record_error(n), record_row(n);
   auto record = [&](double t, const double* state) {
     const std::vector<double>& u = f.control(t, state);  // also evaluates the reference at t
     const std::vector<double>& qref = f.q_ref();
@@ -798,19 +811,17 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
     m.rms_error += e2;
     ++recorded;
     if (!o.keep_samples) return;
-    std::vector<double> qs(state, state + n), us(u.begin(), u.end()), ed(n);
-    for (int i = 0; i < n; ++i) ed[i] = state[n + i] - vref[i];
     r.t.push_back(t);
-    r.q.push_back(std::move(qs));
-    r.q_ref.push_back(qref);
-    r.error.push_back(e);
-    r.u.push_back(std::move(us));
-    r.error_rate.push_back(std::move(ed));
-    r.u_memory.push_back(f.memory());
-    std::vector<double> d(n);
+    r.q.push_back(state);
+    r.q_ref.push_back(qref.data());
+    r.error.push_back(e.data());
+    r.u.push_back(u.data());
+    for (int i = 0; i < n; ++i) record_row[i] = state[n + i] - vref[i];
+    r.error_rate.push_back(record_row.data());
+    r.u_memory.push_back(f.memory().data());
     if (f.exact_coulomb() && std::count(mode.begin(), mode.end(), 0) > 0) f(t, state, peak_state.data());  // stuck joints' friction
-    for (int i = 0; i < n; ++i) d[i] = f.disturbance(i, t, state);
-    r.disturbance.push_back(std::move(d));
+    for (int i = 0; i < n; ++i) record_row[i] = f.disturbance(i, t, state);
+    r.disturbance.push_back(record_row.data());
   };
 
   Stepper stepper(f, o);
@@ -962,13 +973,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
     }
     {
       // a trial state beyond the divergence limit has diverged: no event search inside it
-      bool finite = true;
-      double big = 0;
-      for (double v : x1) {
-        finite = finite && std::isfinite(v);
-        big = std::max(big, std::fabs(v));
-      }
-      if (!finite || big > o.divergence_limit) {
+      if (!within_limit(x1, o.divergence_limit)) {
         std::ostringstream m;
         m << "the state left |x| <= " << o.divergence_limit << " within the step from t = " << t << " s (h = " << h << " s)";
         if (o.integrator == Integrator::RK4) m << "; RK4 at this dt may be unstable for the loop (a smaller --dt, or rosw)";
@@ -1120,13 +1125,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
           f(t, x.data(), dx.data());
           std::copy(f.required_all().begin(), f.required_all().end(), required_end.begin());
         }
-    double big = 0;
-    bool finite = true;
-    for (double v : x) {
-      finite = finite && std::isfinite(v);
-      big = std::max(big, std::fabs(v));
-    }
-    if (!finite || big > o.divergence_limit) {
+    if (!within_limit(x, o.divergence_limit)) {
       r.status = "diverged";
       std::ostringstream m;
       m << "the state left |x| <= " << o.divergence_limit << " at t = " << t << " s";

@@ -17,6 +17,31 @@
 namespace rcgain {
 namespace {
 
+// The simulator's sample store: rows read back as written, by index and as a range.
+TEST(SampleTable, RowsReadBackAsWritten) {
+  SampleTable t;
+  EXPECT_TRUE(t.empty());
+  EXPECT_EQ(t.size(), 0u);
+  t.push_back(std::vector<double>{1, 2, 3});  // fixes the width
+  const double row[3] = {4, 5, 6};
+  t.push_back(row);
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_EQ(t.columns(), 3u);
+  EXPECT_EQ(t[1][2], 6.0);
+  EXPECT_EQ(t.front()[0], 1.0);
+  EXPECT_EQ(t.back().size(), 3u);
+  double sum = 0;
+  for (const auto& r : t)
+    for (double v : r) sum += v;
+  EXPECT_EQ(sum, 21.0);
+  EXPECT_EQ(t.nested(), (std::vector<std::vector<double>>{{1, 2, 3}, {4, 5, 6}}));
+  SampleTable u(3);
+  u.push_back(std::vector<double>{1, 2, 3});
+  EXPECT_NE(t, u);
+  u.push_back(row);
+  EXPECT_EQ(t, u);
+}
+
 TEST(Ode, DormandPrinceAndDenseOutputOnTheHarmonicOscillator) {
   OdeRhs f = [](double, const double* x, double* d) {
     d[0] = x[1];

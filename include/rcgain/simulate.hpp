@@ -22,6 +22,7 @@
 #include "rcgain/gains.hpp"
 #include "rcgain/model.hpp"
 #include "rcgain/reference.hpp"
+#include "rcgain/sample_table.hpp"
 
 namespace rcgain {
 
@@ -113,9 +114,9 @@ struct SimulationResult {
   double wall_seconds = 0;
   // samples on the metric grid
   std::vector<double> t;
-  std::vector<std::vector<double>> q, q_ref, error, u;  ///< [sample][joint]
-  std::vector<std::vector<double>> error_rate;          ///< q̃̇ [sample][joint]
-  std::vector<std::vector<double>> u_memory;            ///< KI z0 + Σ Qk ż_k, the controller's memory part of −u
+  SampleTable q, q_ref, error, u;  ///< [sample][joint]
+  SampleTable error_rate;          ///< q̃̇ [sample][joint]
+  SampleTable u_memory;            ///< KI z0 + Σ Qk ż_k, the controller's memory part of −u
   // metrics
   std::vector<PeriodMetrics> periods;
   double final_period_max_error = 0;
@@ -132,7 +133,7 @@ struct SimulationResult {
   std::vector<double> final_state;
   /// On the metric grid: the torque d the plant received besides u (friction and injected
   /// disturbances), [sample][joint].
-  std::vector<std::vector<double>> disturbance;
+  SampleTable disturbance;
   double control_rate = 0;  ///< the run's (0: continuous)
   long control_samples = 0;
 

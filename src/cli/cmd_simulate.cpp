@@ -95,6 +95,7 @@ void add_simulate(CLI::App& app, int& exit_code) {
         if (s.name == o->scenario) sc = &s;
       if (!sc) throw InputError(c.file, "/simulation/scenarios", "no scenario named \"" + o->scenario + "\"");
     }
+    so.keep_samples = !o->csv.empty();  // the JSON and the summary read the run's metrics alone
     SimulationResult r = simulate(cs.loop, *sc, so);
     nlohmann::json j = simulation_json(r, so);
     j["scenario"] = sc->name;
