@@ -43,6 +43,8 @@ double rk4_step(const CaseSimulation& cs, const Gains& g, const Scenario& sc, do
   return std::min(cs.rk4_dt, reach / rho);
 }
 
+double reference_rtol(double agreement_tolerance) { return std::min(1e-9, 1e-4 * agreement_tolerance); }
+
 VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) {
   CaseSimulation cs = case_simulation(c);
   cs.loop.gains = gains;
@@ -92,8 +94,8 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
     if (vo.check_agreement && r.ok()) {
       SimulationOptions tight = o, fixed = o;
       tight.integrator = Integrator::Dopri5;
-      tight.rtol = 1e-10;
-      tight.atol = 1e-12;
+      tight.rtol = reference_rtol(cs.agreement_tolerance);
+      tight.atol = 1e-2 * tight.rtol;
       tight.peak_search = fixed.peak_search = false;  // compared for q alone
       fixed.integrator = Integrator::RK4;
       fixed.dt = v.rk4_dt = rk4_step(cs, gains, sc, kRk4FirstReach);

@@ -451,6 +451,32 @@ TEST(Controller, FromAGainSetFileAndItsBadInput) {
 // tolerances) with the Dormand–Prince reference, not only RK4 with it: the difference equals one
 // computed here from two independent simulate() calls, and a loose run fails the check although
 // RK4 and Dormand–Prince still agree with each other.
+// The Dormand–Prince reference is four orders tighter than the agreement it checks (at most
+// 1e-9), and that is tight enough: on the paper case its q is within 1e-4 of the agreement
+// tolerance of a run at 1e-12 (measured: 9e-13 rad over 50 s; here 10 s).
+TEST(Verify, TheReferenceIsFourOrdersInsideTheAgreementTolerance) {
+  EXPECT_DOUBLE_EQ(reference_rtol(1e-5), 1e-9);
+  EXPECT_DOUBLE_EQ(reference_rtol(1e-3), 1e-9);
+  EXPECT_DOUBLE_EQ(reference_rtol(1e-7), 1e-11);
+  const Case c = test::paper_case();
+  CaseSimulation cs = case_simulation(c);
+  SimulationOptions o = cs.options;
+  o.t_end = 10;
+  o.peak_search = false;
+  o.integrator = Integrator::Dopri5;
+  o.rtol = reference_rtol(cs.agreement_tolerance);
+  o.atol = 1e-2 * o.rtol;
+  const SimulationResult ref = simulate(cs.loop, cs.scenarios.front(), o);
+  o.rtol = 1e-12;
+  o.atol = 1e-14;
+  const SimulationResult tight = simulate(cs.loop, cs.scenarios.front(), o);
+  ASSERT_TRUE(ref.ok() && tight.ok());
+  const double d = max_position_difference(ref, tight);
+  EXPECT_LT(d, 1e-4 * cs.agreement_tolerance);
+  EXPECT_GT(d, 0.0);  // two different runs: a difference that is not measured would read 0
+  EXPECT_LT(ref.steps, tight.steps);
+}
+
 TEST(Verify, TheVerdictsOwnRunIsComparedWithTheReference) {
   Case c = test::paper_case();
   VerifyOptions vo;
@@ -464,8 +490,8 @@ TEST(Verify, TheVerdictsOwnRunIsComparedWithTheReference) {
   o.controller = ControllerKind::RC;
   const SimulationResult run = simulate(cs.loop, cs.scenarios.front(), o);
   o.integrator = Integrator::Dopri5;
-  o.rtol = 1e-10;
-  o.atol = 1e-12;
+  o.rtol = reference_rtol(cs.agreement_tolerance);
+  o.atol = 1e-2 * o.rtol;
   const SimulationResult ref = simulate(cs.loop, cs.scenarios.front(), o);
   ASSERT_TRUE(run.ok() && ref.ok());
   EXPECT_DOUBLE_EQ(v.run_difference, max_position_difference(run, ref));

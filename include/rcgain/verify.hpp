@@ -93,6 +93,13 @@ nlohmann::json lowest_rate_json(const LowestRate& r, double lo, double hi, doubl
 /// make agreement harder (RK4 is less accurate), never easier, so the check is as strict as before.
 double rk4_step(const CaseSimulation& cs, const Gains& gains, const Scenario& sc, double reach = 1);
 
+/// The Dormand–Prince reference's relative tolerance (absolute: 1e-2 of it): four orders below the
+/// agreement tolerance it checks the runs against, and at most 1e-9. At 1e-9 (agreement 1e-5 rad)
+/// the reference is within 7e-14 rad of a run at 1e-12 on the Panda case (both scenarios) and
+/// 9e-13 rad on the paper case, seven orders inside the tolerance; 1e-10, the earlier choice, took
+/// 30 % more steps on the Panda for nothing the check can see.
+double reference_rtol(double agreement_tolerance);
+
 /// RK4's stability region holds the left half-disc |z| ≤ 2.616 (its boundary's nearest point in
 /// Re z ≤ 0; 2.785 on the negative real axis, 2.828 on the imaginary): reach 2 keeps every mode the
 /// estimate ρ covers within it, with 30 % to spare for what ρ leaves out (C(q, q̇), g).
