@@ -70,8 +70,11 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
   BatchOptions main_batch;
   main_batch.keep_samples = vo.check_agreement;  // the run itself is compared with the reference
   const std::vector<SimulationResult> runs = simulate_batch(cs.loop, main_jobs, o, main_batch);
-  std::vector<BatchJob> reference_jobs;
-  std::vector<std::size_t> checked;  // scenario index of each pair of reference jobs
+  // every Dormand–Prince reference, then every RK4 run: all cores run the same kind of job at a
+  // time, so two scenarios on two cores finish together (interleaved, one core ran both
+  // references and the other both RK4 runs, the longer pair setting the wall time)
+  std::vector<BatchJob> dp_jobs, rk4_jobs;
+  std::vector<std::size_t> checked;  // scenario index of each reference / RK4 pair
   std::vector<double> retry_dt;      // its RK4 step at 1/ρ, should the first reach disagree
   for (std::size_t k = 0; k < cs.scenarios.size(); ++k) {
     const Scenario& sc = cs.scenarios[k];
@@ -112,15 +115,18 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
         v.agreement_checked = false;
         v.agreement_ok = false;
       } else {
-        reference_jobs.push_back({std::nullopt, sc, tight});
-        reference_jobs.push_back({std::nullopt, sc, fixed});
+        dp_jobs.push_back({std::nullopt, sc, tight});
+        rk4_jobs.push_back({std::nullopt, sc, fixed});
         checked.push_back(k);
         retry_dt.push_back(dt1);
       }
     }
     rep.scenarios.push_back(v);
   }
-  if (!reference_jobs.empty()) {
+  if (!checked.empty()) {
+    const std::size_t K = checked.size();
+    std::vector<BatchJob> reference_jobs = dp_jobs;
+    reference_jobs.insert(reference_jobs.end(), rk4_jobs.begin(), rk4_jobs.end());
     BatchOptions keep;
     keep.keep_samples = true;  // the agreement compares q sample by sample
     std::vector<SimulationResult> refs = simulate_batch(cs.loop, reference_jobs, o, keep);
@@ -128,13 +134,13 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
     const double tol = cs.agreement_tolerance;
     std::vector<BatchJob> retry_jobs;
     std::vector<std::size_t> retried;  // index into `checked`
-    for (std::size_t k = 0; k < checked.size(); ++k) {
-      const SimulationResult& a = refs[2 * k];
-      const SimulationResult& b = refs[2 * k + 1];
+    for (std::size_t k = 0; k < K; ++k) {
+      const SimulationResult& a = refs[k];
+      const SimulationResult& b = refs[K + k];
       const double dt1 = retry_dt[k];
       const bool agreed = a.ok() && b.ok() && max_position_difference(a, b) <= tol;
-      if (!agreed && a.ok() && dt1 < reference_jobs[2 * k + 1].options->dt) {
-        BatchJob j = reference_jobs[2 * k + 1];
+      if (!agreed && a.ok() && dt1 < rk4_jobs[k].options->dt) {
+        BatchJob j = rk4_jobs[k];
         j.options->dt = dt1;
         retry_jobs.push_back(j);
         retried.push_back(k);
@@ -144,15 +150,15 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
       std::vector<SimulationResult> again = simulate_batch(cs.loop, retry_jobs, o, keep);
       for (std::size_t r = 0; r < retried.size(); ++r) {
         const std::size_t k = retried[r];
-        refs[2 * k + 1] = std::move(again[r]);
+        refs[K + k] = std::move(again[r]);
         ScenarioVerdict& v = rep.scenarios[checked[k]];
         v.rk4_dt = retry_jobs[r].options->dt;
         v.rk4_retried = true;
       }
     }
-    for (std::size_t k = 0; k < checked.size(); ++k) {
-      const SimulationResult& a = refs[2 * k];
-      const SimulationResult& b = refs[2 * k + 1];
+    for (std::size_t k = 0; k < K; ++k) {
+      const SimulationResult& a = refs[k];
+      const SimulationResult& b = refs[K + k];
       ScenarioVerdict& v = rep.scenarios[checked[k]];
       v.integrator_difference =
           a.ok() && b.ok() ? max_position_difference(a, b) : std::numeric_limits<double>::infinity();
