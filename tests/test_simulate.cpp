@@ -40,6 +40,8 @@ TEST(SampleTable, RowsReadBackAsWritten) {
   EXPECT_NE(t, u);
   u.push_back(row);
   EXPECT_EQ(t, u);
+  EXPECT_THROW(u.push_back(std::vector<double>{1, 2}), std::invalid_argument);  // a row of the wrong width
+  EXPECT_EQ(u.size(), 2u);
 }
 
 TEST(Ode, DormandPrinceAndDenseOutputOnTheHarmonicOscillator) {

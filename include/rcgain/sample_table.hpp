@@ -7,6 +7,8 @@
 #pragma once
 
 #include <cstddef>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace rcgain {
@@ -59,7 +61,10 @@ class SampleTable {
   /// Appends the row v[0 .. columns).
   void push_back(const double* v) { data_.insert(data_.end(), v, v + cols_); }
   void push_back(const std::vector<double>& v) {
-    if (cols_ == 0) cols_ = v.size();
+    if (cols_ == 0 && data_.empty()) cols_ = v.size();
+    if (v.size() != cols_)
+      throw std::invalid_argument("SampleTable: a row of " + std::to_string(v.size()) + " values in a table of " +
+                                  std::to_string(cols_) + " columns");
     push_back(v.data());
   }
   /// Sets the row width of an empty table.
