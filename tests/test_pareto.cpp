@@ -56,14 +56,14 @@ TEST(Pareto, PaperCaseFront) {
   const CaseSimulation cs = case_simulation(c);
   const double tm = cs.torque_margin > 0 ? cs.torque_margin : 0.01;
 
-  // the γ end is tune's point, or a COBYLA point at or below its γ (Ipopt's minimum holds to its
-  // tolerance: a 1-ulp change in the simulator once put such a point 4e-9 below it); no feasible
-  // grid point has a smaller γ (dense-ish sampling as a check on Ipopt)
+  // the γ end is tune's point, or a simulated point at or below its γ from any COBYLA run (Ipopt's
+  // minimum holds to its tolerance: a 1-ulp change in the simulator once put a cap run's point 4e-9
+  // below it, and the sanitizers' short front one of the error-min run's); no feasible grid point
+  // has a smaller γ (dense-ish sampling as a check on Ipopt)
   const ParetoPoint& first = r.points.front();
-  EXPECT_EQ(first.role, "gamma-min");
+  EXPECT_EQ(first.role, "gamma-min") << first.candidate.origin;
   ASSERT_FALSE(r.caps.empty());
-  EXPECT_LE(first.candidate.gamma, r.caps.front() * (1 + 1e-12));
-  EXPECT_TRUE(first.candidate.origin == "gamma-min" || first.candidate.origin.rfind("cap ", 0) == 0) << first.candidate.origin;
+  EXPECT_LE(first.candidate.gamma, r.caps.front() * (1 + 1e-12)) << first.candidate.origin;
   for (const ParetoCandidate& p : r.candidates)
     if (p.feasible && p.origin == "grid") {
       EXPECT_GE(p.gamma, first.candidate.gamma * (1 - 1e-12));
