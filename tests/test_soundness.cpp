@@ -356,7 +356,13 @@ TEST(Soundness, MaxSecondsBoundsTheWholeCall) {
   const Robot r7 = test::random_robot(rng, 7);
   o.max_seconds = 1;
   const BoundConstant k7 = compute_bound(r7, "kc2", o);
+#ifdef RCGAIN_SANITIZED
+  // the sanitizers slow the set-up's steps between two looks at the clock 3-10x: measured 3.09 s
+  // in the clean-clone CI of 2026-12-15 (the Release build keeps the 3 s bound)
+  EXPECT_LE(k7.seconds, 6.0);
+#else
   EXPECT_LE(k7.seconds, 3.0);
+#endif
   EXPECT_FALSE(k7.complete);
   EXPECT_NE(k7.method.find("time limit ran out"), std::string::npos) << k7.method;
   EXPECT_GE(k7.bound, test::sampled_max(r7, "kc2", 200, rng, 3));
