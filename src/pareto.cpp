@@ -425,7 +425,7 @@ ParetoResult pareto(const Case& c, const ParetoOptions& options) {
     // the γ end is "gamma-min" whichever run found it: tune's Ipopt minimum holds only to Ipopt's
     // tolerance, and a COBYLA run under the first cap (γ_min itself) may simulate a point a few
     // parts in 10⁹ below it with a smaller error, which then dominates it
-    const bool gamma_end = p.origin == "gamma-min" || (!res.caps.empty() && cap == res.caps.front());
+    const bool gamma_end = cap == res.caps.front();  // caps.front() is γ_min, tune's point's own γ
     pt.role = gamma_end ? "gamma-min" : (i == e_end ? "error-min" : "gamma <= " + fmt(cap));
     pt.result = setup.result();
     if (p.origin == "gamma-min") {

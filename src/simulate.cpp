@@ -118,6 +118,7 @@ bool within_limit(const std::vector<double>& x, double limit) {
   for (double v : x) over |= !(std::fabs(v) <= limit);
   return over == 0;
 }
+
 /// The closed-loop right-hand side. State x = [q, q̇, z0, z_1..z_N, ż_1..ż_N] (each n long).
 class ClosedLoopRhs {
  public:

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <sstream>
 #include <limits>
+#include <utility>
 
 #include "rcgain/batch.hpp"
 
@@ -125,7 +126,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
   }
   if (!checked.empty()) {
     const std::size_t K = checked.size();
-    std::vector<BatchJob> reference_jobs = dp_jobs;
+    std::vector<BatchJob> reference_jobs = std::move(dp_jobs);
     reference_jobs.insert(reference_jobs.end(), rk4_jobs.begin(), rk4_jobs.end());
     BatchOptions keep;
     keep.keep_samples = true;  // the agreement compares q sample by sample
