@@ -69,6 +69,7 @@ add_library(rcgain
   src/rosenbrock.cpp
   src/trig_poly.cpp
   src/trig_max.cpp
+  src/trig_bernstein.cpp
   src/controller.cpp
   src/l2_measure.cpp
   src/simulate.cpp

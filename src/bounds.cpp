@@ -18,6 +18,7 @@
 #include "rcgain/grad_dual.hpp"
 #include "rcgain/interval.hpp"
 #include "rcgain/model.hpp"
+#include "rcgain/trig_bernstein.hpp"
 #include "rcgain/trig_max.hpp"
 #include "rcgain/trig_poly.hpp"
 
@@ -465,9 +466,30 @@ class TrigEigenEvaluator {
         std::vector<int> pos;
         for (int v : own.vars) pos.push_back(static_cast<int>(std::find(full.vars.begin(), full.vars.end(), v) - full.vars.begin()));
         forms_.emplace_back(own);
+        bforms_.emplace_back(own);
         positions_.push_back(std::move(pos));
       }
     E_.resize(forms_.size());
+    // each entry's ratio index at every Bernstein index J of the box's n − 1 variables
+    const int d = n - 1, P = 5;
+    long G = 1;
+    for (int l = 0; l < d; ++l) G *= P;
+    ratio_index_.resize(forms_.size());
+    for (std::size_t e = 0; e < forms_.size(); ++e) {
+      ratio_index_[e].resize(G);
+      for (long J = 0; J < G; ++J) {
+        long own = 0, w = 1;
+        for (int pos : positions_[e]) {
+          long digit = J;
+          for (int s = 0; s < pos; ++s) digit /= P;
+          own += (digit % P) * w;
+          w *= P;
+        }
+        ratio_index_[e][J] = static_cast<int>(own);
+      }
+    }
+    ratios_.resize(forms_.size());
+    ratio_error_.resize(forms_.size());
   }
 
   BoxBound operator()(const std::vector<I>& box) {
@@ -524,6 +546,7 @@ class TrigEigenEvaluator {
         Bm[k * n + l] = Bm[l * n + k] = enc;
         Bt[k * n + l] = Bt[l * n + k] = t;
       }
+    bernstein_entries(c, r, d, V, Bm);
     BoxBound b;
     b.at.assign(n, 0.0);
     for (int l = 0; l < d; ++l) b.at[l + 1] = c[l];
@@ -543,10 +566,111 @@ class TrigEigenEvaluator {
         b.split = a;
       }
     }
+    // until every variable is narrow enough for the Bernstein enclosure, split the widest
+    const int widest = static_cast<int>(std::max_element(r.begin(), r.begin() + d) - r.begin());
+    if (d > 0 && r[widest] > BernsteinForm::kMaxHalfWidth) b.split = widest;
     return b;
   }
 
  private:
+  /// Narrows the enclosures Bm of B = V̂ᵀ M V̂ by the rational Bernstein form (trig_bernstein.hpp):
+  /// on the box every entry of M is the same convex combination Σ_J λ_J(q) R_ij[J] of its ratios
+  /// (one weight set per box for all entries), so M(q) = Σ_J λ_J R[J] and B_kl(q) lies between the
+  /// least and largest (V̂ᵀ R[J] V̂)_kl over J. Error: each ratio of entry ij is within err_ij, and
+  /// the double congruence within γ_{n²+2} Σ_ij |V_ik| |R_ij| |V_jl|. On wide boxes, where the Taylor
+  /// enclosures are useless, this is what lets the eigenvalue search start converging.
+  void bernstein_entries(const std::array<double, kMaxTaylorVars>& c, const std::array<double, kMaxTaylorVars>& r, int d,
+                         const Eigen::MatrixXd& V, std::vector<I>& Bm) {
+    const int n = n_;
+    if (d != n - 1) return;
+    for (int l = 0; l < d; ++l)
+      if (!(r[l] <= BernsteinForm::kMaxHalfWidth)) return;
+    std::vector<double> rmax(forms_.size());
+    for (std::size_t e = 0; e < forms_.size(); ++e) {
+      const std::vector<int>& pos = positions_[e];
+      std::array<double, kMaxTaylorVars> cc{}, rr{};
+      for (std::size_t a = 0; a < pos.size(); ++a) {
+        cc[a] = c[pos[a]];
+        rr[a] = r[pos[a]];
+      }
+      if (!bforms_[e].ratios(cc.data(), rr.data(), ratios_[e], ratio_error_[e])) return;
+      double m = 0;
+      for (double v : ratios_[e]) m = std::max(m, std::fabs(v));
+      rmax[e] = m;
+    }
+    // rows t and t' of B (the extreme eigenvalue's and the next: the disc and the 2-cluster that
+    // bound it) from the ratio matrices at every J; the other entries from the entries' own ranges
+    // by an interval congruence (looser, but they only need to stay clear of the extreme one)
+    const int t = top_ ? n - 1 : 0, t2 = top_ ? n - 2 : 1;
+    const long G = static_cast<long>(ratio_index_[0].size());
+    std::array<double, 64> R{}, lo{}, hi{};
+    std::array<double, 8> y1{}, y2{};
+    lo.fill(std::numeric_limits<double>::infinity());
+    hi.fill(-std::numeric_limits<double>::infinity());
+    const bool two = n >= 2;
+    for (long J = 0; J < G; ++J) {
+      for (int i = 0, e = 0; i < n; ++i)
+        for (int j = i; j < n; ++j, ++e) R[i * n + j] = R[j * n + i] = ratios_[e][ratio_index_[e][J]];
+      for (int i = 0; i < n; ++i) {  // y = R v̂_t, R v̂_t'
+        double s1 = 0, s2 = 0;
+        for (int j = 0; j < n; ++j) {
+          s1 += R[i * n + j] * V(j, t);
+          if (two) s2 += R[i * n + j] * V(j, t2);
+        }
+        y1[i] = s1;
+        y2[i] = s2;
+      }
+      for (int l = 0; l < n; ++l) {
+        double s1 = 0, s2 = 0;
+        for (int i = 0; i < n; ++i) {
+          s1 += V(i, l) * y1[i];
+          if (two) s2 += V(i, l) * y2[i];
+        }
+        lo[t * n + l] = std::min(lo[t * n + l], s1);
+        hi[t * n + l] = std::max(hi[t * n + l], s1);
+        if (two) {
+          lo[t2 * n + l] = std::min(lo[t2 * n + l], s2);
+          hi[t2 * n + l] = std::max(hi[t2 * n + l], s2);
+        }
+      }
+    }
+    // the entries' ranges over the box, for the interval congruence of the other rows
+    std::vector<I> Mr(n * n);
+    for (int i = 0, e = 0; i < n; ++i)
+      for (int j = i; j < n; ++j, ++e) {
+        const auto [a, b] = std::minmax_element(ratios_[e].begin(), ratios_[e].end());
+        Mr[i * n + j] = Mr[j * n + i] = I(detail::next_down(*a - ratio_error_[e]), detail::next_up(*b + ratio_error_[e]));
+      }
+    const double gamma = (n * n + 2.0) * std::ldexp(1.0, -53) * 1.01;
+    auto narrow = [&](int k, int l, double a, double b) {
+      a = std::max(Bm[k * n + l].lower(), a);
+      b = std::min(Bm[k * n + l].upper(), b);
+      if (a <= b) Bm[k * n + l] = Bm[l * n + k] = I(a, b);
+    };
+    for (int k = 0; k < n; ++k)
+      for (int l = k; l < n; ++l) {
+        const bool exact_row = k == t || l == t || (two && (k == t2 || l == t2));
+        if (exact_row) {
+          const int row = (k == t || l == t) ? t : t2, col = row == k ? l : k;
+          I err(0.0), mag(0.0);
+          for (int i = 0, e = 0; i < n; ++i)
+            for (int j = i; j < n; ++j, ++e) {
+              const I w = I(std::fabs(V(i, row) * V(j, col))) + (i < j ? I(std::fabs(V(j, row) * V(i, col))) : I(0.0));
+              const I wu(detail::next_up(w.upper()));  // the products above rounded: one ulp more
+              err += wu * I(ratio_error_[e]);
+              mag += wu * I(rmax[e]);
+            }
+          const double eps = detail::next_up((err + I(gamma) * mag).upper());
+          narrow(k, l, detail::next_down(lo[row * n + col] - eps), detail::next_up(hi[row * n + col] + eps));
+        } else {
+          I s(0.0);
+          for (int i = 0; i < n; ++i)
+            for (int j = 0; j < n; ++j) s += I(V(i, k)) * Mr[i * n + j] * I(V(j, l));
+          narrow(k, l, s.lower(), s.upper());
+        }
+      }
+  }
+
   /// Entry e's expansion on its own variables, scattered into the box's d variables (the others
   /// have zero derivatives: the entry does not depend on them).
   void expand_entry(std::size_t e, const std::array<double, kMaxTaylorVars>& c, const std::array<double, kMaxTaylorVars>& r,
@@ -574,6 +698,10 @@ class TrigEigenEvaluator {
   int n_;
   bool top_;
   std::vector<TaylorForm> forms_;
+  std::vector<BernsteinForm> bforms_;
+  std::vector<std::vector<int>> ratio_index_;  ///< per entry: its ratio at each Bernstein index J of the box
+  std::vector<std::vector<double>> ratios_;
+  std::vector<double> ratio_error_;
   std::vector<std::vector<int>> positions_;  ///< per entry: its variables' positions among the box's
   std::vector<TaylorExpansion> E_;
   TaylorExpansion own_;
@@ -675,9 +803,11 @@ std::string method_description(Kind kind, BoundMethod method) {
            (eigen ? "; eigenvalues by the eigenvectors at the box centre, Ostrowski, scaled Gershgorin and Schur-complement bounds" : "");
   if (eigen)
     return std::string(domain) + "; M(q) as an exact trigonometric polynomial (interval coefficients), third-order "
-           "Taylor forms of V^T M V, Ostrowski, scaled Gershgorin and Schur-complement cluster bounds";
+           "Taylor forms and rational Bernstein enclosures of V^T M V, Ostrowski, scaled Gershgorin and Schur-complement "
+           "cluster bounds";
   return std::string(domain) + "; exact trigonometric-polynomial form of " + (kind == Kind::kg ? "g(q)" : "M(q)") +
-         " (interval coefficients), third-order Taylor boxes with a sound fourth-order remainder";
+         " (interval coefficients), rational Bernstein enclosures and third-order Taylor boxes with a sound "
+         "fourth-order remainder";
 }
 
 /// Every number of the interval model must be finite before a search starts: a NaN or ±inf

@@ -1,5 +1,6 @@
 // Certified max |f| over the torus for trigonometric polynomials (trig_max.hpp).
 #include "rcgain/trig_max.hpp"
+#include "rcgain/trig_bernstein.hpp"
 
 #include <algorithm>
 #include <array>
@@ -215,6 +216,8 @@ double taylor_upper(const TaylorExpansion& t, const double* r, double sign) {
 namespace {
 
 constexpr int kMaxVars = kMaxTaylorVars;
+/// Boxes with Σ_l K r_l at most this are bounded by the Taylor form as well as by Bernstein.
+constexpr double kTaylorReach = 0.25;
 
 struct Box {
   std::array<double, kMaxVars> lo{}, hi{};
@@ -229,12 +232,15 @@ struct ByUpper {
 /// A polynomial of the family with its Taylor form and position in the caller's list.
 struct Prepared {
   TaylorForm form;
+  BernsteinForm bernstein;
   int index;
   std::vector<int> vars;
   int d;
   double global;
   Prepared(const TrigPoly& p, int e)
-      : form(p), index(e), vars(p.vars), d(static_cast<int>(p.vars.size())), global(form.global_bound()) {}
+      : form(p), bernstein(p), index(e), vars(p.vars), d(static_cast<int>(p.vars.size())), global(form.global_bound()), K(p.K) {}
+  int K;
+  double form_degree() const { return K; }
 };
 
 /// Bounds |f| over a box by the Taylor form (trig_max.hpp); splits where its terms contribute most.
@@ -243,22 +249,42 @@ class BoxBounder {
   explicit BoxBounder(Prepared& f) : f_(f) {}
   void operator()(Box& b) {
     const int d = f_.d;
-    std::array<double, kMaxVars> c{}, r{};
+    std::array<double, kMaxVars> c{}, r{}, w{};
+    double reach = 0;
     for (int l = 0; l < d; ++l) {
       c[l] = 0.5 * (b.lo[l] + b.hi[l]);
       r[l] = up(std::max(up(b.hi[l] - c[l]), up(c[l] - b.lo[l])));
+      reach += f_.form_degree() * r[l];
     }
-    f_.form.expand(c.data(), r.data(), t_);
-    b.upper = std::min(std::max(taylor_upper(t_, r.data(), 1.0), taylor_upper(t_, r.data(), -1.0)), f_.global);
-    b.attained = std::fabs(t_.f0);
-    double worst = -1;
-    for (int l = 0; l < d; ++l) {
-      const double s = f_.form.split_weight(t_, r.data(), l);
-      if (s > worst) {
-        worst = s;
-        b.split = l;
+    // The rational Bernstein enclosure on every box narrow enough for it (it beat the Taylor
+    // form on every box of the 7-joint searches); the Taylor form on the wide boxes, and on the
+    // narrowest too, where its cubic convergence can win at tight tolerances.
+    double lo = 0, hi = 0;
+    const bool bern = f_.bernstein.enclose(c.data(), r.data(), lo, hi, w.data());
+    b.upper = f_.global;
+    if (bern) {
+      b.upper = std::min(b.upper, std::max(std::fabs(lo), std::fabs(hi)));
+      b.attained = std::fabs(f_.bernstein.value(c.data()));
+      b.split = static_cast<int>(std::max_element(w.begin(), w.begin() + std::max(d, 1)) - w.begin());
+    }
+    if (!bern || reach <= kTaylorReach) {
+      f_.form.expand(c.data(), r.data(), t_);
+      b.upper = std::min(b.upper, std::max(taylor_upper(t_, r.data(), 1.0), taylor_upper(t_, r.data(), -1.0)));
+      b.attained = std::fabs(t_.f0);
+      if (!bern) {
+        double worst = -1;
+        for (int l = 0; l < d; ++l) {
+          const double s = f_.form.split_weight(t_, r.data(), l);
+          if (s > worst) {
+            worst = s;
+            b.split = l;
+          }
+        }
       }
     }
+    // until every variable is narrow enough for the Bernstein enclosure, split the widest
+    const int widest = static_cast<int>(std::max_element(r.begin(), r.begin() + std::max(d, 1)) - r.begin());
+    if (d > 0 && r[widest] > BernsteinForm::kMaxHalfWidth) b.split = widest;
   }
 
  private:

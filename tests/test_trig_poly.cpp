@@ -1,6 +1,7 @@
 // Trigonometric polynomials: M(q) interpolated on the grid against the CRBA at points off it,
 // derivatives against central differences, the Taylor-form box bound against dense sampling
-// (and its r² convergence), and the torus maximum against closed forms.
+// (and its r² convergence), the rational Bernstein enclosure against dense sampling, a closed
+// form and its r² convergence, and the torus maximum against closed forms.
 #include <cmath>
 #include <random>
 
@@ -8,6 +9,7 @@
 
 #include "rcgain/dynamics.hpp"
 #include "rcgain/model.hpp"
+#include "rcgain/trig_bernstein.hpp"
 #include "rcgain/trig_max.hpp"
 #include "rcgain/trig_poly.hpp"
 #include "test_util.hpp"
@@ -126,6 +128,116 @@ TEST(TaylorForm, BoxBoundCoversDenseSamplesAndTightensLikeRSquared) {
       EXPECT_GT(prev / excess, 3.0) << "k = " << k;
     }
     prev = excess;
+  }
+}
+
+TEST(BernsteinForm, ClosedFormOfCosineOnAnArc) {
+  // cos θ on [−½, ½]: t = tan(x/2), (1 + t²)² cos x = 1 − t⁴ and (1 + t²)² = 1 + 2t² + t⁴ have the
+  // degree-4 Bernstein coefficients (1 − τ⁴)(1, 1, 1, 1, 1) − 2τ⁴(0, −1, 0, −1, 0)... so the ratios
+  // are cos(½) at the ends (exact at the corners) and (1 − τ⁴)/(1 − ⅔τ² + τ⁴) in the middle
+  TrigPoly f;
+  f.vars = {0};
+  f.K = 2;
+  f.c = {Interval(0.0), Interval(1.0), Interval(0.0), Interval(0.0), Interval(0.0)};
+  BernsteinForm form(f);
+  const double c = 0, r = 0.5, tau = std::tan(0.25);
+  double lo = 0, hi = 0;
+  ASSERT_TRUE(form.enclose(&c, &r, lo, hi));
+  EXPECT_NEAR(lo, std::cos(0.5), 1e-13);
+  EXPECT_LE(lo, std::cos(0.5));
+  const double t2 = tau * tau, t4 = t2 * t2;
+  EXPECT_NEAR(hi, (1 - t4) / (1 - 2 * t2 / 3 + t4), 1e-13);
+  EXPECT_GE(hi, 1.0);
+  // shifted centre: the rotation by kc, cos θ on [1.2 − ½, 1.2 + ½] contains cos(0.7) and cos(1.7)
+  const double c2 = 1.2;
+  ASSERT_TRUE(form.enclose(&c2, &r, lo, hi));
+  EXPECT_NEAR(lo, std::cos(1.7), 1e-13);
+  EXPECT_NEAR(hi, std::cos(0.7), 5e-2);
+  EXPECT_GE(hi, std::cos(0.7));
+  // wider than kMaxHalfWidth: no enclosure
+  const double wide = BernsteinForm::kMaxHalfWidth * 1.01;
+  EXPECT_FALSE(form.enclose(&c, &wide, lo, hi));
+}
+
+TEST(BernsteinForm, EnclosureCoversDenseSamplesAndTightensLikeRSquared) {
+  Robot robot = load_robot(test::data_path("robots/puma560.json"));
+  std::vector<TrigPoly> M = mass_matrix_polys(robot);
+  // ∂M_01/∂q_2 (degree 2 per joint) and a random degree-1 polynomial in 3 joints (as g's entries)
+  TrigPoly g;
+  g.vars = {1, 2, 4};
+  g.K = 1;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int m = 0; m < 27; ++m) g.c.push_back(Interval(u(rng)));
+  for (const TrigPoly& f : {compact(derivative(M[0 * 6 + 1], 2)), g}) {
+    const int d = static_cast<int>(f.vars.size());
+    BernsteinForm form(f);
+    auto value = [&](const std::vector<double>& x) {
+      std::vector<Interval> q(6, Interval(0.0));
+      for (int l = 0; l < d; ++l) q[f.vars[l]] = Interval(x[l]);
+      return f(q).mid();
+    };
+    for (int trial = 0; trial < 20; ++trial) {
+      std::vector<double> c(d), r(d);
+      const double size = BernsteinForm::kMaxHalfWidth * std::pow(10.0, -2.0 * std::fabs(u(rng)));
+      for (int l = 0; l < d; ++l) {
+        c[l] = M_PI * u(rng);
+        r[l] = size * (0.3 + 0.7 * std::fabs(u(rng)));
+      }
+      double lo = 0, hi = 0;
+      ASSERT_TRUE(form.enclose(c.data(), r.data(), lo, hi));
+      double smax = -1e300, smin = 1e300;
+      for (int s = 0; s < 600; ++s) {
+        std::vector<double> x(d);
+        for (int l = 0; l < d; ++l) x[l] = c[l] + r[l] * (s < (1 << d) ? ((s >> l) & 1 ? 1 : -1) : u(rng));
+        const double v = value(x);
+        smax = std::max(smax, v);
+        smin = std::min(smin, v);
+      }
+      EXPECT_GE(hi, smax) << "trial " << trial << " d " << d;
+      EXPECT_LE(lo, smin) << "trial " << trial << " d " << d;
+    }
+    // a small box at a generic point, where f is monotone in every variable: the range is
+    // attained at corners, and so are the extreme Bernstein ratios (exact there) — the enclosure
+    // is the range to within its rounding term and the coefficients' radius Σρ_m on each side
+    double radius = 0;
+    for (const Interval& cm : f.c) radius += 0.5 * (cm.upper() - cm.lower());
+    std::vector<double> c(d, 0.4), r(d);
+    for (int k = 0; k < 3; ++k) {
+      std::fill(r.begin(), r.end(), 0.02 * std::pow(0.5, k));
+      double lo = 0, hi = 0;
+      ASSERT_TRUE(form.enclose(c.data(), r.data(), lo, hi));
+      double smax = -1e300, smin = 1e300;
+      for (int s = 0; s < (1 << d); ++s) {
+        std::vector<double> x(d);
+        for (int l = 0; l < d; ++l) x[l] = c[l] + r[l] * (((s >> l) & 1) ? 1 : -1);
+        smax = std::max(smax, value(x));
+        smin = std::min(smin, value(x));
+      }
+      EXPECT_GE(hi, smax);
+      EXPECT_LE(lo, smin);
+      EXPECT_LT((hi - lo) - (smax - smin), 2 * radius + 1e-11) << "k = " << k << " d " << d;
+    }
+  }
+  // around an interior maximum the excess falls like r²: f = cos θ1 cos θ2 + ½ sin θ1 sin θ2
+  // (max 1 at 0); the middle ratio is 1 + O(r²)
+  TrigPoly f;
+  f.vars = {0, 1};
+  f.K = 2;
+  f.c.assign(25, Interval(0.0));
+  f.c[1 + 5 * 1] = Interval(1.0);
+  f.c[2 + 5 * 2] = Interval(0.5);
+  BernsteinForm form(f);
+  double prev = 0;
+  for (int k = 0; k < 4; ++k) {
+    const double c2[2] = {0, 0}, r2[2] = {0.4 * std::pow(0.5, k), 0.4 * std::pow(0.5, k)};
+    double lo = 0, hi = 0;
+    ASSERT_TRUE(form.enclose(c2, r2, lo, hi));
+    EXPECT_GE(hi, 1.0);
+    if (k > 0) {
+      EXPECT_GT(prev / (hi - 1), 3.5) << "k = " << k;
+    }
+    prev = hi - 1;
   }
 }
 

@@ -3,9 +3,14 @@
 // One best-first branch and bound for the whole family: a single queue holds the boxes of every
 // polynomial (each on its own variables, only those it depends on), and the box with the largest
 // bound of any polynomial is split next, so the certified maximum falls as fast as it can and a
-// search stopped by the time limit is as tight as it can be everywhere. A box with centre c and
-// half-widths r is bounded by the third-order Taylor form at c with the exact remainder of a
-// trigonometric polynomial:
+// search stopped by the time limit is as tight as it can be everywhere. A box narrower than
+// 2·BernsteinForm::kMaxHalfWidth in every variable is bounded by the rational Bernstein enclosure
+// (trig_bernstein.hpp) and split where neighbouring ratios differ most; that enclosure beat the
+// Taylor form below on every box of the 6- and 7-joint searches, and took the Panda's kM from a gap
+// of 1.4 after 30 s to 1e-3 in 12 s. Wider boxes (the first splits: their widest variable is split
+// until all are narrow enough) and the narrowest (Σ K r_l ≤ 0.25, where the Taylor form's cubic
+// convergence can win at tight tolerances) are bounded by the third-order Taylor form at c with
+// the exact remainder of a trigonometric polynomial:
 //   f(c + x) = f(c) + Σ g_l x_l + Σ_{l≤m} h_lm x_l x_m + Σ t_lmn x_l x_m x_n + R,
 //   |R| ≤ (1/24) Σ_m |a_m| (Σ_l k_l(m) r_l)⁴,
 // (k_l(m) the frequency of term m in variable l; each basis product is a sum of exponentials of
