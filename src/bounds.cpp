@@ -453,6 +453,11 @@ std::vector<TrigPoly> mass_matrix_polys(const ModelTpl<I>& model, const SetupDea
 /// combinations of M's expansions (remainders weighted by |V̂_ik V̂_jl|, plus the rounding of the
 /// combination); each entry of B is enclosed by its two-sided Taylor bound, then
 /// eigen_from_congruence.
+/// Boxes with Σ_l 2 r_l at most this are bounded by the Taylor forms as well (trig_max.cpp's rule).
+constexpr double kTaylorReachEigen = 0.25;
+/// Boxes too wide for the Bernstein enclosure with Σ_l K r_l above this are not Taylor-expanded.
+constexpr double kTaylorWideReach = 3.0;
+
 class TrigEigenEvaluator {
  public:
   /// Each entry's Taylor form is built on the joints it depends on (M_ij on joints > min(i, j)):
@@ -490,6 +495,24 @@ class TrigEigenEvaluator {
     }
     ratios_.resize(forms_.size());
     ratio_error_.resize(forms_.size());
+    // Gershgorin over the whole torus with |M_ij| ≤ Σ|a_m| + Σρ_m: λmax ≤ max_i Σ_j that, and
+    // λmin ≥ min_i (lower bound of M_ii − Σ_{j≠i} that), M_ii's lower bound by its mean minus the rest
+    double hi = -std::numeric_limits<double>::infinity(), lo = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < n; ++i) {
+      I row(0.0), off(0.0);
+      for (int j = 0; j < n; ++j) {
+        const I g(forms_[index(std::min(i, j), std::max(i, j))].global_bound());
+        row += g;
+        if (j != i) off += g;
+      }
+      hi = std::max(hi, row.upper());
+      const TrigPoly& mii = M[i * n + i];
+      I mean = mii.c.empty() ? I(0.0) : mii.c[0], rest(0.0);
+      for (std::size_t m = 1; m < mii.c.size(); ++m) rest += I(mii.c[m].mag());
+      lo = std::min(lo, (mean - rest - off).lower());
+    }
+    torus_upper_ = hi;
+    torus_lower_ = lo;
   }
 
   BoxBound operator()(const std::vector<I>& box) {
@@ -499,16 +522,49 @@ class TrigEigenEvaluator {
       c[l] = box[l].mid();
       r[l] = detail::next_up(std::max(detail::next_up(box[l].upper() - c[l]), detail::next_up(c[l] - box[l].lower())));
     }
-    for (std::size_t e = 0; e < forms_.size(); ++e) expand_entry(e, c, r, d);
-    auto entry = [&](int i, int j) -> const TaylorExpansion& { return E_[index(std::min(i, j), std::max(i, j))]; };
+    // Boxes narrow enough for the Bernstein enclosures and not among the narrowest skip the Taylor
+    // forms (useless there): the centre matrix comes from point values, the enclosures of B and the
+    // split from the ratios alone.
+    bool bern = d == n - 1;
+    double reach = 0;
+    for (int l = 0; l < d; ++l) {
+      bern = bern && r[l] <= BernsteinForm::kMaxHalfWidth;
+      reach += 2 * r[l];
+    }
+    // a box still wider than the Bernstein enclosure takes: the Taylor forms are useless there
+    // (their remainder grows with (Σ k r)⁴), so it keeps the torus-wide Gershgorin bound and is
+    // split in its widest variable at the cost of a point evaluation
+    const bool wide = !bern && d == n - 1 && reach > 2 * kTaylorWideReach;
+    const bool taylor = !wide && (!bern || reach <= kTaylorReachEigen);
     Eigen::MatrixXd Mc(n, n);
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j) Mc(i, j) = entry(i, j).f0;
+    if (taylor) {
+      for (std::size_t e = 0; e < forms_.size(); ++e) expand_entry(e, c, r, d);
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) Mc(i, j) = E_[index(std::min(i, j), std::max(i, j))].f0;
+    } else {
+      for (int i = 0, e = 0; i < n; ++i)
+        for (int j = i; j < n; ++j, ++e) {
+          std::array<double, kMaxTaylorVars> cc{};
+          for (std::size_t a = 0; a < positions_[e].size(); ++a) cc[a] = c[positions_[e][a]];
+          Mc(i, j) = Mc(j, i) = bforms_[e].value(cc.data());
+        }
+    }
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Mc);
+    if (wide) {
+      BoxBound b;
+      b.at.assign(n, 0.0);
+      for (int l = 0; l < d; ++l) b.at[l + 1] = c[l];
+      b.upper = top_ ? torus_upper_ : -torus_lower_;
+      b.attained = top_ ? es.eigenvalues()(n - 1) : -es.eigenvalues()(0);
+      b.upper = std::max(b.upper, b.attained);  // (the attained value is a double evaluation)
+      b.split = static_cast<int>(std::max_element(r.begin(), r.begin() + d) - r.begin());
+      return b;
+    }
     const Eigen::MatrixXd& V = es.eigenvectors();
     const double u2 = std::ldexp(1.0, -52) * (2.0 * n * n + 8);
-    std::vector<I> Bm(n * n);
-    std::vector<TaylorExpansion> Bt(n * n);
+    std::vector<I> Bm(n * n, I(-std::numeric_limits<double>::max(), std::numeric_limits<double>::max()));
+    std::vector<TaylorExpansion> Bt(taylor ? n * n : 0);
+    if (taylor) {
     // |entry| over the box bound, per entry (shared by every (k, l))
     std::vector<double> xm(forms_.size());
     for (std::size_t e = 0; e < forms_.size(); ++e) {
@@ -546,7 +602,8 @@ class TrigEigenEvaluator {
         Bm[k * n + l] = Bm[l * n + k] = enc;
         Bt[k * n + l] = Bt[l * n + k] = t;
       }
-    bernstein_entries(c, r, d, V, Bm);
+    }
+    if (bern) bernstein_entries(c, r, d, V, Bm);
     BoxBound b;
     b.at.assign(n, 0.0);
     for (int l = 0; l < d; ++l) b.at[l + 1] = c[l];
@@ -554,21 +611,38 @@ class TrigEigenEvaluator {
     // split where the bounding disc's row varies most over the box
     double worst = -1;
     b.split = 0;
+    std::array<double, kMaxTaylorVars> sw{};
+    if (!taylor) {
+      // the entries' ratio steps along each variable, weighted by (|V̂_i,disc| + |V̂_j,disc|)²: every
+      // entry in the disc's rows or columns counts (a product weight vanishes for an eigenvector with
+      // no component on joint i, and the split then stuck on a variable already split to nothing)
+      for (int i = 0, e = 0; i < n; ++i)
+        for (int j = i; j < n; ++j, ++e) {
+          std::array<double, kMaxTaylorVars> w{};
+          BernsteinForm::neighbour_steps(ratios_[e].data(), static_cast<int>(positions_[e].size()), 5, w.data());
+          const double v = std::fabs(V(i, gb.disc)) + std::fabs(V(j, gb.disc)), wt = v * v;
+          for (std::size_t a = 0; a < positions_[e].size(); ++a) sw[positions_[e][a]] += wt * w[a];
+        }
+    }
     for (int a = 0; a < d; ++a) {
       double s = 0;
-      for (int j = 0; j < n; ++j) {
-        const TaylorExpansion& t = Bt[gb.disc * n + j];
-        s += (std::fabs(t.g[a]) + 2 * std::fabs(t.h[a][a]) * r[a]) * r[a] *
-             (j == gb.disc ? 1.0 : disc_factor(gb.disc, j, top_ ? n - 1 : 0, gb.s));
-      }
+      if (taylor)
+        for (int j = 0; j < n; ++j) {
+          const TaylorExpansion& t = Bt[gb.disc * n + j];
+          s += (std::fabs(t.g[a]) + 2 * std::fabs(t.h[a][a]) * r[a]) * r[a] *
+               (j == gb.disc ? 1.0 : disc_factor(gb.disc, j, top_ ? n - 1 : 0, gb.s));
+        }
+      else
+        s = sw[a];
       if (s > worst) {
         worst = s;
         b.split = a;
       }
     }
-    // until every variable is narrow enough for the Bernstein enclosure, split the widest
+    // until every variable is narrow enough for the Bernstein enclosure, split the widest; and
+    // never a variable a million times thinner than the widest
     const int widest = static_cast<int>(std::max_element(r.begin(), r.begin() + d) - r.begin());
-    if (d > 0 && r[widest] > BernsteinForm::kMaxHalfWidth) b.split = widest;
+    if (d > 0 && (r[widest] > BernsteinForm::kMaxHalfWidth || r[b.split] < 1e-6 * r[widest])) b.split = widest;
     return b;
   }
 
@@ -699,6 +773,7 @@ class TrigEigenEvaluator {
   bool top_;
   std::vector<TaylorForm> forms_;
   std::vector<BernsteinForm> bforms_;
+  double torus_upper_ = 0, torus_lower_ = 0;  ///< Gershgorin bounds of λmax and λmin over the torus
   std::vector<std::vector<int>> ratio_index_;  ///< per entry: its ratio at each Bernstein index J of the box
   std::vector<std::vector<double>> ratios_;
   std::vector<double> ratio_error_;

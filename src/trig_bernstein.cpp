@@ -180,21 +180,23 @@ bool BernsteinForm::enclose(const double* c, const double* r, double& lower, dou
   const auto [lo, hi] = std::minmax_element(x, x + a_.size());
   lower = detail::next_down(*lo - eps);
   upper = up(*hi + eps);
-  if (split_weight) {
-    // largest step between neighbouring ratios along each variable (index Σ j_l P^l)
-    const long size = static_cast<long>(a_.size());
-    long stride = 1;
-    for (int l = 0; l < d_; ++l, stride *= P_) {
-      double w = 0;
-      for (long base = 0; base < size; base += stride * P_)  // blocks of P_ slices along variable l
-        for (int j = 0; j + 1 < P_; ++j) {
-          const double* a = x + base + j * stride;
-          for (long i = 0; i < stride; ++i) w = std::max(w, std::fabs(a[i + stride] - a[i]));
-        }
-      split_weight[l] = w;
-    }
-  }
+  if (split_weight) neighbour_steps(x, d_, P_, split_weight);
   return true;
+}
+
+void BernsteinForm::neighbour_steps(const double* x, int d, int P, double* w) {
+  long size = 1;
+  for (int l = 0; l < d; ++l) size *= P;
+  long stride = 1;
+  for (int l = 0; l < d; ++l, stride *= P) {
+    double m = 0;
+    for (long base = 0; base < size; base += stride * P)  // blocks of P slices along variable l
+      for (int j = 0; j + 1 < P; ++j) {
+        const double* a = x + base + j * stride;
+        for (long i = 0; i < stride; ++i) m = std::max(m, std::fabs(a[i + stride] - a[i]));
+      }
+    w[l] = m;
+  }
 }
 
 double BernsteinForm::value(const double* c) const {

@@ -218,6 +218,8 @@ namespace {
 constexpr int kMaxVars = kMaxTaylorVars;
 /// Boxes with Σ_l K r_l at most this are bounded by the Taylor form as well as by Bernstein.
 constexpr double kTaylorReach = 0.25;
+/// Boxes too wide for the Bernstein enclosure with Σ_l K r_l above this are not Taylor-expanded.
+constexpr double kTaylorWideReach = 3.0;
 
 struct Box {
   std::array<double, kMaxVars> lo{}, hi{};
@@ -267,6 +269,13 @@ class BoxBounder {
       b.attained = std::fabs(f_.bernstein.value(c.data()));
       b.split = static_cast<int>(std::max_element(w.begin(), w.begin() + std::max(d, 1)) - w.begin());
     }
+    if (!bern && reach > kTaylorWideReach) {
+      // too wide for both forms (the Taylor remainder grows with (Σ K r)⁴): the torus-wide bound,
+      // a point value, and the widest variable split
+      b.attained = std::fabs(f_.bernstein.value(c.data()));
+      b.split = static_cast<int>(std::max_element(r.begin(), r.begin() + std::max(d, 1)) - r.begin());
+      return;
+    }
     if (!bern || reach <= kTaylorReach) {
       f_.form.expand(c.data(), r.data(), t_);
       b.upper = std::min(b.upper, std::max(taylor_upper(t_, r.data(), 1.0), taylor_upper(t_, r.data(), -1.0)));
@@ -282,9 +291,10 @@ class BoxBounder {
         }
       }
     }
-    // until every variable is narrow enough for the Bernstein enclosure, split the widest
+    // until every variable is narrow enough for the Bernstein enclosure, split the widest; and
+    // never a variable a million times thinner than the widest
     const int widest = static_cast<int>(std::max_element(r.begin(), r.begin() + std::max(d, 1)) - r.begin());
-    if (d > 0 && r[widest] > BernsteinForm::kMaxHalfWidth) b.split = widest;
+    if (d > 0 && (r[widest] > BernsteinForm::kMaxHalfWidth || r[b.split] < 1e-6 * r[widest])) b.split = widest;
   }
 
  private:

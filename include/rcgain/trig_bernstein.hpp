@@ -42,6 +42,9 @@ class BernsteinForm {
   /// `split_weight` (may be null; one per variable): the largest difference between neighbouring
   /// ratios along each variable, where splitting would tighten the enclosure most.
   bool enclose(const double* c, const double* r, double& lower, double& upper, double* split_weight = nullptr) const;
+  /// The largest difference between neighbouring entries along each of the d variables of a
+  /// ratio tensor x (index Σ_l j_l P^l), into w[0..d).
+  static void neighbour_steps(const double* x, int d, int P, double* w);
   /// f(c) in double precision (an attained value; no enclosure).
   double value(const double* c) const;
   /// The ratios b_J/w_J themselves, index Σ_l j_l (2K+1)^l (j_l the Bernstein index of variable l),
