@@ -453,11 +453,6 @@ std::vector<TrigPoly> mass_matrix_polys(const ModelTpl<I>& model, const SetupDea
 /// combinations of M's expansions (remainders weighted by |V̂_ik V̂_jl|, plus the rounding of the
 /// combination); each entry of B is enclosed by its two-sided Taylor bound, then
 /// eigen_from_congruence.
-/// Boxes with Σ_l 2 r_l at most this are bounded by the Taylor forms as well (trig_max.cpp's rule).
-constexpr double kTaylorReachEigen = 0.25;
-/// Boxes too wide for the Bernstein enclosure with Σ_l K r_l above this are not Taylor-expanded.
-constexpr double kTaylorWideReach = 3.0;
-
 class TrigEigenEvaluator {
  public:
   /// Each entry's Taylor form is built on the joints it depends on (M_ij on joints > min(i, j)):
@@ -534,8 +529,8 @@ class TrigEigenEvaluator {
     // a box still wider than the Bernstein enclosure takes: the Taylor forms are useless there
     // (their remainder grows with (Σ k r)⁴), so it keeps the torus-wide Gershgorin bound and is
     // split in its widest variable at the cost of a point evaluation
-    const bool wide = !bern && d == n - 1 && reach > 2 * kTaylorWideReach;
-    const bool taylor = !wide && (!bern || reach <= kTaylorReachEigen);
+    const bool wide = !bern && d == n - 1 && reach > 2 * kTaylorWideReach;  // (as measured: twice trig_max's reach)
+    const bool taylor = !wide && (!bern || reach <= kTaylorReach);
     Eigen::MatrixXd Mc(n, n);
     if (taylor) {
       for (std::size_t e = 0; e < forms_.size(); ++e) expand_entry(e, c, r, d);

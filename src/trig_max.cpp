@@ -216,10 +216,6 @@ double taylor_upper(const TaylorExpansion& t, const double* r, double sign) {
 namespace {
 
 constexpr int kMaxVars = kMaxTaylorVars;
-/// Boxes with Σ_l K r_l at most this are bounded by the Taylor form as well as by Bernstein.
-constexpr double kTaylorReach = 0.25;
-/// Boxes too wide for the Bernstein enclosure with Σ_l K r_l above this are not Taylor-expanded.
-constexpr double kTaylorWideReach = 3.0;
 
 struct Box {
   std::array<double, kMaxVars> lo{}, hi{};
@@ -241,11 +237,11 @@ struct Prepared {
   double global;
   Prepared(const TrigPoly& p, int e)
       : form(p), bernstein(p), index(e), vars(p.vars), d(static_cast<int>(p.vars.size())), global(form.global_bound()), K(p.K) {}
-  int K;
-  double form_degree() const { return K; }
+  int K;  ///< degree per variable
 };
 
-/// Bounds |f| over a box by the Taylor form (trig_max.hpp); splits where its terms contribute most.
+/// Bounds |f| over a box by the Bernstein enclosure and the Taylor form (trig_max.hpp: which on
+/// which boxes); splits where the bound's terms differ or contribute most.
 class BoxBounder {
  public:
   explicit BoxBounder(Prepared& f) : f_(f) {}
@@ -256,7 +252,7 @@ class BoxBounder {
     for (int l = 0; l < d; ++l) {
       c[l] = 0.5 * (b.lo[l] + b.hi[l]);
       r[l] = up(std::max(up(b.hi[l] - c[l]), up(c[l] - b.lo[l])));
-      reach += f_.form_degree() * r[l];
+      reach += f_.K * r[l];
     }
     // The rational Bernstein enclosure on every box narrow enough for it (it beat the Taylor
     // form on every box of the 7-joint searches); the Taylor form on the wide boxes, and on the

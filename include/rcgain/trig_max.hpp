@@ -39,6 +39,11 @@ namespace rcgain {
 
 constexpr int kMaxTaylorVars = 8;
 constexpr int kMaxTaylorK = 2;
+/// Boxes with Σ_l K r_l at most this (K the degree per variable, r_l the half-widths) are bounded
+/// by the Taylor form as well as by the Bernstein enclosure (trig_max.cpp, bounds.cpp's eigenvalues).
+constexpr double kTaylorReach = 0.25;
+/// Boxes too wide for the Bernstein enclosure with Σ_l K r_l above this are not Taylor-expanded.
+constexpr double kTaylorWideReach = 3.0;
 
 /// f(c + x) = f0 + Σ g_l x_l + Σ_{l≤m} h_lm x_l x_m + R with |R| ≤ remainder for |x_l| ≤ r_l
 /// (remainder includes the coefficients' radius and the rounding of f0, g, h).
