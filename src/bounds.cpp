@@ -539,9 +539,7 @@ class TrigEigenEvaluator {
     } else {
       for (int i = 0, e = 0; i < n; ++i)
         for (int j = i; j < n; ++j, ++e) {
-          std::array<double, kMaxTaylorVars> cc{};
-          for (std::size_t a = 0; a < positions_[e].size(); ++a) cc[a] = c[positions_[e][a]];
-          Mc(i, j) = Mc(j, i) = bforms_[e].value(cc.data());
+          Mc(i, j) = Mc(j, i) = bforms_[e].value(own_coords(e, c).data());
         }
     }
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Mc);
@@ -598,7 +596,7 @@ class TrigEigenEvaluator {
         Bt[k * n + l] = Bt[l * n + k] = t;
       }
     }
-    if (bern) bernstein_entries(c, r, d, V, Bm);
+    if (bern) bernstein_entries(c, r, V, Bm);  // bern: d = n − 1 and every r_l ≤ kMaxHalfWidth
     BoxBound b;
     b.at.assign(n, 0.0);
     for (int l = 0; l < d; ++l) b.at[l + 1] = c[l];
@@ -634,10 +632,7 @@ class TrigEigenEvaluator {
         b.split = a;
       }
     }
-    // until every variable is narrow enough for the Bernstein enclosure, split the widest; and
-    // never a variable a million times thinner than the widest
-    const int widest = static_cast<int>(std::max_element(r.begin(), r.begin() + d) - r.begin());
-    if (d > 0 && (r[widest] > BernsteinForm::kMaxHalfWidth || r[b.split] < 1e-6 * r[widest])) b.split = widest;
+    b.split = BernsteinForm::split_variable(r.data(), d, b.split);
     return b;
   }
 
@@ -648,21 +643,13 @@ class TrigEigenEvaluator {
   /// least and largest (V̂ᵀ R[J] V̂)_kl over J. Error: each ratio of entry ij is within err_ij, and
   /// the double congruence within γ_{n²+2} Σ_ij |V_ik| |R_ij| |V_jl|. On wide boxes, where the Taylor
   /// enclosures are useless, this is what lets the eigenvalue search start converging.
-  void bernstein_entries(const std::array<double, kMaxTaylorVars>& c, const std::array<double, kMaxTaylorVars>& r, int d,
+  void bernstein_entries(const std::array<double, kMaxTaylorVars>& c, const std::array<double, kMaxTaylorVars>& r,
                          const Eigen::MatrixXd& V, std::vector<I>& Bm) {
     const int n = n_;
-    if (d != n - 1) return;
-    for (int l = 0; l < d; ++l)
-      if (!(r[l] <= BernsteinForm::kMaxHalfWidth)) return;
     std::vector<double> rmax(forms_.size());
     for (std::size_t e = 0; e < forms_.size(); ++e) {
-      const std::vector<int>& pos = positions_[e];
-      std::array<double, kMaxTaylorVars> cc{}, rr{};
-      for (std::size_t a = 0; a < pos.size(); ++a) {
-        cc[a] = c[pos[a]];
-        rr[a] = r[pos[a]];
-      }
-      if (!bforms_[e].ratios(cc.data(), rr.data(), ratios_[e], ratio_error_[e])) return;
+      // (false only for a box too wide, which the caller does not pass: Bm then stays as it was)
+      if (!bforms_[e].ratios(own_coords(e, c).data(), own_coords(e, r).data(), ratios_[e], ratio_error_[e])) return;
       double m = 0;
       for (double v : ratios_[e]) m = std::max(m, std::fabs(v));
       rmax[e] = m;
@@ -740,18 +727,20 @@ class TrigEigenEvaluator {
       }
   }
 
+  /// x (one per box variable) restricted to entry e's own variables, in their order.
+  std::array<double, kMaxTaylorVars> own_coords(std::size_t e, const std::array<double, kMaxTaylorVars>& x) const {
+    std::array<double, kMaxTaylorVars> o{};
+    for (std::size_t a = 0; a < positions_[e].size(); ++a) o[a] = x[positions_[e][a]];
+    return o;
+  }
+
   /// Entry e's expansion on its own variables, scattered into the box's d variables (the others
   /// have zero derivatives: the entry does not depend on them).
   void expand_entry(std::size_t e, const std::array<double, kMaxTaylorVars>& c, const std::array<double, kMaxTaylorVars>& r,
                     int d) {
     const std::vector<int>& pos = positions_[e];
     const int k = static_cast<int>(pos.size());
-    std::array<double, kMaxTaylorVars> cc{}, rr{};
-    for (int a = 0; a < k; ++a) {
-      cc[a] = c[pos[a]];
-      rr[a] = r[pos[a]];
-    }
-    forms_[e].expand(cc.data(), rr.data(), own_);
+    forms_[e].expand(own_coords(e, c).data(), own_coords(e, r).data(), own_);
     TaylorExpansion& t = E_[e];
     t = TaylorExpansion{};
     t.d = d;

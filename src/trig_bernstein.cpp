@@ -199,6 +199,12 @@ void BernsteinForm::neighbour_steps(const double* x, int d, int P, double* w) {
   }
 }
 
+int BernsteinForm::split_variable(const double* r, int d, int chosen) {
+  if (d <= 0) return chosen;
+  const int widest = static_cast<int>(std::max_element(r, r + d) - r);
+  return r[widest] > kMaxHalfWidth || r[chosen] < 1e-6 * r[widest] ? widest : chosen;
+}
+
 double BernsteinForm::value(const double* c) const {
   // contract the slowest variable first with its basis values φ_m(c_l)
   thread_local std::vector<double> buf;

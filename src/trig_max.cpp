@@ -287,10 +287,7 @@ class BoxBounder {
         }
       }
     }
-    // until every variable is narrow enough for the Bernstein enclosure, split the widest; and
-    // never a variable a million times thinner than the widest
-    const int widest = static_cast<int>(std::max_element(r.begin(), r.begin() + std::max(d, 1)) - r.begin());
-    if (d > 0 && (r[widest] > BernsteinForm::kMaxHalfWidth || r[b.split] < 1e-6 * r[widest])) b.split = widest;
+    b.split = BernsteinForm::split_variable(r.data(), d, b.split);
   }
 
  private:

@@ -45,6 +45,10 @@ class BernsteinForm {
   /// The largest difference between neighbouring entries along each of the d variables of a
   /// ratio tensor x (index Σ_l j_l P^l), into w[0..d).
   static void neighbour_steps(const double* x, int d, int P, double* w);
+  /// The variable a branch and bound over boxes of half-widths r[0..d) should split, given the one
+  /// it chose: the widest while some variable is too wide for the enclosure, and never one a million
+  /// times thinner than the widest (trig_max's and the eigenvalue search's common rule).
+  static int split_variable(const double* r, int d, int chosen);
   /// f(c) in double precision (an attained value; no enclosure).
   double value(const double* c) const;
   /// The ratios b_J/w_J themselves, index Σ_l j_l (2K+1)^l (j_l the Bernstein index of variable l),
