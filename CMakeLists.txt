@@ -70,6 +70,8 @@ add_library(rcgain
   src/trig_poly.cpp
   src/trig_max.cpp
   src/trig_bernstein.cpp
+  src/hull_eigen.cpp
+  src/eigen_ascent.cpp
   src/controller.cpp
   src/l2_measure.cpp
   src/simulate.cpp

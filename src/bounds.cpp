@@ -14,8 +14,10 @@
 
 #include "rcgain/branch_and_bound.hpp"
 #include "rcgain/derivatives.hpp"
+#include "rcgain/eigen_ascent.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/grad_dual.hpp"
+#include "rcgain/hull_eigen.hpp"
 #include "rcgain/interval.hpp"
 #include "rcgain/model.hpp"
 #include "rcgain/trig_bernstein.hpp"
@@ -176,9 +178,12 @@ double cluster_lower_bound(const std::function<I(int, int)>& B, int n, int k) {
 /// λmax (top) or λmin of A from an enclosure Bm of B = V̂ᵀ A V̂ (V̂ the eigenvectors of A at the
 /// box centre, `evals` its eigenvalues there): scaled Gershgorin on B, then Ostrowski's theorem
 /// for the non-orthogonality of V̂: λ_k(V̂ᵀAV̂) = θ_k λ_k(A), θ_k ∈ [1 − ε, 1 + ε],
-/// ε ≥ ‖V̂ᵀV̂ − 1‖₂. Sets b.upper (of λmax, or of −λmin) and b.attained; returns the bounding disc.
+/// ε ≥ ‖V̂ᵀV̂ − 1‖₂. `known`: an upper bound of λmax(B) (top) or of −λmin(B) found otherwise
+/// (hull_eigen.hpp), used where tighter. Sets b.upper (of λmax, or of −λmin) and b.attained;
+/// returns the bounding disc.
 GershgorinBound eigen_from_congruence(const std::vector<I>& Bm, const Eigen::MatrixXd& V, const Eigen::VectorXd& evals,
-                                      bool top, BoxBound& b) {
+                                      bool top, BoxBound& b,
+                                      double known = std::numeric_limits<double>::infinity()) {
   const int n = static_cast<int>(V.rows());
   double eps = 0;  // ‖V̂ᵀV̂ − 1‖∞ ≥ ‖·‖₂ (symmetric)
   for (int k = 0; k < n; ++k) {
@@ -203,6 +208,7 @@ GershgorinBound eigen_from_congruence(const std::vector<I>& Bm, const Eigen::Mat
     const double low = cluster_lower_bound(entry, n, k);
     g = top ? std::min(g, -low) : std::max(g, low);
   }
+  g = top ? std::min(g, known) : std::max(g, -known);
   if (top) {
     // λmax(A) = λmax(B)/θ ≤ g/(1 − ε) for g > 0
     b.upper = g > 0 ? (I(g) / (I(1.0) - I(eps))).upper() : (I(g) / (I(1.0) + I(eps))).upper();
@@ -458,7 +464,10 @@ class TrigEigenEvaluator {
   /// Each entry's Taylor form is built on the joints it depends on (M_ij on joints > min(i, j)):
   /// row 0 holds 5^(n−1) coefficients, row i only 5^(n−1−i), so the expansions cost a fraction of
   /// the full tensor's.
-  TrigEigenEvaluator(const std::vector<TrigPoly>& M, int n, bool top) : n_(n), top_(top) {
+  /// `point`: the robot's model in double precision, for the climb of the attained value
+  /// (eigen_ascent.hpp); without it the attained value is the best box centre's.
+  TrigEigenEvaluator(const std::vector<TrigPoly>& M, int n, bool top, const Model* point = nullptr)
+      : n_(n), top_(top), point_(point ? *point : Model{}), has_point_(point != nullptr), point_data_(point ? n : 1) {
     for (int i = 0; i < n; ++i)
       for (int j = i; j < n; ++j) {
         const TrigPoly& full = M[i * n + j];
@@ -490,6 +499,16 @@ class TrigEigenEvaluator {
     }
     ratios_.resize(forms_.size());
     ratio_error_.resize(forms_.size());
+    family_.n = n;
+    family_.count = G;
+    family_.ratio.assign(forms_.size(), nullptr);
+    family_.error.assign(forms_.size(), 0.0);
+    family_.magnitude.assign(forms_.size(), 0.0);
+    family_.base = P;
+    family_.index.clear();
+    for (const auto& ix : ratio_index_) family_.index.push_back(ix.data());
+    if (!follows_digits(family_)) throw std::logic_error("mass-matrix ratios do not follow the joints' digits");
+    family_.index.assign(forms_.size(), nullptr);
     // Gershgorin over the whole torus with |M_ij| ≤ Σ|a_m| + Σρ_m: λmax ≤ max_i Σ_j that, and
     // λmin ≥ min_i (lower bound of M_ii − Σ_{j≠i} that), M_ii's lower bound by its mean minus the rest
     double hi = -std::numeric_limits<double>::infinity(), lo = std::numeric_limits<double>::infinity();
@@ -510,7 +529,23 @@ class TrigEigenEvaluator {
     torus_lower_ = lo;
   }
 
+  /// The box's bound; the attained value climbs from any centre better than the best seen so far.
   BoxBound operator()(const std::vector<I>& box) {
+    BoxBound b = evaluate(box);
+    if (has_point_ && b.attained > best_seen_ && static_cast<int>(b.at.size()) == n_) {
+      std::vector<double> q = b.at;
+      const double v = climb_extreme_eigenvalue(point_, point_data_, q, top_);
+      if (v > b.attained) {
+        b.attained = v;
+        b.at = q;  // (maybe outside the box: the search's attained value is global, the box's bound stays its own)
+      }
+    }
+    best_seen_ = std::max(best_seen_, b.attained);
+    return b;
+  }
+
+ private:
+  BoxBound evaluate(const std::vector<I>& box) {
     const int n = n_, d = static_cast<int>(box.size());
     std::array<double, kMaxTaylorVars> c{}, r{};
     for (int l = 0; l < d; ++l) {
@@ -596,11 +631,17 @@ class TrigEigenEvaluator {
         Bt[k * n + l] = Bt[l * n + k] = t;
       }
     }
-    if (bern) bernstein_entries(c, r, V, Bm);  // bern: d = n − 1 and every r_l ≤ kMaxHalfWidth
+    double hull = std::numeric_limits<double>::infinity();
+    if (bern && bernstein_entries(c, r, V, Bm)) {  // bern: d = n − 1 and every r_l ≤ kMaxHalfWidth
+      // λmax(±V̂ᵀMV̂) at every ratio matrix, peeled from the extreme eigenvector's column
+      Eigen::MatrixXd U(n, n);
+      for (int k = 0; k < n; ++k) U.col(k) = V.col(top_ ? n - 1 - k : k);
+      hull = hull_lambda_max(family_, U, top_ ? 1.0 : -1.0);
+    }
     BoxBound b;
     b.at.assign(n, 0.0);
     for (int l = 0; l < d; ++l) b.at[l + 1] = c[l];
-    GershgorinBound gb = eigen_from_congruence(Bm, V, es.eigenvalues(), top_, b);
+    GershgorinBound gb = eigen_from_congruence(Bm, V, es.eigenvalues(), top_, b, hull);
     // split where the bounding disc's row varies most over the box
     double worst = -1;
     b.split = 0;
@@ -636,23 +677,26 @@ class TrigEigenEvaluator {
     return b;
   }
 
- private:
-  /// Narrows the enclosures Bm of B = V̂ᵀ M V̂ by the rational Bernstein form (trig_bernstein.hpp):
-  /// on the box every entry of M is the same convex combination Σ_J λ_J(q) R_ij[J] of its ratios
-  /// (one weight set per box for all entries), so M(q) = Σ_J λ_J R[J] and B_kl(q) lies between the
-  /// least and largest (V̂ᵀ R[J] V̂)_kl over J. Error: each ratio of entry ij is within err_ij, and
-  /// the double congruence within γ_{n²+2} Σ_ij |V_ik| |R_ij| |V_jl|. On wide boxes, where the Taylor
-  /// enclosures are useless, this is what lets the eigenvalue search start converging.
-  void bernstein_entries(const std::array<double, kMaxTaylorVars>& c, const std::array<double, kMaxTaylorVars>& r,
+  /// The rational Bernstein ratios of every entry on the box (trig_bernstein.hpp), as the family
+  /// of ratio matrices R[J] that hull_lambda_max bounds: on the box every entry of M is the same
+  /// convex combination Σ_J λ_J(q) R_ij[J] of its ratios (one weight set per box for all entries),
+  /// so M(q) = Σ_J λ_J R[J]. Also narrows the enclosures Bm of B = V̂ᵀ M V̂ for the discs and the
+  /// cluster bounds: rows t and t′ (the extreme eigenvalue's and the next) between the least and
+  /// largest (V̂ᵀR[J]V̂)_kl over J (error: each ratio of entry ij within err_ij, the double
+  /// congruence within γ_{n²+2} Σ_ij |V_ik| |R_ij| |V_jl|), the other entries by an interval
+  /// congruence of the entries' ranges. False (nothing set) for a box too wide for the form.
+  bool bernstein_entries(const std::array<double, kMaxTaylorVars>& c, const std::array<double, kMaxTaylorVars>& r,
                          const Eigen::MatrixXd& V, std::vector<I>& Bm) {
     const int n = n_;
-    std::vector<double> rmax(forms_.size());
+    std::vector<double>& rmax = family_.magnitude;
     for (std::size_t e = 0; e < forms_.size(); ++e) {
-      // (false only for a box too wide, which the caller does not pass: Bm then stays as it was)
-      if (!bforms_[e].ratios(own_coords(e, c).data(), own_coords(e, r).data(), ratios_[e], ratio_error_[e])) return;
+      if (!bforms_[e].ratios(own_coords(e, c).data(), own_coords(e, r).data(), ratios_[e], ratio_error_[e])) return false;
       double m = 0;
       for (double v : ratios_[e]) m = std::max(m, std::fabs(v));
       rmax[e] = m;
+      family_.ratio[e] = ratios_[e].data();  // (views set per call: the evaluator is copied)
+      family_.index[e] = ratio_index_[e].data();
+      family_.error[e] = ratio_error_[e];
     }
     // rows t and t' of B (the extreme eigenvalue's and the next: the disc and the 2-cluster that
     // bound it) from the ratio matrices at every J; the other entries from the entries' own ranges
@@ -725,6 +769,8 @@ class TrigEigenEvaluator {
           narrow(k, l, s.lower(), s.upper());
         }
       }
+
+    return true;
   }
 
   /// x (one per box variable) restricted to entry e's own variables, in their order.
@@ -761,9 +807,14 @@ class TrigEigenEvaluator {
   std::vector<std::vector<int>> ratio_index_;  ///< per entry: its ratio at each Bernstein index J of the box
   std::vector<std::vector<double>> ratios_;
   std::vector<double> ratio_error_;
+  MatrixFamily family_;  ///< the ratio matrices R[J] (views of ratios_ and ratio_index_)
   std::vector<std::vector<int>> positions_;  ///< per entry: its variables' positions among the box's
   std::vector<TaylorExpansion> E_;
   TaylorExpansion own_;
+  Model point_;
+  bool has_point_;
+  DataTpl<double> point_data_;
+  double best_seen_ = -std::numeric_limits<double>::infinity();
 };
 
 /// The entries whose largest magnitude kg, kM, kc1 or kc2 is, as trigonometric polynomials in
@@ -916,6 +967,7 @@ struct PreparedSearch {
   ModelTpl<I> model;
   std::vector<int> free;
   std::vector<TrigPoly> polys;
+  Model point_model;  ///< the model in double precision (the eigenvalue searches' attained values)
   BoundMethod method = BoundMethod::Trigonometric;  ///< the method actually prepared
   bool setup_timed_out = false;  ///< the time ran out during the trigonometric set-up
 };
@@ -942,7 +994,7 @@ class MassPolyCache {
 /// time limit holds whatever the robot's size. `cache` (may be null) shares M's polynomials.
 PreparedSearch prepare_search(const Robot& robot, Kind kind, double mass, BoundMethod method, const SetupDeadline& dl,
                               MassPolyCache* cache = nullptr) {
-  PreparedSearch p{kind, mass, build_model<I>(robot, I(mass)), {}, {}, method, false};
+  PreparedSearch p{kind, mass, build_model<I>(robot, I(mass)), {}, {}, build_model<double>(robot, mass), method, false};
   check_model_finite(robot, p.model);
   p.free = free_joints(kind, p.model);
   if (method == BoundMethod::Trigonometric) {
@@ -966,7 +1018,7 @@ BranchAndBoundSummary run_search(const PreparedSearch& p, const BranchAndBoundOp
   if (method == BoundMethod::IntervalDynamics)
     return maximize(domain, [&] { return make_evaluator(p.kind, p.model, p.free); }, bo);
   if (!eigen) return trig_search(p.polys, p.model.n, bo);
-  return maximize(domain, [&] { return BoxEvaluator(TrigEigenEvaluator(p.polys, p.model.n, p.kind == Kind::lambda_max)); }, bo);
+  return maximize(domain, [&] { return BoxEvaluator(TrigEigenEvaluator(p.polys, p.model.n, p.kind == Kind::lambda_max, &p.point_model)); }, bo);
 }
 
 /// The payload masses a constant is searched at: all six quantities are affine in the payload mass

@@ -16,6 +16,7 @@ add_executable(rcgain_tests
   test_certificate.cpp
   test_simulate.cpp
   test_trig_poly.cpp
+  test_hull_eigen.cpp
   test_tune.cpp
   test_real_arms.cpp
   test_case_loader.cpp

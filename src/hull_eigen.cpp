@@ -1,0 +1,182 @@
+// hull_lambda_max (hull_eigen.hpp): the peel bound of λmax at every member of a matrix family.
+//
+// Rounding, with u = 2⁻⁵³ and P = |U|ᵀ Mag |U| (Mag_ij the entries' magnitudes), Err likewise:
+//  - a member's own error E (|E_ij| ≤ error_ij) moves λmax by at most ‖UᵀEU‖₂ ≤ ‖|U|ᵀErr|U|‖∞;
+//  - the computed congruence C differs from the exact one entrywise by at most γ P_kl with
+//    γ = (4n + 8)u (the rank-two updates of all rows summed: nested sums of at most
+//    2n + 3 terms of products of three), so by at most γ‖P‖∞ in λmax (Weyl);
+//  - every quantity of the peel is at most S = 2‖P‖∞(1 + γ)(1 + n√n) in size (each level adds at
+//    most ‖b‖ ≤ √n‖P‖∞ to the larger of its two diagonal ends), and one level's value, a
+//    1-Lipschitz function of the level below, is computed within 2(2n + 8)u·S (a norm of at most
+//    2n + 1 terms within γ_{2n+3}, three more roundings); the n levels and the two of the 2 × 2
+//    block's split add up (the smaller of two bounds is within the larger error of either).
+#include "rcgain/hull_eigen.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "rcgain/interval.hpp"
+
+namespace rcgain {
+
+namespace {
+
+/// max_J of the computed peel value of σUᵀR[J]U, for a compile-time size (so that the small
+/// products unroll). u: U column-major, u[k*N + i] = U(i, k).
+///
+/// Row k of the family (entries (k, j), j ≥ k) may depend only on the digits k.. of J in base
+/// `base` (the mass matrix: M_kj does not depend on the joints up to k), so C = Σ_k σUᵀΔ_kU with
+/// Δ_k = e_k r_kᵀ + r_k e_kᵀ (r_k row k from its diagonal on, the diagonal halved) is built from the
+/// last row in: the sum over rows ≥ k is shared by all J with the same digits from k on, and the
+/// innermost loop adds only row 0 (2n² products, not the n³ of a full congruence).
+template <int N>
+class Peel {
+ public:
+  Peel(const MatrixFamily& f, const double* u, double sigma, int base) : f_(f), u_(u), sigma_(sigma), base_(base) {
+    for (int k = 0; k < N; ++k) first_[k] = k == 0 ? 0 : first_[k - 1] + (N - k + 1);
+    stride_[0] = 1;
+    for (int k = 1; k < N; ++k) stride_[k] = stride_[k - 1] * base;
+  }
+
+  double run() {
+    double zero[N][N] = {};
+    level(N - 1, 0, zero);
+    return finite_ ? best_ : std::numeric_limits<double>::infinity();
+  }
+
+ private:
+  /// Adds row k at the digits fixed so far (J holds them), then loops the digit below.
+  void level(int k, long J, const double (&above)[N][N]) {
+    // digit k − 1 of J is the loop of row k − 1; row N−1 depends on no digit (its entry alone)
+    double C[N][N];
+    add_row(k, J, above, C);
+    if (k == 0) {
+      peel(C);
+      return;
+    }
+    for (int digit = 0; digit < base_; ++digit) level(k - 1, J + digit * stride_[k - 1], C);
+  }
+
+  void add_row(int k, long J, const double (&above)[N][N], double (&C)[N][N]) const {
+    double r[N] = {}, w[N];
+    for (int j = k; j < N; ++j) {
+      const int e = first_[k] + (j - k);
+      r[j] = f_.ratio[e][f_.index[e][J]];
+    }
+    r[k] *= 0.5;
+    for (int l = 0; l < N; ++l) {  // w = σ Uᵀ r
+      double s = 0;
+      for (int j = k; j < N; ++j) s += u_[l * N + j] * r[j];
+      w[l] = sigma_ * s;
+    }
+    for (int a = 0; a < N; ++a)
+      for (int b = a; b < N; ++b) C[a][b] = above[a][b] + (u_[a * N + k] * w[b] + w[a] * u_[b * N + k]);
+  }
+
+  /// The peel one index at a time, and (N ≥ 3) the 2 × 2 block of the two extreme columns split
+  /// off whole: λmax ≤ the larger eigenvalue of [[λmax(A), ‖B‖_F], [‖B‖_F, d₂]] for A = C[0..1],
+  /// B its coupling to the rest and d₂ the rest's peel value, which stays tight where the two
+  /// extreme eigenvalues cross (the scalar peel is first order there). The smaller counts.
+  void peel(const double (&C)[N][N]) {
+    double d = C[N - 1][N - 1], d2 = d;
+    for (int m = N - 2; m >= 0; --m) {
+      if (m == 1) d2 = d;  // the bound on the block {2, …, N−1}
+      const double a = C[m][m], h = (a - d) / 2;
+      double q = h * h;
+      for (int j = m + 1; j < N; ++j) q += C[m][j] * C[m][j];
+      d = (a + d) / 2 + std::sqrt(q);
+    }
+    if constexpr (N >= 3) {
+      const double hA = (C[0][0] - C[1][1]) / 2;
+      const double lA = (C[0][0] + C[1][1]) / 2 + std::sqrt(hA * hA + C[0][1] * C[0][1]);
+      const double h = (lA - d2) / 2;
+      double q = h * h;
+      for (int j = 2; j < N; ++j) q += C[0][j] * C[0][j] + C[1][j] * C[1][j];
+      d = std::min(d, (lA + d2) / 2 + std::sqrt(q));
+    }
+    finite_ = finite_ && std::isfinite(d);
+    if (d > best_) best_ = d;
+  }
+
+  const MatrixFamily& f_;
+  const double* u_;
+  double sigma_;
+  int base_;
+  int first_[N];    ///< entry index of (k, k)
+  long stride_[N];  ///< base^k
+  double best_ = -std::numeric_limits<double>::infinity();
+  bool finite_ = true;
+};
+
+}  // namespace
+
+bool follows_digits(const MatrixFamily& f) {
+  const int n = f.n;
+  if (n < 1 || n > 8 || f.base < 1) return false;
+  const std::size_t entries = static_cast<std::size_t>(n * (n + 1) / 2);
+  if (f.ratio.size() != entries || f.index.size() != entries || f.error.size() != entries || f.magnitude.size() != entries)
+    return false;
+  long count = 1;
+  for (int l = 0; l + 1 < n; ++l) count *= f.base;
+  if (count != f.count) return false;
+  for (int k = 0, e = 0; k < n; ++k) {
+    long low = 1;  // base^k: digits below k are J % low
+    for (int l = 0; l < k; ++l) low *= f.base;
+    for (int j = k; j < n; ++j, ++e)
+      for (long J = 0; J < f.count; ++J)
+        if (f.index[e][J] != f.index[e][J - J % low]) return false;
+  }
+  return true;
+}
+
+double hull_lambda_max(const MatrixFamily& f, const Eigen::MatrixXd& U, double sigma) {
+  // the sizes (cheap) are checked here; the digit structure, a pass over every index, once by the
+  // caller (follows_digits)
+  const int n = f.n;
+  const std::size_t entries = static_cast<std::size_t>(n * (n + 1) / 2);
+  long count = 1;
+  for (int l = 0; l + 1 < n && f.base >= 1; ++l) count *= f.base;
+  if (n < 1 || n > 8 || f.base < 1 || U.rows() != n || U.cols() != n || f.count != count || f.ratio.size() != entries ||
+      f.index.size() != entries || f.error.size() != entries || f.magnitude.size() != entries)
+    return std::numeric_limits<double>::infinity();
+  Eigen::MatrixXd Uc = U;  // column-major already; a contiguous copy
+  const double* u = Uc.data();
+  double best = 0;
+  switch (n) {
+    case 1: best = Peel<1>(f, u, sigma, f.base).run(); break;
+    case 2: best = Peel<2>(f, u, sigma, f.base).run(); break;
+    case 3: best = Peel<3>(f, u, sigma, f.base).run(); break;
+    case 4: best = Peel<4>(f, u, sigma, f.base).run(); break;
+    case 5: best = Peel<5>(f, u, sigma, f.base).run(); break;
+    case 6: best = Peel<6>(f, u, sigma, f.base).run(); break;
+    case 7: best = Peel<7>(f, u, sigma, f.base).run(); break;
+    default: best = Peel<8>(f, u, sigma, f.base).run(); break;
+  }
+  if (!std::isfinite(best)) return std::numeric_limits<double>::infinity();
+  // ‖|U|ᵀ Err |U|‖∞ and ‖P‖∞ = ‖|U|ᵀ Mag |U|‖∞, rounded up
+  const auto entry = [&](const std::vector<double>& v, int i, int j) {
+    const int a = std::min(i, j), b = std::max(i, j);
+    return v[a * n - a * (a - 1) / 2 + (b - a)];
+  };
+  Interval err_norm(0.0), mag_norm(0.0);
+  for (int k = 0; k < n; ++k) {
+    Interval er(0.0), mr(0.0);
+    for (int l = 0; l < n; ++l)
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+          const Interval w = Interval(std::fabs(Uc(i, k))) * Interval(std::fabs(Uc(j, l)));
+          er += w * Interval(entry(f.error, i, j));
+          mr += w * Interval(entry(f.magnitude, i, j));
+        }
+    if (er.upper() > err_norm.upper()) err_norm = Interval(er.upper());
+    if (mr.upper() > mag_norm.upper()) mag_norm = Interval(mr.upper());
+  }
+  const double unit = std::ldexp(1.0, -53);
+  const Interval gamma(unit * (4.0 * n + 8)), nn(static_cast<double>(n));
+  const Interval S = Interval(2.0) * mag_norm * (Interval(1.0) + gamma) * (Interval(1.0) + nn * sqrt(nn));
+  const Interval peel = Interval(n + 2.0) * Interval(2.0 * (2 * n + 8) * unit) * S + Interval(1e-290);  // (+ gradual underflow)
+  return (Interval(best) + err_norm + gamma * mag_norm + peel).upper();
+}
+
+}  // namespace rcgain
