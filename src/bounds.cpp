@@ -175,6 +175,14 @@ double cluster_lower_bound(const std::function<I(int, int)>& B, int n, int k) {
   return ((a + dd - sqrt(square(a - dd) + I(4.0) * c2)) / I(2.0)).lower();
 }
 
+/// Intersects entry (k, l) and (l, k) of the symmetric interval matrix Bm with [lo, hi] (kept as it
+/// was if they do not meet: both are sound, so that is only rounding at a touching end).
+void narrow(std::vector<I>& Bm, int n, int k, int l, double lo, double hi) {
+  lo = std::max(Bm[k * n + l].lower(), lo);
+  hi = std::min(Bm[k * n + l].upper(), hi);
+  if (lo <= hi) Bm[k * n + l] = Bm[l * n + k] = I(lo, hi);
+}
+
 /// λmax (top) or λmin of A from an enclosure Bm of B = V̂ᵀ A V̂ (V̂ the eigenvectors of A at the
 /// box centre, `evals` its eigenvalues there): scaled Gershgorin on B, then Ostrowski's theorem
 /// for the non-orthogonality of V̂: λ_k(V̂ᵀAV̂) = θ_k λ_k(A), θ_k ∈ [1 − ε, 1 + ε],
@@ -636,7 +644,18 @@ class TrigEigenEvaluator {
       // λmax(±V̂ᵀMV̂) at every ratio matrix, peeled from the extreme eigenvector's column
       Eigen::MatrixXd U(n, n);
       for (int k = 0; k < n; ++k) U.col(k) = V.col(top_ ? n - 1 - k : k);
-      hull = hull_lambda_max(family_, U, top_ ? 1.0 : -1.0);
+      HullRows rows;
+      const double sigma = top_ ? 1.0 : -1.0;
+      hull = hull_lambda_max(family_, U, sigma, &rows);
+      // rows t and t′ of B over the hull (the disc and the cluster bounds use them, and the split
+      // follows the disc: with these rows it took the Panda's λmax{M} to a gap of 0.035 in 40 s,
+      // 0.072 without), from the same pass; column m of U is V̂'s column col(m)
+      const auto col = [&](int m) { return top_ ? n - 1 - m : m; };
+      for (int m = 0; m < rows.lo.rows(); ++m)
+        for (int l = 0; l < n; ++l) {
+          const double lo = top_ ? rows.lo(m, l) : -rows.hi(m, l), hi = top_ ? rows.hi(m, l) : -rows.lo(m, l);
+          narrow(Bm, n, col(m), col(l), lo, hi);
+        }
     }
     BoxBound b;
     b.at.assign(n, 0.0);
@@ -680,11 +699,10 @@ class TrigEigenEvaluator {
   /// The rational Bernstein ratios of every entry on the box (trig_bernstein.hpp), as the family
   /// of ratio matrices R[J] that hull_lambda_max bounds: on the box every entry of M is the same
   /// convex combination Σ_J λ_J(q) R_ij[J] of its ratios (one weight set per box for all entries),
-  /// so M(q) = Σ_J λ_J R[J]. Also narrows the enclosures Bm of B = V̂ᵀ M V̂ for the discs and the
-  /// cluster bounds: rows t and t′ (the extreme eigenvalue's and the next) between the least and
-  /// largest (V̂ᵀR[J]V̂)_kl over J (error: each ratio of entry ij within err_ij, the double
-  /// congruence within γ_{n²+2} Σ_ij |V_ik| |R_ij| |V_jl|), the other entries by an interval
-  /// congruence of the entries' ranges. False (nothing set) for a box too wide for the form.
+  /// so M(q) = Σ_J λ_J R[J]. Also narrows the enclosures Bm of B = V̂ᵀ M V̂ by an interval
+  /// congruence of the entries' ranges (each between its least and largest ratio ± its error);
+  /// the caller narrows rows t and t′ further from the hull. False (nothing set) for a box too
+  /// wide for the form.
   bool bernstein_entries(const std::array<double, kMaxTaylorVars>& c, const std::array<double, kMaxTaylorVars>& r,
                          const Eigen::MatrixXd& V, std::vector<I>& Bm) {
     const int n = n_;
@@ -698,78 +716,20 @@ class TrigEigenEvaluator {
       family_.index[e] = ratio_index_[e].data();
       family_.error[e] = ratio_error_[e];
     }
-    // rows t and t' of B (the extreme eigenvalue's and the next: the disc and the 2-cluster that
-    // bound it) from the ratio matrices at every J; the other entries from the entries' own ranges
-    // by an interval congruence (looser, but they only need to stay clear of the extreme one)
-    const int t = top_ ? n - 1 : 0, t2 = top_ ? n - 2 : 1;
-    const long G = static_cast<long>(ratio_index_[0].size());
-    std::array<double, 64> R{}, lo{}, hi{};
-    std::array<double, 8> y1{}, y2{};
-    lo.fill(std::numeric_limits<double>::infinity());
-    hi.fill(-std::numeric_limits<double>::infinity());
-    const bool two = n >= 2;
-    for (long J = 0; J < G; ++J) {
-      for (int i = 0, e = 0; i < n; ++i)
-        for (int j = i; j < n; ++j, ++e) R[i * n + j] = R[j * n + i] = ratios_[e][ratio_index_[e][J]];
-      for (int i = 0; i < n; ++i) {  // y = R v̂_t, R v̂_t'
-        double s1 = 0, s2 = 0;
-        for (int j = 0; j < n; ++j) {
-          s1 += R[i * n + j] * V(j, t);
-          if (two) s2 += R[i * n + j] * V(j, t2);
-        }
-        y1[i] = s1;
-        y2[i] = s2;
-      }
-      for (int l = 0; l < n; ++l) {
-        double s1 = 0, s2 = 0;
-        for (int i = 0; i < n; ++i) {
-          s1 += V(i, l) * y1[i];
-          if (two) s2 += V(i, l) * y2[i];
-        }
-        lo[t * n + l] = std::min(lo[t * n + l], s1);
-        hi[t * n + l] = std::max(hi[t * n + l], s1);
-        if (two) {
-          lo[t2 * n + l] = std::min(lo[t2 * n + l], s2);
-          hi[t2 * n + l] = std::max(hi[t2 * n + l], s2);
-        }
-      }
-    }
-    // the entries' ranges over the box, for the interval congruence of the other rows
+    // the entries' ranges over the box, for the interval congruence
     std::vector<I> Mr(n * n);
     for (int i = 0, e = 0; i < n; ++i)
       for (int j = i; j < n; ++j, ++e) {
         const auto [a, b] = std::minmax_element(ratios_[e].begin(), ratios_[e].end());
         Mr[i * n + j] = Mr[j * n + i] = I(detail::next_down(*a - ratio_error_[e]), detail::next_up(*b + ratio_error_[e]));
       }
-    const double gamma = (n * n + 2.0) * std::ldexp(1.0, -53) * 1.01;
-    auto narrow = [&](int k, int l, double a, double b) {
-      a = std::max(Bm[k * n + l].lower(), a);
-      b = std::min(Bm[k * n + l].upper(), b);
-      if (a <= b) Bm[k * n + l] = Bm[l * n + k] = I(a, b);
-    };
     for (int k = 0; k < n; ++k)
       for (int l = k; l < n; ++l) {
-        const bool exact_row = k == t || l == t || (two && (k == t2 || l == t2));
-        if (exact_row) {
-          const int row = (k == t || l == t) ? t : t2, col = row == k ? l : k;
-          I err(0.0), mag(0.0);
-          for (int i = 0, e = 0; i < n; ++i)
-            for (int j = i; j < n; ++j, ++e) {
-              const I w = I(std::fabs(V(i, row) * V(j, col))) + (i < j ? I(std::fabs(V(j, row) * V(i, col))) : I(0.0));
-              const I wu(detail::next_up(w.upper()));  // the products above rounded: one ulp more
-              err += wu * I(ratio_error_[e]);
-              mag += wu * I(rmax[e]);
-            }
-          const double eps = detail::next_up((err + I(gamma) * mag).upper());
-          narrow(k, l, detail::next_down(lo[row * n + col] - eps), detail::next_up(hi[row * n + col] + eps));
-        } else {
-          I s(0.0);
-          for (int i = 0; i < n; ++i)
-            for (int j = 0; j < n; ++j) s += I(V(i, k)) * Mr[i * n + j] * I(V(j, l));
-          narrow(k, l, s.lower(), s.upper());
-        }
+        I sum(0.0);
+        for (int i = 0; i < n; ++i)
+          for (int j = 0; j < n; ++j) sum += I(V(i, k)) * Mr[i * n + j] * I(V(j, l));
+        narrow(Bm, n, k, l, sum.lower(), sum.upper());
       }
-
     return true;
   }
 
@@ -1018,7 +978,23 @@ BranchAndBoundSummary run_search(const PreparedSearch& p, const BranchAndBoundOp
   if (method == BoundMethod::IntervalDynamics)
     return maximize(domain, [&] { return make_evaluator(p.kind, p.model, p.free); }, bo);
   if (!eigen) return trig_search(p.polys, p.model.n, bo);
-  return maximize(domain, [&] { return BoxEvaluator(TrigEigenEvaluator(p.polys, p.model.n, p.kind == Kind::lambda_max, &p.point_model)); }, bo);
+  // half the circle for each joint whose half turn leaves the spectrum (nearly) unchanged
+  std::vector<I> half = domain;
+  I slack(0.0);
+  for (const HalfTurn& h : half_turn_symmetries(p.polys, p.model.n, bo.tolerance)) {
+    const auto at = std::find(p.free.begin(), p.free.end(), h.joint);
+    if (at == p.free.end()) continue;
+    half[at - p.free.begin()] = torus_interval() / I(2.0);  // [−π⁺/2, π⁺/2]: with its half turn, every angle
+    slack += I(h.slack);
+  }
+  BranchAndBoundSummary s =
+      maximize(half, [&] { return BoxEvaluator(TrigEigenEvaluator(p.polys, p.model.n, p.kind == Kind::lambda_max, &p.point_model)); }, bo);
+  if (slack.upper() > 0) {
+    s.upper = (I(s.upper) + slack).upper();
+    s.gap = s.attained != 0 ? (s.upper - s.attained) / std::fabs(s.attained) : s.upper - s.attained;
+    s.complete = s.complete && s.upper - s.attained <= bo.tolerance * std::fabs(s.attained) + s.absolute_floor;
+  }
+  return s;
 }
 
 /// The payload masses a constant is searched at: all six quantities are affine in the payload mass

@@ -39,7 +39,15 @@ class Peel {
     for (int k = 1; k < N; ++k) stride_[k] = stride_[k - 1] * base;
   }
 
-  double run() {
+  /// rows: if not null, the least and largest C[m][l] over J for m = 0, 1 (row-major 2×N).
+  double run(double* row_lo = nullptr, double* row_hi = nullptr) {
+    row_lo_ = row_lo;
+    row_hi_ = row_hi;
+    if (row_lo_)
+      for (int i = 0; i < 2 * N; ++i) {
+        row_lo_[i] = std::numeric_limits<double>::infinity();
+        row_hi_[i] = -std::numeric_limits<double>::infinity();
+      }
     double zero[N][N] = {};
     level(N - 1, 0, zero);
     return finite_ ? best_ : std::numeric_limits<double>::infinity();
@@ -79,6 +87,13 @@ class Peel {
   /// B its coupling to the rest and d₂ the rest's peel value, which stays tight where the two
   /// extreme eigenvalues cross (the scalar peel is first order there). The smaller counts.
   void peel(const double (&C)[N][N]) {
+    if (row_lo_)
+      for (int m = 0; m < std::min(2, N); ++m)
+        for (int l = 0; l < N; ++l) {
+          const double v = l >= m ? C[m][l] : C[l][m];
+          row_lo_[m * N + l] = std::min(row_lo_[m * N + l], v);
+          row_hi_[m * N + l] = std::max(row_hi_[m * N + l], v);
+        }
     double d = C[N - 1][N - 1], d2 = d;
     for (int m = N - 2; m >= 0; --m) {
       if (m == 1) d2 = d;  // the bound on the block {2, …, N−1}
@@ -107,6 +122,8 @@ class Peel {
   long stride_[N];  ///< base^k
   double best_ = -std::numeric_limits<double>::infinity();
   bool finite_ = true;
+  double* row_lo_ = nullptr;
+  double* row_hi_ = nullptr;
 };
 
 }  // namespace
@@ -130,7 +147,7 @@ bool follows_digits(const MatrixFamily& f) {
   return true;
 }
 
-double hull_lambda_max(const MatrixFamily& f, const Eigen::MatrixXd& U, double sigma) {
+double hull_lambda_max(const MatrixFamily& f, const Eigen::MatrixXd& U, double sigma, HullRows* rows) {
   // the sizes (cheap) are checked here; the digit structure, a pass over every index, once by the
   // caller (follows_digits)
   const int n = f.n;
@@ -143,15 +160,18 @@ double hull_lambda_max(const MatrixFamily& f, const Eigen::MatrixXd& U, double s
   Eigen::MatrixXd Uc = U;  // column-major already; a contiguous copy
   const double* u = Uc.data();
   double best = 0;
+  std::vector<double> lo_store(rows ? 2 * n : 0), hi_store(rows ? 2 * n : 0);
+  double* lo = rows ? lo_store.data() : nullptr;
+  double* hi = rows ? hi_store.data() : nullptr;
   switch (n) {
-    case 1: best = Peel<1>(f, u, sigma, f.base).run(); break;
-    case 2: best = Peel<2>(f, u, sigma, f.base).run(); break;
-    case 3: best = Peel<3>(f, u, sigma, f.base).run(); break;
-    case 4: best = Peel<4>(f, u, sigma, f.base).run(); break;
-    case 5: best = Peel<5>(f, u, sigma, f.base).run(); break;
-    case 6: best = Peel<6>(f, u, sigma, f.base).run(); break;
-    case 7: best = Peel<7>(f, u, sigma, f.base).run(); break;
-    default: best = Peel<8>(f, u, sigma, f.base).run(); break;
+    case 1: best = Peel<1>(f, u, sigma, f.base).run(lo, hi); break;
+    case 2: best = Peel<2>(f, u, sigma, f.base).run(lo, hi); break;
+    case 3: best = Peel<3>(f, u, sigma, f.base).run(lo, hi); break;
+    case 4: best = Peel<4>(f, u, sigma, f.base).run(lo, hi); break;
+    case 5: best = Peel<5>(f, u, sigma, f.base).run(lo, hi); break;
+    case 6: best = Peel<6>(f, u, sigma, f.base).run(lo, hi); break;
+    case 7: best = Peel<7>(f, u, sigma, f.base).run(lo, hi); break;
+    default: best = Peel<8>(f, u, sigma, f.base).run(lo, hi); break;
   }
   if (!std::isfinite(best)) return std::numeric_limits<double>::infinity();
   // ‖|U|ᵀ Err |U|‖∞ and ‖P‖∞ = ‖|U|ᵀ Mag |U|‖∞, rounded up
@@ -176,6 +196,24 @@ double hull_lambda_max(const MatrixFamily& f, const Eigen::MatrixXd& U, double s
   const Interval gamma(unit * (4.0 * n + 8)), nn(static_cast<double>(n));
   const Interval S = Interval(2.0) * mag_norm * (Interval(1.0) + gamma) * (Interval(1.0) + nn * sqrt(nn));
   const Interval peel = Interval(n + 2.0) * Interval(2.0 * (2 * n + 8) * unit) * S + Interval(1e-290);  // (+ gradual underflow)
+  if (rows) {
+    // entry (m, l) of σUᵀR[J]U within (|U|ᵀErr|U|)_ml + γ(|U|ᵀMag|U|)_ml of the computed one
+    rows->lo.resize(std::min(2, n), n);
+    rows->hi.resize(std::min(2, n), n);
+    for (int m = 0; m < std::min(2, n); ++m)
+      for (int l = 0; l < n; ++l) {
+        Interval er(0.0), mr(0.0);
+        for (int i = 0; i < n; ++i)
+          for (int j = 0; j < n; ++j) {
+            const Interval w = Interval(std::fabs(Uc(i, m))) * Interval(std::fabs(Uc(j, l)));
+            er += w * Interval(entry(f.error, i, j));
+            mr += w * Interval(entry(f.magnitude, i, j));
+          }
+        const Interval eps = er + gamma * mr + Interval(1e-290);
+        rows->lo(m, l) = (Interval(lo[m * n + l]) - eps).lower();
+        rows->hi(m, l) = (Interval(hi[m * n + l]) + eps).upper();
+      }
+  }
   return (Interval(best) + err_norm + gamma * mag_norm + peel).upper();
 }
 

@@ -158,4 +158,70 @@ TrigPoly compact(const TrigPoly& p) {
   return r;
 }
 
+std::vector<HalfTurn> half_turn_symmetries(const std::vector<TrigPoly>& M, int n, double tolerance) {
+  std::vector<HalfTurn> found;
+  double scale = 0;
+  for (const TrigPoly& p : M)
+    for (const Interval& c : p.c) scale = std::max(scale, c.mag());
+  for (int joint = 1; joint < n; ++joint) {
+    // per entry, the magnitudes of its odd- and even-frequency parts in the joint
+    std::vector<double> odd(n * n, 0.0), even(n * n, 0.0);
+    for (int i = 0; i < n; ++i)
+      for (int j = i; j < n; ++j) {
+        const TrigPoly& p = M[i * n + j];
+        const int P = p.basis();
+        const auto it = std::find(p.vars.begin(), p.vars.end(), joint);
+        long stride = 1;
+        for (auto v = p.vars.begin(); v != it && v != p.vars.end(); ++v) stride *= P;
+        Interval o(0.0), e(0.0);
+        for (long m = 0; m < static_cast<long>(p.c.size()); ++m) {
+          const int digit = it == p.vars.end() ? 0 : static_cast<int>((m / stride) % P);
+          const int freq = (digit + 1) / 2;
+          (freq % 2 == 1 ? o : e) += Interval(p.c[m].mag());
+        }
+        odd[i * n + j] = odd[j * n + i] = o.upper();
+        even[i * n + j] = even[j * n + i] = e.upper();
+      }
+    const double thr = 1e-7 * scale;  // (an entry's part this small is taken as absent; δ counts it)
+    // D by propagation: an entry with one part negligible fixes D_iD_j; a negligible entry none
+    std::vector<int> D(n, 0);
+    bool ok = true;
+    for (int i = 0; i < n && ok; ++i) ok = odd[i * n + i] <= thr;
+    for (int root = 0; root < n && ok; ++root) {
+      if (D[root] != 0) continue;
+      D[root] = 1;
+      std::vector<int> stack{root};
+      while (!stack.empty() && ok) {
+        const int i = stack.back();
+        stack.pop_back();
+        for (int j = 0; j < n && ok; ++j) {
+          if (j == i) continue;
+          const bool o0 = odd[i * n + j] <= thr, e0 = even[i * n + j] <= thr;
+          if (o0 && e0) continue;
+          if (!o0 && !e0) {
+            ok = false;
+            break;
+          }
+          const int want = o0 ? D[i] : -D[i];
+          if (D[j] == 0) {
+            D[j] = want;
+            stack.push_back(j);
+          } else if (D[j] != want) {
+            ok = false;
+          }
+        }
+      }
+    }
+    if (!ok) continue;
+    Interval worst(0.0);
+    for (int i = 0; i < n; ++i) {
+      Interval row(0.0);
+      for (int j = 0; j < n; ++j) row += Interval(2.0) * Interval(D[i] * D[j] > 0 ? odd[i * n + j] : even[i * n + j]);
+      if (row.upper() > worst.upper()) worst = row;
+    }
+    if (worst.upper() <= 1e-3 * tolerance * scale) found.push_back({joint, worst.upper()});
+  }
+  return found;
+}
+
 }  // namespace rcgain

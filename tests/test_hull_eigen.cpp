@@ -109,8 +109,12 @@ TEST(HullEigen, BoundsEveryPointOfTheHullAndEveryMemberWithinItsError) {
       members_max = std::max(members_max, lambda_max(f.member(J)));
       members_min = std::min(members_min, -lambda_max(-f.member(J)));
     }
-    const double up = hull_lambda_max(f.family, peel_basis(mean, 1), 1);
-    const double low = -hull_lambda_max(f.family, peel_basis(mean, -1), -1);
+    HullRows rows_up, rows_low;
+    const Eigen::MatrixXd Uup = peel_basis(mean, 1), Ulow = peel_basis(mean, -1);
+    const double up = hull_lambda_max(f.family, Uup, 1, &rows_up);
+    const double low = -hull_lambda_max(f.family, Ulow, -1, &rows_low);
+    ASSERT_EQ(rows_up.lo.rows(), 2);
+    ASSERT_EQ(rows_up.lo.cols(), n);
     EXPECT_GE(up, members_max + error) << n;
     EXPECT_LE(low, members_min - error) << n;
     if (spread < 1e-2) {
@@ -139,6 +143,15 @@ TEST(HullEigen, BoundsEveryPointOfTheHullAndEveryMemberWithinItsError) {
         }
       EXPECT_LE(lambda_max(X), up) << n;
       EXPECT_GE(-lambda_max(-X), low) << n;
+      // the first two rows of ±UᵀXU lie in the reported ranges
+      const Eigen::MatrixXd Cu = Uup.transpose() * X * Uup, Cl = -(Ulow.transpose() * X * Ulow);
+      for (int m = 0; m < 2; ++m)
+        for (int l = 0; l < n; ++l) {
+          EXPECT_GE(Cu(m, l), rows_up.lo(m, l));
+          EXPECT_LE(Cu(m, l), rows_up.hi(m, l));
+          EXPECT_GE(Cl(m, l), rows_low.lo(m, l));
+          EXPECT_LE(Cl(m, l), rows_low.hi(m, l));
+        }
     }
   }
 }

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
 #include "rcgain/dynamics.hpp"
@@ -267,6 +268,54 @@ TEST(TrigMax, ClosedFormMaxima) {
   TrigMaxSummary both = max_abs_over_torus({f2, f1}, 3, o);
   EXPECT_EQ(both.function, 1);
   EXPECT_GE(both.upper, 5.0);
+}
+
+// Half turns of a joint that leave the spectrum of M unchanged (to the slack they report), against
+// the eigenvalues at random configurations and their half-turned images; joints that are not
+// such symmetries are not reported, and indeed move the spectrum.
+TEST(HalfTurnSymmetry, ReportedJointsLeaveTheSpectrumWithinTheirSlack) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> U(-M_PI, M_PI);
+  for (const auto& [file, expected] : {std::pair<std::string, std::vector<int>>{"robots/panda.json", {1}},
+                                       {"robots/iiwa14.urdf", {1, 6}}, {"robots/puma560.json", {1, 5}},
+                                       {"robots/paper-3dof.json", {1}}}) {
+    const Robot robot = load_robot(test::data_path(file));
+    const int n = robot.dof();
+    const std::vector<TrigPoly> M = mass_matrix_polys(robot);
+    const std::vector<HalfTurn> h = half_turn_symmetries(M, n, 1e-3);
+    std::vector<int> joints;
+    for (const HalfTurn& t : h) joints.push_back(t.joint);
+    EXPECT_EQ(joints, expected) << file;
+    const Model model = build_model<double>(robot, 0.0);
+    Data data(n);
+    auto spectrum = [&](const std::vector<double>& q) {
+      const std::vector<double>& m = mass_matrix(model, data, q.data());
+      Eigen::MatrixXd A(n, n);
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) A(i, j) = m[i * n + j];
+      return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(A, Eigen::EigenvaluesOnly).eigenvalues().eval();
+    };
+    for (int joint = 1; joint < n; ++joint) {
+      double slack = -1, moved = 0;
+      for (const HalfTurn& t : h)
+        if (t.joint == joint) slack = t.slack;
+      for (int s = 0; s < 200; ++s) {
+        std::vector<double> q(n);
+        for (double& x : q) x = U(rng);
+        std::vector<double> turned = q;
+        turned[joint] += M_PI;
+        moved = std::max(moved, (spectrum(q) - spectrum(turned)).cwiseAbs().maxCoeff());
+      }
+      if (slack >= 0) {
+        EXPECT_LT(slack, 1e-8) << file << " joint " << joint;
+        EXPECT_LE(moved, slack + 1e-12) << file << " joint " << joint;
+      } else {
+        EXPECT_GT(moved, 1e-6) << file << " joint " << joint;  // not reported: the spectrum does move
+      }
+    }
+  }
+  // a tolerance too fine for the slack: nothing is reported
+  EXPECT_TRUE(half_turn_symmetries(mass_matrix_polys(load_robot(test::data_path("robots/panda.json"))), 7, 1e-12).empty());
 }
 
 }  // namespace

@@ -41,9 +41,16 @@ struct MatrixFamily {
 /// (for a unit x = (x_m, y): xᵀCx ≤ C_mm x_m² + 2|x_m| ‖b‖ ‖y‖ + d ‖y‖²). That is second order in
 /// the couplings where Gershgorin's discs are first order. The rounding of the congruence and of
 /// the peel is bounded a priori and added (Weyl's inequality); see hull_eigen.cpp.
+/// Sound ranges over the hull of the first two rows of σUᵀAU (rows 0 and 1: the extreme
+/// eigenvector's and the next), min(2, n) × n.
+struct HullRows {
+  Eigen::MatrixXd lo, hi;
+};
+
+/// `rows` (may be null) receives HullRows, a by-product of the same pass.
 /// Returns +inf when the family's sizes are wrong or a value is not finite. The digit structure
 /// is the caller's to check, once per family shape (follows_digits: a pass over every index).
-double hull_lambda_max(const MatrixFamily& family, const Eigen::MatrixXd& U, double sigma);
+double hull_lambda_max(const MatrixFamily& family, const Eigen::MatrixXd& U, double sigma, HullRows* rows = nullptr);
 
 /// Whether the family has the shape hull_lambda_max needs: count = base^(n−1), one ratio, index,
 /// error and magnitude per entry, and row k's index independent of the digits below k.

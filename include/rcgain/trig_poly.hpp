@@ -53,4 +53,21 @@ void drop_dependence(TrigPoly& p, const std::vector<int>& joints);
 /// frequency in that variable is not exactly 0).
 TrigPoly compact(const TrigPoly& p);
 
+/// Half-turn symmetries of the spectrum: M(q + π e_l) = D M(q) D for a sign matrix D when every
+/// entry M_ij with D_iD_j = 1 has no odd-frequency terms in joint l (cos q_l, sin q_l change sign
+/// under the half turn, cos 2q_l, sin 2q_l do not) and every entry with D_iD_j = −1 has only those.
+/// Proven up to what the interval coefficients leave open: with Δ = D M(q + π e_l) D − M(q), whose
+/// entries are twice the wrong-parity part, |Δ_ij| ≤ δ_ij (its coefficients' magnitudes summed), so
+/// λ(M(q + π e_l)) is within ‖δ‖∞ of λ(M(q)) at every q (Weyl). The eigenvalue searches then take
+/// q_l over half the circle and add ‖δ‖∞ per halved joint to the bound.
+struct HalfTurn {
+  int joint;
+  double slack;  ///< ‖δ‖∞, rounded up
+};
+
+/// For M (n×n row-major, entries of degree ≤ 2 per joint): the joints l ≥ 1 whose half turn is
+/// such a symmetry with ‖δ‖∞ ≤ 10⁻³·tolerance·(M's largest coefficient): the bundled arms' shoulder joint (their wrists' too on the iiwa, Puma and UR5), up
+/// to the small offsets of their identified centres of mass (‖δ‖∞ ≈ 2e-9).
+std::vector<HalfTurn> half_turn_symmetries(const std::vector<TrigPoly>& M, int n, double tolerance);
+
 }  // namespace rcgain
