@@ -179,16 +179,23 @@ double hull_lambda_max(const MatrixFamily& f, const Eigen::MatrixXd& U, double s
     const int a = std::min(i, j), b = std::max(i, j);
     return v[a * n - a * (a - 1) / 2 + (b - a)];
   };
-  Interval err_norm(0.0), mag_norm(0.0);
-  for (int k = 0; k < n; ++k) {
-    Interval er(0.0), mr(0.0);
+  // (|U|ᵀErr|U|)_kl and (|U|ᵀMag|U|)_kl once, for the norms and for the two rows' errors
+  std::vector<Interval> pe(n * n, Interval(0.0)), pm(n * n, Interval(0.0));
+  for (int k = 0; k < n; ++k)
     for (int l = 0; l < n; ++l)
       for (int i = 0; i < n; ++i)
         for (int j = 0; j < n; ++j) {
           const Interval w = Interval(std::fabs(Uc(i, k))) * Interval(std::fabs(Uc(j, l)));
-          er += w * Interval(entry(f.error, i, j));
-          mr += w * Interval(entry(f.magnitude, i, j));
+          pe[k * n + l] += w * Interval(entry(f.error, i, j));
+          pm[k * n + l] += w * Interval(entry(f.magnitude, i, j));
         }
+  Interval err_norm(0.0), mag_norm(0.0);
+  for (int k = 0; k < n; ++k) {
+    Interval er(0.0), mr(0.0);
+    for (int l = 0; l < n; ++l) {
+      er += pe[k * n + l];
+      mr += pm[k * n + l];
+    }
     if (er.upper() > err_norm.upper()) err_norm = Interval(er.upper());
     if (mr.upper() > mag_norm.upper()) mag_norm = Interval(mr.upper());
   }
@@ -202,14 +209,7 @@ double hull_lambda_max(const MatrixFamily& f, const Eigen::MatrixXd& U, double s
     rows->hi.resize(std::min(2, n), n);
     for (int m = 0; m < std::min(2, n); ++m)
       for (int l = 0; l < n; ++l) {
-        Interval er(0.0), mr(0.0);
-        for (int i = 0; i < n; ++i)
-          for (int j = 0; j < n; ++j) {
-            const Interval w = Interval(std::fabs(Uc(i, m))) * Interval(std::fabs(Uc(j, l)));
-            er += w * Interval(entry(f.error, i, j));
-            mr += w * Interval(entry(f.magnitude, i, j));
-          }
-        const Interval eps = er + gamma * mr + Interval(1e-290);
+        const Interval eps = pe[m * n + l] + gamma * pm[m * n + l] + Interval(1e-290);
         rows->lo(m, l) = (Interval(lo[m * n + l]) - eps).lower();
         rows->hi(m, l) = (Interval(hi[m * n + l]) + eps).upper();
       }
