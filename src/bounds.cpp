@@ -594,6 +594,7 @@ class TrigEigenEvaluator {
       b.attained = top_ ? es.eigenvalues()(n - 1) : -es.eigenvalues()(0);
       b.upper = std::max(b.upper, b.attained);  // (the attained value is a double evaluation)
       b.split = static_cast<int>(std::max_element(r.begin(), r.begin() + d) - r.begin());
+      b.parts = BernsteinForm::split_parts(r[b.split]);
       return b;
     }
     const Eigen::MatrixXd& V = es.eigenvectors();
@@ -693,6 +694,7 @@ class TrigEigenEvaluator {
       }
     }
     b.split = BernsteinForm::split_variable(r.data(), d, b.split);
+    b.parts = BernsteinForm::split_parts(r[b.split]);
     return b;
   }
 

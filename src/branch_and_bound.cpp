@@ -89,7 +89,7 @@ BranchAndBoundSummary maximize(const std::vector<Interval>& domain, const std::f
       options.progress(std::max(open.top()->bound.upper, closed_upper), s.attained, open.size());
       last_progress = clock::now();
     }
-    // Take up to `threads` boxes that still need splitting; bisect each.
+    // Take up to `threads` boxes that still need splitting; cut each (in halves or thirds).
     batch.clear();
     std::vector<std::unique_ptr<Node>> parents;
     while (!open.empty() && static_cast<int>(parents.size()) < workers) {
@@ -106,11 +106,14 @@ BranchAndBoundSummary maximize(const std::vector<Interval>& domain, const std::f
     }
     for (auto& p : parents) {
       const int d = p->bound.split;
-      const double m = p->box[d].mid();
-      for (int half = 0; half < 2; ++half) {
+      const int parts = p->bound.parts == 3 ? 3 : 2;
+      const double lo = p->box[d].lower(), hi = p->box[d].upper();
+      // the cuts; consecutive pieces share them exactly, so the pieces cover the box
+      const double cut[2] = {parts == 3 ? lo + (hi - lo) / 3 : p->box[d].mid(), lo + 2 * (hi - lo) / 3};
+      for (int k = 0; k < parts; ++k) {
         auto child = std::make_unique<Node>();
         child->box = p->box;
-        child->box[d] = half == 0 ? Interval(p->box[d].lower(), m) : Interval(m, p->box[d].upper());
+        child->box[d] = Interval(k == 0 ? lo : cut[k - 1], k == parts - 1 ? hi : cut[k]);
         batch.push_back(std::move(child));
       }
     }

@@ -454,16 +454,22 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
         continue;
       }
       BoxBounder bound(f);
-      Entry kids[2] = {e, e};
-      for (int half = 0; half < 2; ++half) {
-        Box& c = kids[half].box;
-        (half == 0 ? c.hi[l] : c.lo[l]) = m;
+      // in halves, or in thirds while the variable spans the torus (BernsteinForm::split_parts)
+      const int parts = BernsteinForm::split_parts(0.5 * (b.hi[l] - b.lo[l]));
+      const double cut[2] = {parts == 3 ? b.lo[l] + (b.hi[l] - b.lo[l]) / 3 : m, b.lo[l] + 2 * (b.hi[l] - b.lo[l]) / 3};
+      Entry kids[3] = {e, e, e};
+      for (int part = 0; part < parts; ++part) {
+        Box& c = kids[part].box;
+        // consecutive parts share their cut exactly, so together they cover the box
+        if (part > 0) c.lo[l] = cut[part - 1];
+        if (part < parts - 1) c.hi[l] = cut[part];
         bound(c);
         offer(f, c);
       }
-      boxes += 2;
+      boxes += parts;
       std::lock_guard<std::mutex> lock(mu);
-      for (const Entry& k : kids) {
+      for (int part = 0; part < parts; ++part) {
+        const Entry& k = kids[part];
         if (k.box.upper <= threshold(best.load())) closed = std::max(closed, k.box.upper);
         else open.push(k);
       }

@@ -12,6 +12,7 @@ add_executable(rcgain_tests
   test_kdl.cpp
   test_robot_loader.cpp
   test_interval.cpp
+  test_branch_and_bound.cpp
   test_bounds.cpp
   test_certificate.cpp
   test_simulate.cpp

@@ -233,7 +233,8 @@ TEST(RealArms, ProgressWithoutATerminalIsRateLimitedAndMonotone) {
   const fs::path dir = test::private_temp("real_arms_progress");
   fs::create_directories(dir);
   const auto t0 = std::chrono::steady_clock::now();
-  const CliRun r = rcgain_cli("bounds --robot " + test::data_path("robots/puma560.json") + " --tol 1e-3", dir);
+  // a search of several seconds (4.3 s measured; at 1e-3 it now takes 1 s and shows one line)
+  const CliRun r = rcgain_cli("bounds --robot " + test::data_path("robots/puma560.json") + " --tol 1e-7", dir);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(r.code, 0) << r.err;
   std::map<std::string, double> last;

@@ -103,7 +103,10 @@ TEST(Soundness, AxesNearMinusZMatchKdlAndKeepTheirBounds) {
   o.tolerance = 1e-6;
   const Robot exact = parse_robot_urdf(paper_urdf_with_axes(0.0), "exact.urdf");
   const BoundsReport ref = compute_bounds(exact, o);
-  EXPECT_NEAR(ref.get("kg").bound, 214.65516, 1e-4);  // the paper arm's, joints reversed
+  // the paper arm's kg, joints reversed: its maximum 214.654986 (at q2 = −π/2; PAPER.md: the
+  // paper's 214.65), and the bound within the 1e-6 tolerance above it
+  EXPECT_GE(ref.get("kg").bound, 214.654986);
+  EXPECT_LE(ref.get("kg").bound, 214.654986 * (1 + 1e-6) + 1e-6);
   for (double eps : {7.3e-8, 1e-8}) {
     const std::string text = paper_urdf_with_axes(eps);
     const Robot r = parse_robot_urdf(text, "near.urdf");

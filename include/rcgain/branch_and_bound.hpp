@@ -1,7 +1,8 @@
 // Interval branch and bound for the global maximum of a function over a box.
 //
 // The caller's evaluator returns, for a box X, a sound upper bound of the function over X, a
-// value attained at a point of X (a lower bound of the maximum) and the direction to split. Boxes
+// value attained at a point of X (a lower bound of the maximum) and the direction to split (in
+// halves, or in thirds where the evaluator asks for it). Boxes
 // are taken best-first; a box whose upper bound is within tolerance of the best attained value
 // is closed. The certified upper bound is the largest upper bound of any box not split further,
 // so it stays sound when the time limit stops the search early.
@@ -20,7 +21,8 @@ struct BoxBound {
   double upper = -std::numeric_limits<double>::infinity();  ///< ≥ max of f over the box (sound)
   double attained = -std::numeric_limits<double>::infinity();  ///< f(at), a value taken in the box
   std::vector<double> at;  ///< where `attained` is taken
-  int split = 0;           ///< the coordinate to bisect
+  int split = 0;           ///< the coordinate to cut
+  int parts = 2;           ///< into this many equal pieces: 2 (bisection) or 3
 };
 
 /// Evaluates one box; need not be thread-safe (each worker gets its own).

@@ -49,6 +49,13 @@ class BernsteinForm {
   /// it chose: the widest while some variable is too wide for the enclosure, and never one a million
   /// times thinner than the widest (trig_max's and the eigenvalue search's common rule).
   static int split_variable(const double* r, int d, int chosen);
+  /// The pieces to cut a variable of half-width r into: 3 while it still spans the torus
+  /// (r > 2 kMaxHalfWidth), else 2. Thirds (half-width π/3) are within the enclosure's reach at
+  /// once, halves (π/2) are not: a d-variable box reaches its first enclosures on 3^d boxes
+  /// instead of 4^d, with the 2^d between them bounded only by the torus-wide sum (729 against
+  /// 4096 + 64 at d = 6). On a random 7-joint robot (seed 2) kM went from a gap of 0.93 after
+  /// 11.5 s to complete at 1e-3 in 4.4 s.
+  static int split_parts(double r) { return r > 2 * kMaxHalfWidth ? 3 : 2; }
   /// f(c) in double precision (an attained value; no enclosure).
   double value(const double* c) const;
   /// The ratios b_J/w_J themselves, index Σ_l j_l (2K+1)^l (j_l the Bernstein index of variable l),
