@@ -349,15 +349,20 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
   // bounded by Σ|c_m| (every basis product has modulus ≤ 1), rounded up
   double unprepared = 0;
   bool setup_cut = false;
-  for (std::size_t e = 0; e < functions.size(); ++e) {
+  // members equal up to sign and rounding are searched once, as the hull of their coefficients
+  // (kc2 of a random 7-joint robot: 497 distinct of 798 non-zero; the widening, 1e-12 of the
+  // largest coefficient, is far below any tolerance the searches take)
+  std::vector<int> origin;
+  const std::vector<TrigPoly> family = merge_equal_up_to_sign(functions, 1e-12, &origin);
+  for (std::size_t e = 0; e < family.size(); ++e) {
     if (std::chrono::duration<double>(clock::now() - start).count() > o.max_seconds) {
       setup_cut = true;
       Interval sum(0.0);
-      for (const Interval& c : functions[e].c) sum += Interval(c.mag());
+      for (const Interval& c : family[e].c) sum += Interval(c.mag());
       unprepared = std::max(unprepared, sum.upper());
       continue;
     }
-    fs.emplace_back(compact(functions[e]), static_cast<int>(e));
+    fs.emplace_back(compact(family[e]), origin[e]);
   }
   std::sort(fs.begin(), fs.end(), [](const Prepared& a, const Prepared& b) { return a.global > b.global; });
 

@@ -2,6 +2,8 @@
 #include "rcgain/trig_poly.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <map>
 #include <stdexcept>
 
 namespace rcgain {
@@ -156,6 +158,55 @@ TrigPoly compact(const TrigPoly& p) {
     r.c[g] = p.c[src];
   }
   return r;
+}
+
+std::vector<TrigPoly> merge_equal_up_to_sign(const std::vector<TrigPoly>& family, double relative,
+                                             std::vector<int>* origin) {
+  std::vector<TrigPoly> out;
+  std::vector<double> scale;  // each output's largest midpoint magnitude
+  if (origin) origin->clear();
+  // candidates share a key: variables, degree and the coefficients' midpoints normalised by the
+  // largest and quantised at 2^-20 (a pair straddling a quantisation step is not merged: sound,
+  // only less merged); the merge itself checks the tolerance exactly
+  std::map<std::vector<long long>, std::vector<std::size_t>> by_key;
+  for (std::size_t e = 0; e < family.size(); ++e) {
+    const TrigPoly& p = family[e];
+    double m = 0;
+    for (const Interval& c : p.c) m = std::max(m, std::fabs(c.mid()));
+    double sign = 1;
+    for (const Interval& c : p.c)
+      if (std::fabs(c.mid()) > 1e-3 * m) {
+        sign = c.mid() > 0 ? 1 : -1;
+        break;
+      }
+    std::vector<long long> key(p.vars.begin(), p.vars.end());
+    key.push_back(-1 - p.K);
+    const bool finite = std::isfinite(m);
+    for (const Interval& c : p.c) key.push_back(finite && m > 0 ? std::llround(sign * c.mid() / m * 1048576.0) : 0);
+    std::vector<std::size_t>& bucket = by_key[key];
+    bool merged = false;
+    for (std::size_t k : bucket) {
+      if (!finite || !(m > 0)) break;  // zero and non-finite members stay as they are
+      TrigPoly& q = out[k];
+      double s = 0;  // q's sign relative to p's: matched on the first significant coefficient
+      for (std::size_t i = 0; i < p.c.size() && s == 0; ++i)
+        if (std::fabs(p.c[i].mid()) > 1e-3 * m) s = (p.c[i].mid() > 0) == (q.c[i].mid() > 0) ? 1 : -1;
+      const double tol = relative * std::max(m, scale[k]);
+      bool same = s != 0;
+      for (std::size_t i = 0; i < p.c.size() && same; ++i) same = std::fabs(q.c[i].mid() - s * p.c[i].mid()) <= tol;
+      if (!same) continue;
+      for (std::size_t i = 0; i < p.c.size(); ++i) q.c[i] = hull(q.c[i], s > 0 ? p.c[i] : -p.c[i]);
+      scale[k] = std::max(scale[k], m);
+      merged = true;
+      break;
+    }
+    if (merged) continue;
+    bucket.push_back(out.size());
+    out.push_back(p);
+    scale.push_back(m);
+    if (origin) origin->push_back(static_cast<int>(e));
+  }
+  return out;
 }
 
 std::vector<HalfTurn> half_turn_symmetries(const std::vector<TrigPoly>& M, int n, double tolerance) {

@@ -270,6 +270,49 @@ TEST(TrigMax, ClosedFormMaxima) {
   EXPECT_GE(both.upper, 5.0);
 }
 
+// Members equal up to sign and rounding merge into their coefficient hull; others stay apart; the
+// merged family's certified maximum is the original's (against the members' closed forms).
+TEST(TrigMax, MembersEqualUpToSignAndRoundingMergeIntoTheirHull) {
+  // f = 3 cos θ1 + 4 sin θ1 (max 5); g = −f rounded differently; h = f + 1e-9 (not within 1e-12);
+  // k = 2 cos θ1 (max 2) on the same variable
+  auto poly = [](double a0, double a1, double a2) {
+    TrigPoly p;
+    p.vars = {1};
+    p.K = 1;
+    p.c = {Interval(a0), Interval(a1), Interval(a2)};
+    return p;
+  };
+  const TrigPoly f = poly(0, 3, 4);
+  TrigPoly g = poly(0, -3, -4);
+  g.c[1] = Interval(-3 - 4e-16, -3 + 4e-16);
+  g.c[2] = Interval(std::nextafter(-4.0, 0.0));
+  const TrigPoly h = poly(1e-9, 3, 4), k = poly(0, 2, 0);
+  std::vector<int> origin;
+  const std::vector<TrigPoly> m = merge_equal_up_to_sign({k, f, g, h, f}, 1e-12, &origin);
+  ASSERT_EQ(m.size(), 3u);  // k; f with g and the second f; h
+  EXPECT_EQ(origin, (std::vector<int>{0, 1, 3}));
+  // f's hull holds f's and −g's coefficients
+  EXPECT_LE(m[1].c[1].lower(), 3 - 4e-16);
+  EXPECT_GE(m[1].c[1].upper(), 3 + 4e-16);
+  EXPECT_LE(m[1].c[2].lower(), 4.0);
+  EXPECT_GE(m[1].c[2].upper(), -std::nextafter(-4.0, 0.0));
+  EXPECT_EQ(m[1].c[0].lower(), 0.0);
+  EXPECT_EQ(m[1].c[0].upper(), 0.0);
+  // nothing merges at a negative tolerance; a different variable set never merges
+  EXPECT_EQ(merge_equal_up_to_sign({f, f}, -1.0).size(), 2u);
+  TrigPoly f2 = f;
+  f2.vars = {2};
+  EXPECT_EQ(merge_equal_up_to_sign({f, f2}, 1e-12).size(), 2u);
+  // the search over the family with its duplicates: max 5 (+1e-9 for h), attained by h (index 3)
+  TrigMaxOptions o;
+  o.tolerance = 1e-9;
+  const TrigMaxSummary s = max_abs_over_torus({k, f, g, h, f}, 3, o);
+  EXPECT_TRUE(s.complete);
+  EXPECT_GE(s.upper, 5.0 + 1e-9 * 0.99);
+  EXPECT_LE(s.upper, (5.0 + 1e-9) * (1 + 2e-9));
+  EXPECT_EQ(s.function, 3);
+}
+
 // Half turns of a joint that leave the spectrum of M unchanged (to the slack they report), against
 // the eigenvalues at random configurations and their half-turned images; joints that are not
 // such symmetries are not reported, and indeed move the spectrum.

@@ -53,6 +53,17 @@ void drop_dependence(TrigPoly& p, const std::vector<int>& joints);
 /// frequency in that variable is not exactly 0).
 TrigPoly compact(const TrigPoly& p);
 
+/// The family with its members equal up to sign and rounding merged, for a search of max |p| over
+/// the family: members on the same variables and degree whose coefficients' midpoints agree, after
+/// matching signs (|p| = |−p|), within `relative` × the larger's largest magnitude become one, the
+/// coefficient-wise hull of both (±), which contains each of their coefficient sets: a sound
+/// bound of max |p| for the merged member bounds each original's. origin[k] (if not null): the
+/// index in `family` of output k's first member. (The bound constants' families repeat the same
+/// function under different indices, mathematically equal and differing only in rounding: kc2 of
+/// a random 7-joint robot has 798 non-zero members, 497 of them distinct.)
+std::vector<TrigPoly> merge_equal_up_to_sign(const std::vector<TrigPoly>& family, double relative,
+                                             std::vector<int>* origin = nullptr);
+
 /// Half-turn symmetries of the spectrum: M(q + π e_l) = D M(q) D for a sign matrix D when every
 /// entry M_ij with D_iD_j = 1 has no odd-frequency terms in joint l (cos q_l, sin q_l change sign
 /// under the half turn, cos 2q_l, sin 2q_l do not) and every entry with D_iD_j = −1 has only those.
