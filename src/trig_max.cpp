@@ -38,8 +38,9 @@ TaylorForm::TaylorForm(const TrigPoly& p) {
   P_ = p.basis();
   a_.resize(p.c.size());
   Interval rad(0.0), a1(0.0);
-  // frequency vector k(m) of each coefficient, as a base-(K+1) number: its weight A_k = Σ |a_m|
-  std::vector<Interval> weight;
+  // frequency vector k(m) of each coefficient, as a base-(K+1) number: its weight A_k = Σ |a_m|,
+  // and its Σ a_m² for the torus-wide bound
+  std::vector<Interval> weight, square;
   std::vector<long> code_of;
   for (std::size_t i = 0; i < p.c.size(); ++i) {
     const Interval& c = p.c[i];
@@ -58,14 +59,21 @@ TaylorForm::TaylorForm(const TrigPoly& p) {
     if (it == code_of.end()) {
       code_of.push_back(code);
       weight.push_back(m);
+      square.push_back(m * m);
       freq_.push_back(k);
     } else {
       weight[it - code_of.begin()] += m;
+      square[it - code_of.begin()] += m * m;
     }
   }
   radius_ = rad.upper();
   a1_ = a1.upper();
-  global_ = (a1 + rad).upper();
+  // Over the torus: the terms of one frequency vector k are ⟨C_k, u_1 ⊗ … ⊗ u_d⟩ with the unit
+  // vectors u_l = (cos k_l θ_l, sin k_l θ_l) (u_l = 1 where k_l = 0), so by Cauchy–Schwarz at most
+  // ‖C_k‖_F = (Σ a_m²)^½ in modulus; Σ_k ‖C_k‖_F ≤ Σ |a_m|, smaller by up to 2^(d/2) per group.
+  Interval frobenius(0.0);
+  for (const Interval& q : square) frobenius += sqrt(q);
+  global_ = std::min((a1 + rad).upper(), (frobenius + rad).upper());
   for (const Interval& w : weight) freq_weight_.push_back(w.upper());
   gamma_ = (static_cast<double>(p.c.size()) + 4.0 * d_ + 16.0) * std::ldexp(1.0, -52);
   // monomial layout, step by step (step q contracts variable d−1−q)
