@@ -270,6 +270,46 @@ TEST(TrigMax, ClosedFormMaxima) {
   EXPECT_GE(both.upper, 5.0);
 }
 
+// The torus-wide bound: Σ over frequency groups of their Frobenius norms, against closed forms
+// (3 cos θ + 4 sin θ: 5, tight; cos θ1 cos θ2 + sin θ1 sin θ2 = cos(θ1 − θ2): √2 against the
+// true 1 and the coefficient sum 2) and dense sampling of a random polynomial.
+TEST(TaylorForm, TorusWideBoundSumsTheFrequencyGroupsFrobeniusNorms) {
+  TrigPoly f;
+  f.vars = {1};
+  f.K = 1;
+  f.c = {Interval(0.0), Interval(3.0), Interval(4.0)};
+  EXPECT_NEAR(TaylorForm(f).global_bound(), 5.0, 1e-14);
+  EXPECT_GE(TaylorForm(f).global_bound(), 5.0);
+  TrigPoly g;
+  g.vars = {1, 2};
+  g.K = 1;
+  g.c.assign(9, Interval(0.0));
+  g.c[1 + 3 * 1] = Interval(1.0);  // cos θ1 cos θ2
+  g.c[2 + 3 * 2] = Interval(1.0);  // sin θ1 sin θ2
+  EXPECT_NEAR(TaylorForm(g).global_bound(), std::sqrt(2.0), 1e-14);
+  EXPECT_GE(TaylorForm(g).global_bound(), std::sqrt(2.0));
+  // a random degree-2 polynomial in three variables with interval coefficients: the bound holds
+  // at 20 000 random points for every choice within the coefficients (their ends)
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  TrigPoly h;
+  h.vars = {1, 2, 3};
+  h.K = 2;
+  for (int i = 0; i < 125; ++i) {
+    const double c = u(rng);
+    h.c.push_back(Interval(c, c + 1e-3 * std::fabs(u(rng))));
+  }
+  const double bound = TaylorForm(h).global_bound();
+  double sum = 0, sampled = 0;
+  for (const Interval& c : h.c) sum += c.mag();
+  EXPECT_LT(bound, sum);
+  for (int trial = 0; trial < 20000; ++trial) {
+    std::vector<Interval> q{Interval(0.0), Interval(u(rng) * M_PI), Interval(u(rng) * M_PI), Interval(u(rng) * M_PI)};
+    sampled = std::max(sampled, h(q).mag());
+  }
+  EXPECT_GE(bound, sampled);
+}
+
 // Members equal up to sign and rounding merge into their coefficient hull; others stay apart; the
 // merged family's certified maximum is the original's (against the members' closed forms).
 TEST(TrigMax, MembersEqualUpToSignAndRoundingMergeIntoTheirHull) {
