@@ -108,12 +108,10 @@ BranchAndBoundSummary maximize(const std::vector<Interval>& domain, const std::f
       const int d = p->bound.split;
       const int parts = p->bound.parts == 3 ? 3 : 2;
       const double lo = p->box[d].lower(), hi = p->box[d].upper();
-      // the cuts; consecutive pieces share them exactly, so the pieces cover the box
-      const double cut[2] = {parts == 3 ? lo + (hi - lo) / 3 : p->box[d].mid(), lo + 2 * (hi - lo) / 3};
       for (int k = 0; k < parts; ++k) {
         auto child = std::make_unique<Node>();
         child->box = p->box;
-        child->box[d] = Interval(k == 0 ? lo : cut[k - 1], k == parts - 1 ? hi : cut[k]);
+        child->box[d] = Interval(cut_point(lo, hi, parts, k), cut_point(lo, hi, parts, k + 1));
         batch.push_back(std::move(child));
       }
     }

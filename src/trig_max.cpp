@@ -1,5 +1,6 @@
 // Certified max |f| over the torus for trigonometric polynomials (trig_max.hpp).
 #include "rcgain/trig_max.hpp"
+#include "rcgain/branch_and_bound.hpp"
 #include "rcgain/trig_bernstein.hpp"
 
 #include <algorithm>
@@ -460,7 +461,6 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
       Prepared& f = fs[e.f];
       const Box& b = e.box;
       const int l = b.split;
-      const double m = 0.5 * (b.lo[l] + b.hi[l]);
       if (!(b.hi[l] - b.lo[l] > 1e-12)) {
         std::lock_guard<std::mutex> lock(mu);
         closed = std::max(closed, b.upper);
@@ -469,13 +469,11 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
       BoxBounder bound(f);
       // in halves, or in thirds while the variable spans the torus (BernsteinForm::split_parts)
       const int parts = BernsteinForm::split_parts(0.5 * (b.hi[l] - b.lo[l]));
-      const double cut[2] = {parts == 3 ? b.lo[l] + (b.hi[l] - b.lo[l]) / 3 : m, b.lo[l] + 2 * (b.hi[l] - b.lo[l]) / 3};
       Entry kids[3] = {e, e, e};
       for (int part = 0; part < parts; ++part) {
         Box& c = kids[part].box;
-        // consecutive parts share their cut exactly, so together they cover the box
-        if (part > 0) c.lo[l] = cut[part - 1];
-        if (part < parts - 1) c.hi[l] = cut[part];
+        c.lo[l] = cut_point(b.lo[l], b.hi[l], parts, part);
+        c.hi[l] = cut_point(b.lo[l], b.hi[l], parts, part + 1);
         bound(c);
         offer(f, c);
       }

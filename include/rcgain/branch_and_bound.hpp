@@ -25,6 +25,15 @@ struct BoxBound {
   int parts = 2;           ///< into this many equal pieces: 2 (bisection) or 3
 };
 
+/// Cut k of [lo, hi] into `parts` (2 or 3) equal pieces, k = 0..parts (cut 0 is lo, cut `parts`
+/// is hi): piece k is [cut k, cut k+1], so consecutive pieces share their ends exactly and together
+/// cover [lo, hi]. (Both searches cut with it: this one and trig_max's.)
+inline double cut_point(double lo, double hi, int parts, int k) {
+  if (k <= 0) return lo;
+  if (k >= parts) return hi;
+  return parts == 3 ? lo + k * (hi - lo) / 3 : 0.5 * (lo + hi);
+}
+
 /// Evaluates one box; need not be thread-safe (each worker gets its own).
 using BoxEvaluator = std::function<BoxBound(const std::vector<Interval>& box)>;
 
