@@ -40,11 +40,13 @@ def main(d):
         out.append(f"| ∂M/∂q and ∂²M/∂q² (dual numbers), puma560 | {h['real_time'] / 1000:.1f} µs | |")
     out += ["", "## Certified bound constants", "",
             "Paper arm, all six constants, against the tolerance (target: 1e-6 in ≤ 50 ms):", "",
-            "| tolerance | time | largest gap | complete |", "| --- | --- | --- | --- |"]
+            "| tolerance | time | largest gap of the five upper bounds | complete |", "| --- | --- | --- | --- |"]
     for e in range(2, 7):
         b = get(f"BM_bounds_paper_arm/{e}/iterations:3")
         if b:
-            out.append(f"| 1e-{e} | {ms(b):.1f} ms | {b['max_gap']:.2e} | {'yes' if b['complete'] else 'no'} |")
+            # λm{M} is searched only until M(q) ≻ 0 is proven, its gap 1 by construction: not counted
+            gap = max(b["gap_" + c] for c in ("kg", "kM", "kc1", "kc2", "lambda_max_M"))
+            out.append(f"| 1e-{e} | {ms(b):.1f} ms | {gap:.2e} | {'yes' if b['complete'] else 'no'} |")
     out += ["", "puma560 (target: tolerance 1e-3 in ≤ 60 s): gap reached against the tolerance and the time limit per constant:", "",
             "| tolerance | limit per constant | total | complete | kg | kM | kc1 | kc2 | λM{M} | λm{M} |",
             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
