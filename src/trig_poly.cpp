@@ -163,36 +163,43 @@ TrigPoly compact(const TrigPoly& p) {
 std::vector<TrigPoly> merge_equal_up_to_sign(const std::vector<TrigPoly>& family, double relative,
                                              std::vector<int>* origin) {
   std::vector<TrigPoly> out;
-  std::vector<double> scale;  // each output's largest midpoint magnitude
+  std::vector<double> scale, sign;  // each output's largest midpoint magnitude and its sign
   if (origin) origin->clear();
+  auto keep = [&](std::size_t e, double m, double sg) {
+    out.push_back(family[e]);
+    scale.push_back(m);
+    sign.push_back(sg);
+    if (origin) origin->push_back(static_cast<int>(e));
+  };
   // candidates share a key: variables, degree and the coefficients' midpoints normalised by the
-  // largest and quantised at 2^-20 (a pair straddling a quantisation step is not merged: sound,
-  // only less merged); the merge itself checks the tolerance exactly
+  // largest and its sign (that of the first coefficient above 1e-3 of it), quantised at 2^-20 (a
+  // pair straddling a quantisation step is not merged: sound, only less merged); the merge itself
+  // checks the tolerance exactly
   std::map<std::vector<long long>, std::vector<std::size_t>> by_key;
   for (std::size_t e = 0; e < family.size(); ++e) {
     const TrigPoly& p = family[e];
     double m = 0;
     for (const Interval& c : p.c) m = std::max(m, std::fabs(c.mid()));
-    double sign = 1;
+    if (!std::isfinite(m) || !(m > 0)) {  // zero and non-finite members stay as they are
+      keep(e, m, 1);
+      continue;
+    }
+    double sg = 1;
     for (const Interval& c : p.c)
       if (std::fabs(c.mid()) > 1e-3 * m) {
-        sign = c.mid() > 0 ? 1 : -1;
+        sg = c.mid() > 0 ? 1 : -1;
         break;
       }
     std::vector<long long> key(p.vars.begin(), p.vars.end());
     key.push_back(-1 - p.K);
-    const bool finite = std::isfinite(m);
-    for (const Interval& c : p.c) key.push_back(finite && m > 0 ? std::llround(sign * c.mid() / m * 1048576.0) : 0);
+    for (const Interval& c : p.c) key.push_back(std::llround(sg * c.mid() / m * 1048576.0));
     std::vector<std::size_t>& bucket = by_key[key];
     bool merged = false;
     for (std::size_t k : bucket) {
-      if (!finite || !(m > 0)) break;  // zero and non-finite members stay as they are
       TrigPoly& q = out[k];
-      double s = 0;  // q's sign relative to p's: matched on the first significant coefficient
-      for (std::size_t i = 0; i < p.c.size() && s == 0; ++i)
-        if (std::fabs(p.c[i].mid()) > 1e-3 * m) s = (p.c[i].mid() > 0) == (q.c[i].mid() > 0) ? 1 : -1;
+      const double s = sg * sign[k];  // p's sign relative to q's
       const double tol = relative * std::max(m, scale[k]);
-      bool same = s != 0;
+      bool same = true;
       for (std::size_t i = 0; i < p.c.size() && same; ++i) same = std::fabs(q.c[i].mid() - s * p.c[i].mid()) <= tol;
       if (!same) continue;
       for (std::size_t i = 0; i < p.c.size(); ++i) q.c[i] = hull(q.c[i], s > 0 ? p.c[i] : -p.c[i]);
@@ -202,9 +209,7 @@ std::vector<TrigPoly> merge_equal_up_to_sign(const std::vector<TrigPoly>& family
     }
     if (merged) continue;
     bucket.push_back(out.size());
-    out.push_back(p);
-    scale.push_back(m);
-    if (origin) origin->push_back(static_cast<int>(e));
+    keep(e, m, sg);
   }
   return out;
 }
