@@ -70,6 +70,7 @@ add_library(rcgain
   src/trig_poly.cpp
   src/trig_max.cpp
   src/trig_bernstein.cpp
+  src/congruence.cpp
   src/hull_eigen.cpp
   src/eigen_ascent.cpp
   src/controller.cpp
@@ -86,6 +87,9 @@ add_library(rcgain
   src/tune_diagnosis.cpp
 )
 add_library(rcgain::rcgain ALIAS rcgain)
+# The branch-and-bound kernels run their inner loops over lanes of independent members; a square
+# root that may set errno cannot run in a vector register (the results are the same: IEEE sqrt).
+set_source_files_properties(src/hull_eigen.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 target_include_directories(rcgain PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)

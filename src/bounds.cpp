@@ -13,6 +13,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "rcgain/branch_and_bound.hpp"
+#include "rcgain/congruence.hpp"
 #include "rcgain/derivatives.hpp"
 #include "rcgain/eigen_ascent.hpp"
 #include "rcgain/error.hpp"
@@ -718,20 +719,21 @@ class TrigEigenEvaluator {
       family_.index[e] = ratio_index_[e].data();
       family_.error[e] = ratio_error_[e];
     }
-    // the entries' ranges over the box, for the interval congruence
-    std::vector<I> Mr(n * n);
+    // the entries' ranges over the box (each between its least and largest ratio ± its error), as
+    // midpoints and radii for the congruence (congruence.hpp: three double products in place of
+    // n⁴ interval ones, which had been a third of the Panda's λmax{M} search)
+    Eigen::MatrixXd mid(n, n), rad(n, n);
     for (int i = 0, e = 0; i < n; ++i)
       for (int j = i; j < n; ++j, ++e) {
         const auto [a, b] = std::minmax_element(ratios_[e].begin(), ratios_[e].end());
-        Mr[i * n + j] = Mr[j * n + i] = I(detail::next_down(*a - ratio_error_[e]), detail::next_up(*b + ratio_error_[e]));
+        const I range(detail::next_down(*a - ratio_error_[e]), detail::next_up(*b + ratio_error_[e]));
+        const double m = range.mid();
+        mid(i, j) = mid(j, i) = m;
+        rad(i, j) = rad(j, i) = std::max(detail::next_up(range.upper() - m), detail::next_up(m - range.lower()));
       }
+    const CongruenceEnclosure enc = congruence_enclosure(V, mid, rad);
     for (int k = 0; k < n; ++k)
-      for (int l = k; l < n; ++l) {
-        I sum(0.0);
-        for (int i = 0; i < n; ++i)
-          for (int j = 0; j < n; ++j) sum += I(V(i, k)) * Mr[i * n + j] * I(V(j, l));
-        narrow(Bm, n, k, l, sum.lower(), sum.upper());
-      }
+      for (int l = k; l < n; ++l) narrow(Bm, n, k, l, enc.lower(k, l), enc.upper(k, l));
     return true;
   }
 

@@ -16,11 +16,114 @@
 #include <cmath>
 #include <limits>
 
+#include "rcgain/congruence.hpp"
 #include "rcgain/interval.hpp"
 
 namespace rcgain {
 
 namespace {
+
+/// Four doubles side by side (GCC's vector extension, elementwise IEEE arithmetic: the same
+/// values as the scalar code). Written out rather than left to the auto-vectoriser, which turned
+/// the peel's recurrence into scalar adds and shuffles (a quarter of the kernel's instructions).
+typedef double V4 __attribute__((vector_size(32)));
+constexpr int kWidth = 4, kVectors = 2;
+/// Members a group finishes together.
+constexpr int kLanes = kWidth * kVectors;
+
+/// x ← √x elementwise (in place: a V4 returned by value outside AVX code changes the ABI).
+[[gnu::always_inline]] inline void sqrt4(V4& x) {
+  for (int k = 0; k < kWidth; ++k) x[k] = std::sqrt(x[k]);  // one vsqrtpd where the target has it
+}
+
+/// The groups' running results, lane by lane: the largest peel value, a sum that is NaN once a
+/// value is not finite, and the least and largest C[m][l] (m = 0, 1) for HullRows.
+template <int N>
+struct LaneResults {
+  V4 best, check;
+  V4 lo[2][N], hi[2][N];
+};
+
+/// Row 0 and the peel (Peel::add_row, Peel::peel) for the members J + t0 … J + t0 + lanes − 1,
+/// which differ only in digit 0, at once: lane by lane in the same operations and order as the
+/// one-member code, so that the lanes run side by side (one member's peel is a chain of n
+/// dependent square roots; the lanes overlap them). Lanes past `lanes` repeat the first member
+/// (a real one: the results are unchanged). `above`: C with rows 1.. added.
+template <int N>
+[[gnu::always_inline]] inline void group_members(const MatrixFamily& f, const double* u, double sigma, long J, int t0,
+                                                 int lanes, const double (&above)[N][N], bool rows, LaneResults<N>& out) {
+  constexpr int NV = kVectors;
+  V4 r[N][NV], w[N][NV], C[N][N][NV];
+  for (int j = 0; j < N; ++j) {
+    const double* ratio = f.ratio[j];  // row 0's entries are 0 … N−1
+    const int* index = f.index[j] + J + t0;
+    for (int v = 0; v < NV; ++v)
+      for (int k = 0; k < kWidth; ++k) {
+        const int t = v * kWidth + k;
+        r[j][v][k] = ratio[index[t < lanes ? t : 0]];
+      }
+  }
+  for (int v = 0; v < NV; ++v) r[0][v] *= 0.5;
+  for (int l = 0; l < N; ++l)  // w = σ Uᵀ r
+    for (int v = 0; v < NV; ++v) {
+      V4 s = {0, 0, 0, 0};
+      for (int j = 0; j < N; ++j) s += u[l * N + j] * r[j][v];
+      w[l][v] = sigma * s;
+    }
+  for (int a = 0; a < N; ++a)
+    for (int b = a; b < N; ++b) {
+      const double ua = u[a * N], ub = u[b * N], ab = above[a][b];
+      for (int v = 0; v < NV; ++v) C[a][b][v] = ab + (ua * w[b][v] + w[a][v] * ub);
+    }
+  if (rows)
+    for (int m = 0; m < std::min(2, N); ++m)
+      for (int l = 0; l < N; ++l) {
+        const V4* x = l >= m ? C[m][l] : C[l][m];
+        V4 lo = out.lo[m][l], hi = out.hi[m][l];
+        for (int v = 0; v < NV; ++v) {
+          lo = x[v] < lo ? x[v] : lo;  // std::min(lo, x), std::max(hi, x)
+          hi = hi < x[v] ? x[v] : hi;
+        }
+        out.lo[m][l] = lo;
+        out.hi[m][l] = hi;
+      }
+  for (int v = 0; v < NV; ++v) {
+    V4 d = C[N - 1][N - 1][v], d2 = d;
+    for (int m = N - 2; m >= 0; --m) {
+      if (m == 1) d2 = d;
+      const V4 a = C[m][m][v], h = (a - d) / 2;
+      V4 q = h * h;
+      for (int j = m + 1; j < N; ++j) q += C[m][j][v] * C[m][j][v];
+      sqrt4(q);
+      d = (a + d) / 2 + q;
+    }
+    if constexpr (N >= 3) {
+      const V4 hA = (C[0][0][v] - C[1][1][v]) / 2;
+      V4 sA = hA * hA + C[0][1][v] * C[0][1][v];
+      sqrt4(sA);
+      const V4 lA = (C[0][0][v] + C[1][1][v]) / 2 + sA;
+      const V4 h = (lA - d2) / 2;
+      V4 q = h * h;
+      for (int j = 2; j < N; ++j) q += C[0][j][v] * C[0][j][v] + C[1][j][v] * C[1][j][v];
+      sqrt4(q);
+      const V4 e = (lA + d2) / 2 + q;
+      d = e < d ? e : d;  // std::min(d, e)
+    }
+    out.best = out.best < d ? d : out.best;
+    out.check += d * 0.0;  // NaN from an infinite or NaN d
+  }
+}
+
+template <int N>
+[[gnu::target("avx2")]] void group_avx2(const MatrixFamily& f, const double* u, double sigma, long J, int t0, int lanes,
+                                        const double (&above)[N][N], bool rows, LaneResults<N>& out) {
+  group_members<N>(f, u, sigma, J, t0, lanes, above, rows, out);
+}
+template <int N>
+void group_base(const MatrixFamily& f, const double* u, double sigma, long J, int t0, int lanes, const double (&above)[N][N],
+                bool rows, LaneResults<N>& out) {
+  group_members<N>(f, u, sigma, J, t0, lanes, above, rows, out);
+}
 
 /// max_J of the computed peel value of σUᵀR[J]U, for a compile-time size (so that the small
 /// products unroll). u: U column-major, u[k*N + i] = U(i, k).
@@ -48,13 +151,32 @@ class Peel {
         row_lo_[i] = std::numeric_limits<double>::infinity();
         row_hi_[i] = -std::numeric_limits<double>::infinity();
       }
+    const double inf = std::numeric_limits<double>::infinity();
+    lanes_.best = V4{} - inf;
+    lanes_.check = V4{};
+    for (int m = 0; m < 2; ++m)
+      for (int l = 0; l < N; ++l) {
+        lanes_.lo[m][l] = V4{} + inf;
+        lanes_.hi[m][l] = V4{} - inf;
+      }
     double zero[N][N] = {};
     level(N - 1, 0, zero);
-    return finite_ ? best_ : std::numeric_limits<double>::infinity();
+    for (int k = 0; k < kWidth; ++k) {  // the lanes' results into the one-member ones
+      finite_ = finite_ && lanes_.check[k] == 0;
+      best_ = std::max(best_, lanes_.best[k]);
+      if (row_lo_)
+        for (int m = 0; m < std::min(2, N); ++m)
+          for (int l = 0; l < N; ++l) {
+            row_lo_[m * N + l] = std::min(row_lo_[m * N + l], lanes_.lo[m][l][k]);
+            row_hi_[m * N + l] = std::max(row_hi_[m * N + l], lanes_.hi[m][l][k]);
+          }
+    }
+    return finite_ ? best_ : inf;
   }
 
  private:
-  /// Adds row k at the digits fixed so far (J holds them), then loops the digit below.
+  /// Adds row k at the digits fixed so far (J holds them), then loops the digit below; at row 1
+  /// the members that differ only in digit 0 are finished together (group).
   void level(int k, long J, const double (&above)[N][N]) {
     // digit k − 1 of J is the loop of row k − 1; row N−1 depends on no digit (its entry alone)
     double C[N][N];
@@ -63,7 +185,19 @@ class Peel {
       peel(C);
       return;
     }
+    if constexpr (N >= 2)
+      if (k == 1) {
+        for (int t0 = 0; t0 < base_; t0 += kLanes) group(J, t0, std::min(kLanes, base_ - t0), C);
+        return;
+      }
     for (int digit = 0; digit < base_; ++digit) level(k - 1, J + digit * stride_[k - 1], C);
+  }
+
+  /// Row 0 and the peel for the members J + t0 … J + t0 + lanes − 1 (digit 0 varying) at once
+  /// (group_members), in AVX2 registers where the processor has them.
+  void group(long J, int t0, int lanes, const double (&above)[N][N]) {
+    static const bool avx2 = __builtin_cpu_supports("avx2");
+    (avx2 ? group_avx2<N> : group_base<N>)(f_, u_, sigma_, J, t0, lanes, above, row_lo_ != nullptr, lanes_);
   }
 
   void add_row(int k, long J, const double (&above)[N][N], double (&C)[N][N]) const {
@@ -124,6 +258,7 @@ class Peel {
   bool finite_ = true;
   double* row_lo_ = nullptr;
   double* row_hi_ = nullptr;
+  LaneResults<N> lanes_;
 };
 
 }  // namespace
@@ -174,27 +309,21 @@ double hull_lambda_max(const MatrixFamily& f, const Eigen::MatrixXd& U, double s
     default: best = Peel<8>(f, u, sigma, f.base).run(lo, hi); break;
   }
   if (!std::isfinite(best)) return std::numeric_limits<double>::infinity();
-  // ‖|U|ᵀ Err |U|‖∞ and ‖P‖∞ = ‖|U|ᵀ Mag |U|‖∞, rounded up
-  const auto entry = [&](const std::vector<double>& v, int i, int j) {
-    const int a = std::min(i, j), b = std::max(i, j);
-    return v[a * n - a * (a - 1) / 2 + (b - a)];
-  };
-  // (|U|ᵀErr|U|)_kl and (|U|ᵀMag|U|)_kl once, for the norms and for the two rows' errors
-  std::vector<Interval> pe(n * n, Interval(0.0)), pm(n * n, Interval(0.0));
-  for (int k = 0; k < n; ++k)
-    for (int l = 0; l < n; ++l)
-      for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j) {
-          const Interval w = Interval(std::fabs(Uc(i, k))) * Interval(std::fabs(Uc(j, l)));
-          pe[k * n + l] += w * Interval(entry(f.error, i, j));
-          pm[k * n + l] += w * Interval(entry(f.magnitude, i, j));
-        }
+  // ‖|U|ᵀ Err |U|‖∞ and ‖P‖∞ = ‖|U|ᵀ Mag |U|‖∞, rounded up; the matrices (upper bounds, entrywise)
+  // also give the two rows' errors
+  Eigen::MatrixXd Err(n, n), Mag(n, n);
+  for (int i = 0, e = 0; i < n; ++i)
+    for (int j = i; j < n; ++j, ++e) {
+      Err(i, j) = Err(j, i) = f.error[e];
+      Mag(i, j) = Mag(j, i) = f.magnitude[e];
+    }
+  const Eigen::MatrixXd pe = abs_congruence_upper(Uc, Err), pm = abs_congruence_upper(Uc, Mag);
   Interval err_norm(0.0), mag_norm(0.0);
   for (int k = 0; k < n; ++k) {
     Interval er(0.0), mr(0.0);
     for (int l = 0; l < n; ++l) {
-      er += pe[k * n + l];
-      mr += pm[k * n + l];
+      er += Interval(pe(k, l));
+      mr += Interval(pm(k, l));
     }
     if (er.upper() > err_norm.upper()) err_norm = Interval(er.upper());
     if (mr.upper() > mag_norm.upper()) mag_norm = Interval(mr.upper());
@@ -209,7 +338,7 @@ double hull_lambda_max(const MatrixFamily& f, const Eigen::MatrixXd& U, double s
     rows->hi.resize(std::min(2, n), n);
     for (int m = 0; m < std::min(2, n); ++m)
       for (int l = 0; l < n; ++l) {
-        const Interval eps = pe[m * n + l] + gamma * pm[m * n + l] + Interval(1e-290);
+        const Interval eps = Interval(pe(m, l)) + gamma * Interval(pm(m, l)) + Interval(1e-290);
         rows->lo(m, l) = (Interval(lo[m * n + l]) - eps).lower();
         rows->hi(m, l) = (Interval(hi[m * n + l]) + eps).upper();
       }

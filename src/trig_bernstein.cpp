@@ -64,7 +64,11 @@ BernsteinForm::BernsteinForm(const TrigPoly& p) {
   Interval rad(0.0), a1(0.0);
   for (std::size_t i = 0; i < p.c.size(); ++i) {
     const Interval& c = p.c[i];
-    a_[i] = c.mid();
+    // a coefficient whose interval holds 0 is taken as 0, its magnitude moved into the radius: the
+    // interpolation of M(q) leaves rounding noise of about 1e-16 in every coefficient it does not
+    // have (on the Panda 14754 of the 15625 of M_11, each interval around 0), and zeros let the
+    // contraction skip them
+    a_[i] = c.lower() <= 0 && c.upper() >= 0 ? 0.0 : c.mid();
     rad += Interval(std::max(up(c.upper() - a_[i]), up(a_[i] - c.lower())));
     a1 += Interval(std::fabs(a_[i]));
   }
@@ -72,6 +76,108 @@ BernsteinForm::BernsteinForm(const TrigPoly& p) {
   a1_ = a1.upper();
   if (a_.empty()) a_.push_back(0.0);  // the zero polynomial
 }
+
+namespace {
+
+/// One variable's contraction matrix T_l (midpoints; row m the basis function φ_m(c_l + x),
+/// column j the Bernstein index), its largest entry β_l and its radius δ_l, on [c_l − r_l, c_l + r_l].
+struct VariableTable {
+  double c = 0, r = -1;
+  int K = -1;
+  bool ok = false;
+  std::array<std::array<double, kMaxP>, kMaxP> T{};
+  double beta = 0, delta = 0;
+};
+
+bool variable_table(double c, double r, int K, VariableTable& v) {
+  static const Table U1 = monomial_bernstein(1), U2 = monomial_bernstein(2);
+  const Table& U = K == 1 ? U1 : U2;
+  const int P = 2 * K + 1;
+  double e[kMaxP][kMaxP];
+  basis_polys(K, e);
+  v.c = c;
+  v.r = r;
+  v.K = K;
+  v.ok = false;
+  double tau = std::tan(0.5 * r);
+  for (int u = 0; u < 4; ++u) tau = up(tau);
+  const Interval ti(tau);
+  std::array<Interval, kMaxP> pw;
+  pw[0] = Interval(1.0);
+  for (int i = 1; i < P; ++i) pw[i] = pw[i - 1] * ti;
+  // Bernstein coefficients of the rows of e on [−τ, τ]: Σ_i e[m][i] τ^i U[i][j]
+  std::array<std::array<Interval, kMaxP>, kMaxP> B;
+  for (int m = 0; m < P; ++m)
+    for (int j = 0; j < P; ++j) {
+      Interval s(0.0);
+      for (int i = 0; i < P; ++i)
+        if (e[m][i] != 0) s += Interval(e[m][i]) * pw[i] * U[i][j];
+      B[m][j] = s;
+    }
+  // W = B[0] (the weights, (1 + t²)^K); θ's basis φ_m(c + x) in terms of ψ(x): rotation by kc
+  for (int j = 0; j < P; ++j)
+    if (!(B[0][j].lower() > 0)) return false;
+  double beta = 0, delta = 0;
+  for (int m = 0; m < P; ++m) {
+    const int k = (m + 1) / 2;
+    Interval ck(1.0), sk(0.0);
+    if (k > 0) {
+      const Interval arg = Interval(static_cast<double>(k)) * Interval(c);
+      ck = cos(arg);
+      sk = sin(arg);
+    }
+    for (int j = 0; j < P; ++j) {
+      Interval w;
+      if (m == 0) w = B[0][j];
+      else if (m % 2 == 1) w = ck * B[2 * k - 1][j] - sk * B[2 * k][j];  // cos kθ
+      else w = sk * B[2 * k - 1][j] + ck * B[2 * k][j];                  // sin kθ
+      w = w / B[0][j];
+      v.T[m][j] = w.mid();
+      beta = std::max(beta, std::fabs(v.T[m][j]));
+      delta = std::max({delta, up(w.upper() - v.T[m][j]), up(v.T[m][j] - w.lower())});
+    }
+  }
+  v.beta = beta;
+  v.delta = delta;
+  v.ok = true;
+  return true;
+}
+
+/// The table of (c, r, K), from a per-thread cache of the last few: every entry of a matrix
+/// bounded on one box asks for the same variables' tables (on the Panda's λmax{M}, 28 entries of
+/// up to 6 variables each), and the interval arithmetic of a table costs more than its use.
+const VariableTable* cached_table(double c, double r, int K) {
+  constexpr int kSlots = 16;
+  thread_local std::array<VariableTable, kSlots> cache;
+  thread_local int next = 0;
+  for (const VariableTable& v : cache)
+    if (v.c == c && v.r == r && v.K == K) return v.ok ? &v : nullptr;
+  VariableTable& v = cache[next];
+  next = (next + 1) % kSlots;
+  variable_table(c, r, K, v);
+  return v.ok ? &v : nullptr;
+}
+
+/// One contraction step with the basis size a compile-time constant (the j loop unrolls and T's
+/// rows stay in registers): out[i·P + j] = Σ_m in[m·S + i] T[m][j], skipping the zeros of `in`
+/// (most of the coefficient tensor of a mass-matrix entry, and of its first contractions).
+template <int P>
+void contract_step(const double* in, long S, const std::array<std::array<double, kMaxP>, kMaxP>& Tl, double* out) {
+  std::fill(out, out + S * P, 0.0);
+  for (int m = 0; m < P; ++m) {
+    const double* x = in + m * S;
+    double t[P];
+    for (int j = 0; j < P; ++j) t[j] = Tl[m][j];
+    for (long i = 0; i < S; ++i) {
+      const double xi = x[i];
+      if (xi == 0) continue;
+      double* o = out + i * P;
+      for (int j = 0; j < P; ++j) o[j] += xi * t[j];
+    }
+  }
+}
+
+}  // namespace
 
 const double* BernsteinForm::contract(const double* c, const double* r, double& error) const {
   const int d = d_, P = P_;
@@ -81,56 +187,15 @@ const double* BernsteinForm::contract(const double* c, const double* r, double& 
   }
   for (int l = 0; l < d; ++l)
     if (!(r[l] <= kMaxHalfWidth)) return nullptr;
-  static const Table U1 = monomial_bernstein(1), U2 = monomial_bernstein(2);
-  const Table& U = K_ == 1 ? U1 : U2;
-  double e[kMaxP][kMaxP];
-  basis_polys(K_, e);
-  // per variable: T_l (midpoints, row m = basis function of θ, column j = Bernstein index), its
-  // largest entry β_l and its radius δ_l
-  std::array<std::array<std::array<double, kMaxP>, kMaxP>, 8> T{};
   if (d > 8) throw std::invalid_argument("Bernstein form: more than 8 variables");
+  // per variable: T_l, its largest entry β_l and its radius δ_l
+  std::array<const VariableTable*, 8> T{};
   Interval prod_beta(1.0), prod_beta_delta(1.0);
   for (int l = 0; l < d; ++l) {
-    double tau = std::tan(0.5 * r[l]);
-    for (int u = 0; u < 4; ++u) tau = up(tau);
-    const Interval ti(tau);
-    std::array<Interval, kMaxP> pw;
-    pw[0] = Interval(1.0);
-    for (int i = 1; i < P; ++i) pw[i] = pw[i - 1] * ti;
-    // Bernstein coefficients of the rows of e on [−τ, τ]: Σ_i e[m][i] τ^i U[i][j]
-    std::array<std::array<Interval, kMaxP>, kMaxP> B;
-    for (int m = 0; m < P; ++m)
-      for (int j = 0; j < P; ++j) {
-        Interval s(0.0);
-        for (int i = 0; i < P; ++i)
-          if (e[m][i] != 0) s += Interval(e[m][i]) * pw[i] * U[i][j];
-        B[m][j] = s;
-      }
-    // W = B[0] (the weights, (1 + t²)^K); θ's basis φ_m(c + x) in terms of ψ(x): rotation by kc
-    double beta = 0, delta = 0;
-    for (int j = 0; j < P; ++j)
-      if (!(B[0][j].lower() > 0)) return nullptr;
-    for (int m = 0; m < P; ++m) {
-      const int k = (m + 1) / 2;
-      Interval ck(1.0), sk(0.0);
-      if (k > 0) {
-        const Interval arg = Interval(static_cast<double>(k)) * Interval(c[l]);
-        ck = cos(arg);
-        sk = sin(arg);
-      }
-      for (int j = 0; j < P; ++j) {
-        Interval v;
-        if (m == 0) v = B[0][j];
-        else if (m % 2 == 1) v = ck * B[2 * k - 1][j] - sk * B[2 * k][j];  // cos kθ
-        else v = sk * B[2 * k - 1][j] + ck * B[2 * k][j];                  // sin kθ
-        v = v / B[0][j];
-        T[l][m][j] = v.mid();
-        beta = std::max(beta, std::fabs(T[l][m][j]));
-        delta = std::max({delta, up(v.upper() - T[l][m][j]), up(T[l][m][j] - v.lower())});
-      }
-    }
-    prod_beta *= Interval(beta);
-    prod_beta_delta *= Interval(up(beta + delta));
+    T[l] = cached_table(c[l], r[l], K_);
+    if (!T[l]) return nullptr;
+    prod_beta *= Interval(T[l]->beta);
+    prod_beta_delta *= Interval(up(T[l]->beta + T[l]->delta));
   }
   // the contraction: step q takes the slowest tensor dimension (variable d−1−q) and appends its
   // Bernstein index as the fastest; after d steps every variable is in the Bernstein basis
@@ -142,21 +207,9 @@ const double* BernsteinForm::contract(const double* c, const double* r, double& 
   double* out = buf[0].data();
   const long S = static_cast<long>(size) / P;
   for (int q = 0; q < d; ++q) {
-    const auto& Tl = T[d - 1 - q];
-    for (long i = 0; i < S; ++i) {  // m = 0 assigns, m ≥ 1 accumulates
-      const double xi = in[i];
-      double* o = out + i * P;
-      for (int j = 0; j < P; ++j) o[j] = xi * Tl[0][j];
-    }
-    for (int m = 1; m < P; ++m) {
-      const double* x = in + m * S;
-      for (long i = 0; i < S; ++i) {
-        const double xi = x[i];
-        if (xi == 0) continue;
-        double* o = out + i * P;
-        for (int j = 0; j < P; ++j) o[j] += xi * Tl[m][j];
-      }
-    }
+    const auto& Tl = T[d - 1 - q]->T;
+    if (P == 5) contract_step<5>(in, S, Tl, out);
+    else contract_step<3>(in, S, Tl, out);
     in = out;
     out = (out == buf[0].data()) ? buf[1].data() : buf[0].data();
   }
@@ -189,13 +242,25 @@ void BernsteinForm::neighbour_steps(const double* x, int d, int P, double* w) {
   for (int l = 0; l < d; ++l) size *= P;
   long stride = 1;
   for (int l = 0; l < d; ++l, stride *= P) {
-    double m = 0;
-    for (long base = 0; base < size; base += stride * P)  // blocks of P slices along variable l
-      for (int j = 0; j + 1 < P; ++j) {
-        const double* a = x + base + j * stride;
-        for (long i = 0; i < stride; ++i) m = std::max(m, std::fabs(a[i + stride] - a[i]));
+    // in each block of P slices along variable l, the entries with index j_l < P − 1 are the first
+    // (P − 1)·stride, contiguous; four running maxima (in the form maxpd computes, a NaN skipped as std::max does) so that the
+    // loop vectorises and its comparisons do not wait on one another
+    double m[4] = {0, 0, 0, 0};
+    const long run = (P - 1) * stride;
+    for (long base = 0; base < size; base += stride * P) {
+      const double* a = x + base;
+      long i = 0;
+      for (; i + 4 <= run; i += 4)
+        for (int k = 0; k < 4; ++k) {
+          const double v = std::fabs(a[i + k + stride] - a[i + k]);
+          m[k] = v > m[k] ? v : m[k];
+        }
+      for (; i < run; ++i) {
+        const double v = std::fabs(a[i + stride] - a[i]);
+        m[0] = v > m[0] ? v : m[0];
       }
-    w[l] = m;
+    }
+    w[l] = std::max(std::max(m[0], m[1]), std::max(m[2], m[3]));
   }
 }
 

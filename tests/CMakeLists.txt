@@ -17,6 +17,7 @@ add_executable(rcgain_tests
   test_certificate.cpp
   test_simulate.cpp
   test_trig_poly.cpp
+  test_congruence.cpp
   test_hull_eigen.cpp
   test_tune.cpp
   test_real_arms.cpp

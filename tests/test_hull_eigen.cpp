@@ -156,6 +156,39 @@ TEST(HullEigen, BoundsEveryPointOfTheHullAndEveryMemberWithinItsError) {
   }
 }
 
+// The members that differ only in digit 0 are peeled together, eight lanes at a time, with the
+// last group partly filled: one member far above the rest must be found wherever it sits (the
+// first lane, the last, a lane of the partial group, the last member), and the lanes compute the
+// one-member peel to the bit, so the bound is the same wherever that member is.
+TEST(HullEigen, EveryLaneOfTheGroupedPeelCountsAndGivesTheSameBits) {
+  std::mt19937 rng(16);
+  for (const auto& [n, base] : {std::tuple{2, 5}, std::tuple{3, 8}, std::tuple{4, 11}, std::tuple{5, 9}, std::tuple{7, 5}}) {
+    RandomFamily f(n, base, 0.0, 1e-9, rng);  // every member A; then member J* gets +100 at (0, 0)
+    ASSERT_TRUE(follows_digits(f.family));
+    const Eigen::MatrixXd A = f.member(0);
+    Eigen::MatrixXd Ab = A;
+    Ab(0, 0) += 100;
+    f.family.magnitude[0] = std::fabs(Ab(0, 0));
+    const double exact = lambda_max(Ab);
+    const Eigen::MatrixXd U = peel_basis(Ab, 1);  // exact for the bumped member: the others are far below
+    double first = 0;
+    const long last = f.count - 1;
+    for (long digit0 : {0L, 7L % base, static_cast<long>(base - 1), 8L % base}) {
+      for (long J : {digit0, last - (base - 1) + digit0}) {  // in the first and the last run of digit 0
+        f.values[0][J] += 100;  // entry (0, 0) follows every digit: member J alone
+        const double up = hull_lambda_max(f.family, U, 1);
+        f.values[0][J] -= 100;
+        EXPECT_GE(up, exact + 1e-9) << n << " base " << base << " J " << J;
+        EXPECT_LE(up, exact + n * n * 1e-9 + 1e-9 * exact) << n << " base " << base << " J " << J;
+        if (first == 0) first = up;
+        EXPECT_EQ(up, first) << n << " base " << base << " J " << J;
+      }
+    }
+    // without the bump every member is A, whose peel in Ab's eigenvectors is far below
+    EXPECT_LT(hull_lambda_max(f.family, U, 1), exact - 50) << n;
+  }
+}
+
 TEST(HullEigen, RefusesMalformedFamiliesAndNonFiniteValues) {
   std::mt19937 rng(13);
   RandomFamily f(4, 3, 0.05, 0.0, rng);

@@ -242,6 +242,73 @@ TEST(BernsteinForm, EnclosureCoversDenseSamplesAndTightensLikeRSquared) {
   }
 }
 
+// Coefficients whose intervals hold 0 (the interpolation's noise around the coefficients a mass
+// matrix entry does not have) are taken as 0 with their whole width moved into the radius: the
+// enclosure still holds every polynomial with coefficients in the intervals, at their ends too.
+TEST(BernsteinForm, CoefficientsAroundZeroStayInsideTheEnclosure) {
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(-1, 1), w(0, 1);
+  TrigPoly f;
+  f.vars = {0, 1, 2};
+  f.K = 2;
+  std::vector<double> lo_c, hi_c;
+  for (int m = 0; m < 125; ++m) {
+    double a, b;
+    if (m % 4 == 0) {  // significant: an interval not holding 0
+      a = 0.5 + w(rng);
+      b = a + 1e-3 * w(rng);
+      if (u(rng) < 0) {
+        const double t = -b;
+        b = -a;
+        a = t;
+      }
+    } else {  // noise around 0, up to 2e-2 wide and lopsided
+      a = -1e-2 * w(rng);
+      b = 1e-2 * w(rng);
+    }
+    lo_c.push_back(a);
+    hi_c.push_back(b);
+    f.c.push_back(Interval(a, b));
+  }
+  BernsteinForm form(f);
+  for (int trial = 0; trial < 30; ++trial) {
+    double c[3], r[3];
+    for (int l = 0; l < 3; ++l) {
+      c[l] = M_PI * u(rng);
+      r[l] = BernsteinForm::kMaxHalfWidth * (0.05 + 0.95 * w(rng));
+    }
+    double lo = 0, hi = 0;
+    ASSERT_TRUE(form.enclose(c, r, lo, hi));
+    for (int s = 0; s < 200; ++s) {
+      // a polynomial with coefficients in the intervals (at their ends for s even)
+      TrigPoly g = f;
+      for (int m = 0; m < 125; ++m) {
+        const double t = s % 2 == 0 ? (u(rng) < 0 ? 0.0 : 1.0) : w(rng);
+        g.c[m] = Interval(lo_c[m] + t * (hi_c[m] - lo_c[m]));
+      }
+      std::vector<Interval> q(3);
+      for (int l = 0; l < 3; ++l) q[l] = Interval(c[l] + r[l] * (s < 8 ? ((s >> l) & 1 ? 1 : -1) : u(rng)));
+      const Interval v = g(q);
+      EXPECT_LE(lo, v.lower()) << trial << " " << s;
+      EXPECT_GE(hi, v.upper()) << trial << " " << s;
+    }
+  }
+  // all-noise: the enclosure is ±(Σ|c_m| bound) around 0, holding 0 and no wider than that sum
+  TrigPoly z = f;
+  double total = 0;
+  for (int m = 0; m < 125; ++m) {
+    z.c[m] = Interval(-1e-3, 2e-3);
+    total += 2e-3;
+  }
+  BernsteinForm fz(z);
+  const double c0[3] = {0.3, -1.0, 2.0}, r0[3] = {0.5, 0.5, 0.5};
+  double lo = 0, hi = 0;
+  ASSERT_TRUE(fz.enclose(c0, r0, lo, hi));
+  EXPECT_LT(lo, 0);
+  EXPECT_GT(hi, 0);
+  EXPECT_LE(hi - lo, 4 * total);
+}
+
 TEST(TrigMax, ClosedFormMaxima) {
   // f1 = 3 cos θ1 + 4 sin θ1: max |f| = 5;  f2 = cos θ1 + ½ cos(θ1 + θ2) (in the tensor basis:
   // cos θ1 + ½(cos θ1 cos θ2 − sin θ1 sin θ2)): max |f| = 1.5 at θ = 0
