@@ -71,6 +71,7 @@ add_library(rcgain
   src/trig_max.cpp
   src/trig_bernstein.cpp
   src/congruence.cpp
+  src/search_budget.cpp
   src/hull_eigen.cpp
   src/eigen_ascent.cpp
   src/controller.cpp

@@ -850,6 +850,7 @@ BranchAndBoundSummary trig_search(const std::vector<TrigPoly>& fs, int n, const 
   TrigMaxOptions to;
   to.tolerance = bo.tolerance;
   to.max_seconds = bo.max_seconds;
+  to.budget = bo.budget;
   to.threads = bo.threads;
   to.progress = bo.progress;
   TrigMaxSummary t = max_abs_over_torus(fs, n, to);
@@ -1073,10 +1074,29 @@ BoundConstant positivity_only(const Robot& robot, const PositivityProof& proof) 
   return c;
 }
 
-/// Searches the prepared masses of one constant within the budget left at `start` + max_seconds
-/// (shared evenly among the searches still to run) and combines them into the certified constant.
-BoundConstant search_constant(const Robot& robot, const std::string& name, const std::vector<PreparedSearch>& preps,
-                              const BoundsOptions& options, Clock::time_point start, int searches_after) {
+/// The options of the search of preps[m] of a constant, all but its time limit.
+BranchAndBoundOptions search_options(const std::string& name, int n, std::size_t m, std::size_t masses,
+                                     const BoundsOptions& options) {
+  const Kind kind = kind_of(name);
+  BranchAndBoundOptions bo;
+  bo.tolerance = tolerance_for(kind, options);
+  bo.threads = thread_count(options);
+  if (options.progress) {
+    // back to the constant's sign and scale
+    const double scale = std::pow(static_cast<double>(n), scale_power(kind));
+    const std::string shown = masses > 1 ? name + " [" + std::to_string(m + 1) + "/" + std::to_string(masses) + "]" : name;
+    bo.progress = [progress = options.progress, kind, scale, shown](double u, double a, std::size_t open) {
+      if (kind == Kind::lambda_min) progress(shown, -u, -a, open);
+      else progress(shown, u * scale, a * scale, open);
+    };
+  }
+  return bo;
+}
+
+/// The certified constant from its searches, one per prepared mass (`seconds`: their time).
+BoundConstant combine_searches(const Robot& robot, const std::string& name, const std::vector<PreparedSearch>& preps,
+                               const std::vector<BranchAndBoundSummary>& results, const BoundsOptions& options,
+                               double seconds) {
   const Kind kind = kind_of(name);
   const int n = robot.dof();
   BoundConstant out;
@@ -1084,22 +1104,10 @@ BoundConstant search_constant(const Robot& robot, const std::string& name, const
   out.is_lower = kind == Kind::lambda_min;
   bool first = true;
   bool searches_complete = true;
-  const auto t0 = Clock::now();
+  const double scale = std::pow(static_cast<double>(n), scale_power(kind));
   for (std::size_t m = 0; m < preps.size(); ++m) {
     const PreparedSearch& p = preps[m];
-    BranchAndBoundOptions bo;
-    bo.tolerance = tolerance_for(kind, options);
-    bo.max_seconds = seconds_left(options, start) / static_cast<double>(preps.size() - m + searches_after);
-    bo.threads = thread_count(options);
-    // back to the constant's sign and scale
-    const double scale = std::pow(static_cast<double>(n), scale_power(kind));
-    const std::string shown = preps.size() > 1 ? name + " [" + std::to_string(m + 1) + "/" + std::to_string(preps.size()) + "]" : name;
-    if (options.progress)
-      bo.progress = [&](double u, double a, std::size_t open) {
-        if (kind == Kind::lambda_min) options.progress(shown, -u, -a, open);
-        else options.progress(shown, u * scale, a * scale, open);
-      };
-    const BranchAndBoundSummary s = run_search(p, bo);
+    const BranchAndBoundSummary& s = results[m];
     double bound = kind == Kind::lambda_min ? -s.upper : mul_up(s.upper, scale);
     if (kind == Kind::lambda_min) {
       // M = D + M_links with D = diag(Jm G²) ⪰ 0 and M_links = Σ Jᵀ (spatial inertia) J ⪰ 0 (the
@@ -1139,7 +1147,86 @@ BoundConstant search_constant(const Robot& robot, const std::string& name, const
     out.target = "positivity";
     out.complete = out.bound > 0;  // the search was only asked to prove M ≻ 0
   }
-  out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  out.seconds = seconds;
+  return out;
+}
+
+/// Searches the prepared masses of one constant, one after another, each within an even share of
+/// the budget left at `start` + max_seconds, and combines them into the certified constant.
+BoundConstant search_constant(const Robot& robot, const std::string& name, const std::vector<PreparedSearch>& preps,
+                              const BoundsOptions& options, Clock::time_point start) {
+  const auto t0 = Clock::now();
+  std::vector<BranchAndBoundSummary> results;
+  for (std::size_t m = 0; m < preps.size(); ++m) {
+    BranchAndBoundOptions bo = search_options(name, robot.dof(), m, preps.size(), options);
+    bo.max_seconds = seconds_left(options, start) / static_cast<double>(preps.size() - m);
+    results.push_back(run_search(preps[m], bo));
+  }
+  return combine_searches(robot, name, preps, results, options, std::chrono::duration<double>(Clock::now() - t0).count());
+}
+
+/// Every constant's searches (preps[k], one per mass) within the budget left at `start` +
+/// max_seconds, one search at a time with all threads. A first pass gives each search an even
+/// share of the time left; later passes share what is left among the searches still open, which
+/// resume where they paused (search_budget.hpp), so that time one search does not need goes to
+/// another instead of being lost. (On a random 7-joint robot, seed 3 at 1e-3, kg needed 17 s
+/// against a first share of 11 s that the other constants, done in 5–12 s, left unused.)
+std::vector<BoundConstant> search_constants(const Robot& robot, const std::vector<std::string>& names,
+                                            const std::vector<std::vector<PreparedSearch>>& preps,
+                                            const BoundsOptions& options, Clock::time_point start) {
+  struct Job {
+    std::size_t constant = 0, mass = 0;
+    SearchBudget budget;
+    BranchAndBoundSummary result;
+    std::exception_ptr error;
+    std::thread thread;
+  };
+  std::vector<std::unique_ptr<Job>> jobs;
+  for (std::size_t k = 0; k < names.size(); ++k)
+    for (std::size_t m = 0; m < preps[k].size(); ++m) {
+      auto job = std::make_unique<Job>();
+      job->constant = k;
+      job->mass = m;
+      BranchAndBoundOptions bo = search_options(names[k], robot.dof(), m, preps[k].size(), options);
+      bo.budget = &job->budget;
+      Job* j = job.get();
+      const PreparedSearch* p = &preps[k][m];
+      j->thread = std::thread([j, p, bo] {
+        j->budget.begin();
+        try {
+          j->result = run_search(*p, bo);
+        } catch (...) {
+          j->error = std::current_exception();
+        }
+        j->budget.done();
+      });
+      jobs.push_back(std::move(job));
+    }
+  for (bool first = true;; first = false) {
+    std::vector<Job*> open;
+    for (const auto& j : jobs)
+      if (!j->budget.is_done()) open.push_back(j.get());
+    if (open.empty() || (!first && seconds_left(options, start) < 1e-3)) break;
+    for (std::size_t i = 0; i < open.size(); ++i)
+      open[i]->budget.grant(seconds_left(options, start) / static_cast<double>(open.size() - i));
+  }
+  for (const auto& j : jobs) {
+    j->budget.finish();  // a search still paused stops with its sound bound
+    j->thread.join();
+  }
+  for (const auto& j : jobs)
+    if (j->error) std::rethrow_exception(j->error);
+  std::vector<BoundConstant> out;
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    std::vector<BranchAndBoundSummary> results;
+    double seconds = 0;
+    for (const auto& j : jobs)
+      if (j->constant == k) {
+        results.push_back(j->result);
+        seconds += j->budget.seconds_used();
+      }
+    out.push_back(combine_searches(robot, names[k], preps[k], results, options, seconds));
+  }
   return out;
 }
 
@@ -1162,7 +1249,7 @@ std::vector<PreparedSearch> prepare_constant(const Robot& robot, const std::stri
 BoundConstant bound_within(const Robot& robot, const std::string& name, const BoundsOptions& options, Clock::time_point start) {
   const auto t0 = Clock::now();
   const std::vector<PreparedSearch> preps = prepare_constant(robot, name, options, start);
-  BoundConstant c = search_constant(robot, name, preps, options, start, 0);
+  BoundConstant c = search_constant(robot, name, preps, options, start);
   c.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return c;
 }
@@ -1281,19 +1368,15 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
     for (auto& e : errors)
       if (e) std::rethrow_exception(e);
   } else {
-    // Large robots: everything set up first, then one constant at a time with the boxes evaluated
-    // in parallel, each search getting an even share of the time left.
+    // Large robots: everything set up first, then one search at a time with the boxes evaluated
+    // in parallel, the time shared as search_constants says.
     std::vector<std::vector<PreparedSearch>> preps;
     {
       MassPolyCache cache;  // released before the searches
       for (const auto& name : names) preps.push_back(prepare_constant(robot, name, options, start, &cache));
     }
-    int searches_after = 0;
-    for (const auto& p : preps) searches_after += static_cast<int>(p.size());
-    for (std::size_t k = 0; k < names.size(); ++k) {
-      searches_after -= static_cast<int>(preps[k].size());
-      r.constants[k] = search_constant(robot, names[k], preps[k], options, start, searches_after);
-    }
+    const std::vector<BoundConstant> found = search_constants(robot, names, preps, options, start);
+    std::copy(found.begin(), found.end(), r.constants.begin());
   }
   const BoundConstant& lmin = r.constants.back();
   // proven singular: some q where λmin(M) is (numerically) zero or negative

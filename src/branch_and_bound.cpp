@@ -81,7 +81,7 @@ BranchAndBoundSummary maximize(const std::vector<Interval>& domain, const std::f
   while (!open.empty()) {
     if (open.top()->bound.upper <= threshold(s.attained)) break;  // every open box is within tolerance
     const double elapsed = std::chrono::duration<double>(clock::now() - start).count();
-    if (elapsed > options.max_seconds) {
+    if (options.budget ? options.budget->expired() : elapsed > options.max_seconds) {
       timed_out = true;
       break;
     }

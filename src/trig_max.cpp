@@ -364,7 +364,7 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
   std::vector<int> origin;
   const std::vector<TrigPoly> family = merge_equal_up_to_sign(functions, 1e-12, &origin);
   for (std::size_t e = 0; e < family.size(); ++e) {
-    if (std::chrono::duration<double>(clock::now() - start).count() > o.max_seconds) {
+    if (o.budget ? o.budget->expired() : std::chrono::duration<double>(clock::now() - start).count() > o.max_seconds) {
       setup_cut = true;
       Interval sum(0.0);
       for (const Interval& c : family[e].c) sum += Interval(c.mag());
@@ -446,7 +446,9 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
         std::lock_guard<std::mutex> lock(mu);
         if (timed_out || open.empty() || open.top().box.upper <= threshold(best.load())) return;
         if (since_check++ % 64 == 0) {  // the first time too: a spent budget stops at once
-          if (std::chrono::duration<double>(clock::now() - start).count() > o.max_seconds || open.size() > max_open) {
+          const bool out_of_time =
+              o.budget ? o.budget->expired() : std::chrono::duration<double>(clock::now() - start).count() > o.max_seconds;
+          if (out_of_time || open.size() > max_open) {
             timed_out = true;
             return;
           }

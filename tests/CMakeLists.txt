@@ -19,6 +19,7 @@ add_executable(rcgain_tests
   test_trig_poly.cpp
   test_congruence.cpp
   test_hull_eigen.cpp
+  test_search_budget.cpp
   test_tune.cpp
   test_real_arms.cpp
   test_case_loader.cpp

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "rcgain/interval.hpp"
+#include "rcgain/search_budget.hpp"
 
 namespace rcgain {
 
@@ -43,6 +44,8 @@ struct BranchAndBoundOptions {
   /// quantity's own size), so the test is relative whatever the units of the robot.
   double absolute_tolerance = 0;
   double max_seconds = std::numeric_limits<double>::infinity();
+  /// If set, the time limit instead of max_seconds: the search may be paused and resumed.
+  SearchBudget* budget = nullptr;
   int threads = 1;                   ///< workers evaluating boxes
   /// Called now and then with (current upper, attained, open boxes); may be empty.
   std::function<void(double, double, std::size_t)> progress;

@@ -33,6 +33,7 @@
 #include <limits>
 #include <vector>
 
+#include "rcgain/search_budget.hpp"
 #include "rcgain/trig_poly.hpp"
 
 namespace rcgain {
@@ -94,6 +95,8 @@ double taylor_upper(const TaylorExpansion& t, const double* r, double sign);
 struct TrigMaxOptions {
   double tolerance = 1e-6;  ///< stop when the bound is within this relative gap of the best value
   double max_seconds = std::numeric_limits<double>::infinity();
+  /// If set, the time limit instead of max_seconds: the search may be paused and resumed.
+  SearchBudget* budget = nullptr;
   int threads = 1;          ///< polynomials are searched in parallel
   std::function<void(double, double, std::size_t)> progress;  ///< (bound, attained, open boxes)
 };
