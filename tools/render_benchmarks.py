@@ -92,10 +92,11 @@ def growth_section(path):
            "search. λm{M} is searched only until M(q) ≻ 0 is proven (it enters none of (38)–(40)), so the gaps below are "
            "those of the five upper bounds.", "",
            "Random robots of the tests' generator (tests/random_robots.hpp: standard or modified DH, motors on about half "
-           "the joints, a 0–2 kg payload range on about half the robots), seeds 1, 2, 3, at most 60 s each:", "",
-           "| n | tolerance | time per seed (s) | set-up, outside the searches (s, largest) | peak memory (MB, largest) | complete | "
+           "the joints, a 0–2 kg payload range on about half the robots), seeds 1, 2, 3, within the limit of the arms of "
+           "their size (60 s up to 6 joints, 120 s from 7):", "",
+           "| n | tolerance | limit | time per seed (s) | set-up, outside the searches (s, largest) | peak memory (MB, largest) | complete | "
            "largest gap | slowest search (s, largest) |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     rand = [r for r in runs if r["robot"] == "random"]
     for tol in sorted({r["tolerance"] for r in rand}, reverse=True):
         for n in sorted({r["n"] for r in rand}):
@@ -105,7 +106,8 @@ def growth_section(path):
             gap = max(r["constants"][c]["gap"] for r in rs for c in UPPER)
             slow = max(((c, r["constants"][c]["seconds"]) for r in rs for c in UPPER), key=lambda x: x[1])
             times = " / ".join("%.2f" % r["seconds"] for r in rs)
-            out.append(f"| {n} | {tol:.0e} | {times} | {setup(rs)} | "
+            limit = "/".join(sorted({"%g s" % r["max_seconds"] for r in rs}))
+            out.append(f"| {n} | {tol:.0e} | {limit} | {times} | {setup(rs)} | "
                        f"{max(r['peak_rss_mb'] for r in rs):.0f} | {sum(r['complete'] for r in rs)} of {len(rs)} | "
                        f"{gap:.2e} | {LABEL[slow[0]]} ({slow[1]:.1f}) |")
     arms = [r for r in runs if r["robot"] != "random"]

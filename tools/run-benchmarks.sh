@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds (Release), runs every Google Benchmark binary under tools/bench/, the process timings and
 # the scipy baseline, and regenerates reports/benchmarks.md from their JSON output, naming the
-# machine. Takes about 40 minutes, 30 of them the bound search's growth table
+# machine. Takes about 50 minutes, 40 of them the bound search's growth table
 # (tools/bench/bounds_growth.sh: random robots n = 2..8 and the bundled arms, many against their
 # time limits); `--keep-growth` keeps reports/bench/bounds_growth.jsonl from an earlier run.
 set -euo pipefail
@@ -17,7 +17,7 @@ for b in bench_dynamics bench_design bench_simulate bench_bounds; do
   "build/tools/bench/$b" --benchmark_format=json --benchmark_out="reports/bench/$b.json" --benchmark_out_format=json >/dev/null
 done
 if [ "$keep_growth" = 0 ] || [ ! -f reports/bench/bounds_growth.jsonl ]; then
-  echo "running tools/bench/bounds_growth.sh (about 30 minutes)" >&2
+  echo "running tools/bench/bounds_growth.sh (about 40 minutes)" >&2
   tools/bench/bounds_growth.sh build
 fi
 # whole processes, and the hand-written scipy loop the simulator is measured against (issue 16),
