@@ -508,6 +508,7 @@ class TrigEigenEvaluator {
     }
     ratios_.resize(forms_.size());
     ratio_error_.resize(forms_.size());
+    ratio_range_.resize(forms_.size());
     family_.n = n;
     family_.count = G;
     family_.ratio.assign(forms_.size(), nullptr);
@@ -712,9 +713,10 @@ class TrigEigenEvaluator {
     std::vector<double>& rmax = family_.magnitude;
     for (std::size_t e = 0; e < forms_.size(); ++e) {
       if (!bforms_[e].ratios(own_coords(e, c).data(), own_coords(e, r).data(), ratios_[e], ratio_error_[e])) return false;
-      double m = 0;
-      for (double v : ratios_[e]) m = std::max(m, std::fabs(v));
-      rmax[e] = m;
+      double lo = 0, hi = 0;
+      BernsteinForm::range(ratios_[e].data(), static_cast<long>(ratios_[e].size()), lo, hi);
+      rmax[e] = std::max(std::fabs(lo), std::fabs(hi));
+      ratio_range_[e] = {lo, hi};
       family_.ratio[e] = ratios_[e].data();  // (views set per call: the evaluator is copied)
       family_.index[e] = ratio_index_[e].data();
       family_.error[e] = ratio_error_[e];
@@ -725,8 +727,8 @@ class TrigEigenEvaluator {
     Eigen::MatrixXd mid(n, n), rad(n, n);
     for (int i = 0, e = 0; i < n; ++i)
       for (int j = i; j < n; ++j, ++e) {
-        const auto [a, b] = std::minmax_element(ratios_[e].begin(), ratios_[e].end());
-        const I range(detail::next_down(*a - ratio_error_[e]), detail::next_up(*b + ratio_error_[e]));
+        const auto [a, b] = ratio_range_[e];
+        const I range(detail::next_down(a - ratio_error_[e]), detail::next_up(b + ratio_error_[e]));
         const double m = range.mid();
         mid(i, j) = mid(j, i) = m;
         rad(i, j) = rad(j, i) = std::max(detail::next_up(range.upper() - m), detail::next_up(m - range.lower()));
@@ -771,6 +773,7 @@ class TrigEigenEvaluator {
   std::vector<std::vector<int>> ratio_index_;  ///< per entry: its ratio at each Bernstein index J of the box
   std::vector<std::vector<double>> ratios_;
   std::vector<double> ratio_error_;
+  std::vector<std::pair<double, double>> ratio_range_;  ///< per entry: its least and largest ratio on the box
   MatrixFamily family_;  ///< the ratio matrices R[J] (views of ratios_ and ratio_index_)
   std::vector<std::vector<int>> positions_;  ///< per entry: its variables' positions among the box's
   std::vector<TaylorExpansion> E_;

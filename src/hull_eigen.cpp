@@ -18,16 +18,17 @@
 
 #include "rcgain/congruence.hpp"
 #include "rcgain/interval.hpp"
+#include "simd4.hpp"
 
 namespace rcgain {
 
 namespace {
 
-/// Four doubles side by side (GCC's vector extension, elementwise IEEE arithmetic: the same
-/// values as the scalar code). Written out rather than left to the auto-vectoriser, which turned
-/// the peel's recurrence into scalar adds and shuffles (a quarter of the kernel's instructions).
-typedef double V4 __attribute__((vector_size(32)));
-constexpr int kWidth = 4, kVectors = 2;
+/// The peel in V4 (simd4.hpp): the auto-vectoriser had turned its recurrence into scalar adds and
+/// shuffles (a quarter of the kernel's instructions).
+using simd::V4;
+using simd::kWidth;
+constexpr int kVectors = 2;
 /// Members a group finishes together.
 constexpr int kLanes = kWidth * kVectors;
 
@@ -196,8 +197,7 @@ class Peel {
   /// Row 0 and the peel for the members J + t0 … J + t0 + lanes − 1 (digit 0 varying) at once
   /// (group_members), in AVX2 registers where the processor has them.
   void group(long J, int t0, int lanes, const double (&above)[N][N]) {
-    static const bool avx2 = __builtin_cpu_supports("avx2");
-    (avx2 ? group_avx2<N> : group_base<N>)(f_, u_, sigma_, J, t0, lanes, above, row_lo_ != nullptr, lanes_);
+    (simd::has_avx2() ? group_avx2<N> : group_base<N>)(f_, u_, sigma_, J, t0, lanes, above, row_lo_ != nullptr, lanes_);
   }
 
   void add_row(int k, long J, const double (&above)[N][N], double (&C)[N][N]) const {

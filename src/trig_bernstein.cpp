@@ -4,9 +4,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "rcgain/interval.hpp"
+#include "simd4.hpp"
 
 namespace rcgain {
 
@@ -143,19 +145,26 @@ bool variable_table(double c, double r, int K, VariableTable& v) {
   return true;
 }
 
-/// The table of (c, r, K), from a per-thread cache of the last few: every entry of a matrix
-/// bounded on one box asks for the same variables' tables (on the Panda's λmax{M}, 28 entries of
-/// up to 6 variables each), and the interval arithmetic of a table costs more than its use.
-const VariableTable* cached_table(double c, double r, int K) {
+/// The table of (c, r, K) into `out`, from a per-thread cache of the last few: every entry of a
+/// matrix bounded on one box asks for the same variables' tables (on the Panda's λmax{M}, 28
+/// entries of up to 6 variables each), and the interval arithmetic of a table costs more than its
+/// use. Copied out, not pointed into: a later miss overwrites the oldest slot, which may hold a
+/// table the same box fetched a moment before (a pointer to it then read another variable's
+/// table, and the enclosure was of another box).
+bool cached_table(double c, double r, int K, VariableTable& out) {
   constexpr int kSlots = 16;
   thread_local std::array<VariableTable, kSlots> cache;
   thread_local int next = 0;
   for (const VariableTable& v : cache)
-    if (v.c == c && v.r == r && v.K == K) return v.ok ? &v : nullptr;
+    if (v.c == c && v.r == r && v.K == K) {
+      out = v;
+      return v.ok;
+    }
   VariableTable& v = cache[next];
   next = (next + 1) % kSlots;
   variable_table(c, r, K, v);
-  return v.ok ? &v : nullptr;
+  out = v;
+  return v.ok;
 }
 
 /// One contraction step with the basis size a compile-time constant (the j loop unrolls and T's
@@ -177,6 +186,64 @@ void contract_step(const double* in, long S, const std::array<std::array<double,
   }
 }
 
+/// The tables T_l of the d variables on the box (c, r) and the bound on the rounding error of a
+/// contraction with them (the header's γ = 2d(P + 1)·2⁻⁵³, and Σρ_m of the interval
+/// coefficients); false when some half-width exceeds the form's reach.
+bool box_tables(const double* c, const double* r, int d, int K, double a1, double radius,
+                std::array<VariableTable, 8>& T, double& error) {
+  for (int l = 0; l < d; ++l)
+    if (!(r[l] <= BernsteinForm::kMaxHalfWidth)) return false;
+  if (d > 8) throw std::invalid_argument("Bernstein form: more than 8 variables");
+  Interval prod_beta(1.0), prod_beta_delta(1.0);
+  for (int l = 0; l < d; ++l) {
+    if (!cached_table(c[l], r[l], K, T[l])) return false;
+    prod_beta *= Interval(T[l].beta);
+    prod_beta_delta *= Interval(up(T[l].beta + T[l].delta));
+  }
+  const int P = 2 * K + 1;
+  const double gamma = 2.0 * d * (P + 1) * std::ldexp(1.0, -53) * 1.01;
+  const Interval err = Interval(a1) * (prod_beta_delta * (Interval(1.0) + Interval(gamma)) - prod_beta) + Interval(radius);
+  error = up(std::max(0.0, err.upper()));
+  return true;
+}
+
+/// The step of contract_step for a variable left in the trigonometric basis: the same cyclic move
+/// of the layout (slowest dimension to fastest), values copied exactly.
+template <int P>
+void rotate_step(const double* in, long S, double* out) {
+  for (int m = 0; m < P; ++m)
+    for (long i = 0; i < S; ++i) out[i * P + m] = in[m * S + i];
+}
+
+/// One variable contracted in place in the layout (variable l at stride A = P^l, B blocks of P·A
+/// above it): out[(b P + j) A + a] = Σ_m T[m][j] in[(b P + m) A + a]; the inner loop runs over a
+/// contiguous run of A entries, so it vectorises once l ≥ 1.
+template <int P>
+void contract_axis(const double* in, long A, long B, const std::array<std::array<double, kMaxP>, kMaxP>& Tl, double* out) {
+  for (long b = 0; b < B; ++b) {
+    const double* x = in + b * P * A;
+    double* o = out + b * P * A;
+    for (int j = 0; j < P; ++j) {
+      double t[P];
+      for (int m = 0; m < P; ++m) t[m] = Tl[m][j];
+      double* oj = o + j * A;
+      for (long a = 0; a < A; ++a) {
+        double s = t[0] * x[a];
+        for (int m = 1; m < P; ++m) s += t[m] * x[m * A + a];
+        oj[a] = s;
+      }
+    }
+  }
+}
+
+/// The per-thread pair of buffers of the contractions, each at least `size` long.
+std::array<std::vector<double>, 2>& contraction_buffers(std::size_t size) {
+  thread_local std::array<std::vector<double>, 2> buf;
+  for (auto& b : buf)
+    if (b.size() < size) b.resize(size);
+  return buf;
+}
+
 }  // namespace
 
 const double* BernsteinForm::contract(const double* c, const double* r, double& error) const {
@@ -185,38 +252,53 @@ const double* BernsteinForm::contract(const double* c, const double* r, double& 
     error = radius_;
     return a_.data();
   }
-  for (int l = 0; l < d; ++l)
-    if (!(r[l] <= kMaxHalfWidth)) return nullptr;
-  if (d > 8) throw std::invalid_argument("Bernstein form: more than 8 variables");
   // per variable: T_l, its largest entry β_l and its radius δ_l
-  std::array<const VariableTable*, 8> T{};
-  Interval prod_beta(1.0), prod_beta_delta(1.0);
-  for (int l = 0; l < d; ++l) {
-    T[l] = cached_table(c[l], r[l], K_);
-    if (!T[l]) return nullptr;
-    prod_beta *= Interval(T[l]->beta);
-    prod_beta_delta *= Interval(up(T[l]->beta + T[l]->delta));
-  }
+  std::array<VariableTable, 8> T;
+  if (!box_tables(c, r, d, K_, a1_, radius_, T, error)) return nullptr;
   // the contraction: step q takes the slowest tensor dimension (variable d−1−q) and appends its
   // Bernstein index as the fastest; after d steps every variable is in the Bernstein basis
-  thread_local std::vector<double> buf[2];
   const std::size_t size = a_.size();
-  for (auto& b : buf)
-    if (b.size() < size) b.resize(size);
+  auto& buf = contraction_buffers(size);
   const double* in = a_.data();
   double* out = buf[0].data();
   const long S = static_cast<long>(size) / P;
   for (int q = 0; q < d; ++q) {
-    const auto& Tl = T[d - 1 - q]->T;
+    const auto& Tl = T[d - 1 - q].T;
     if (P == 5) contract_step<5>(in, S, Tl, out);
     else contract_step<3>(in, S, Tl, out);
     in = out;
     out = (out == buf[0].data()) ? buf[1].data() : buf[0].data();
   }
-  const double gamma = 2.0 * d * (P + 1) * std::ldexp(1.0, -53) * 1.01;
-  const Interval err = Interval(a1_) * (prod_beta_delta * (Interval(1.0) + Interval(gamma)) - prod_beta) + Interval(radius_);
-  error = up(std::max(0.0, err.upper()));
   return in;
+}
+
+bool BernsteinForm::contract_except(const double* c, const double* r, int l, std::vector<double>& partial) const {
+  const int d = d_, P = P_;
+  if (d == 0 || K_ == 0) return true;  // nothing to contract: enclose_piece reads the coefficients
+  if (l < 0 || l >= d) throw std::invalid_argument("Bernstein form: no such variable");
+  std::array<VariableTable, 8> T;
+  for (int v = 0; v < d; ++v) {
+    if (v == l) continue;
+    if (!(r[v] <= kMaxHalfWidth)) return false;
+    if (!cached_table(c[v], r[v], K_, T[v])) return false;
+  }
+  const std::size_t size = a_.size();
+  auto& buf = contraction_buffers(size);
+  const double* in = a_.data();
+  double* out = buf[0].data();
+  const long S = static_cast<long>(size) / P;
+  for (int q = 0; q < d; ++q) {
+    const int v = d - 1 - q;
+    if (v == l) {
+      if (P == 5) rotate_step<5>(in, S, out);
+      else rotate_step<3>(in, S, out);
+    } else if (P == 5) contract_step<5>(in, S, T[v].T, out);
+    else contract_step<3>(in, S, T[v].T, out);
+    in = out;
+    out = (out == buf[0].data()) ? buf[1].data() : buf[0].data();
+  }
+  partial.assign(in, in + size);
+  return true;
 }
 
 bool BernsteinForm::ratios(const double* c, const double* r, std::vector<double>& ratio, double& error) const {
@@ -230,38 +312,117 @@ bool BernsteinForm::enclose(const double* c, const double* r, double& lower, dou
   double eps = 0;
   const double* x = contract(c, r, eps);
   if (!x) return false;
-  const auto [lo, hi] = std::minmax_element(x, x + a_.size());
-  lower = detail::next_down(*lo - eps);
-  upper = up(*hi + eps);
+  double lo = 0, hi = 0;
+  range(x, static_cast<long>(a_.size()), lo, hi);
+  lower = detail::next_down(lo - eps);
+  upper = up(hi + eps);
   if (split_weight) neighbour_steps(x, d_, P_, split_weight);
   return true;
 }
 
-void BernsteinForm::neighbour_steps(const double* x, int d, int P, double* w) {
+bool BernsteinForm::enclose_piece(const std::vector<double>& partial, int l, const double* c, const double* r,
+                                  double& lower, double& upper, double* split_weight) const {
+  const int d = d_, P = P_;
+  if (d == 0 || K_ == 0) return enclose(c, r, lower, upper, split_weight);
+  if (partial.size() != a_.size()) throw std::invalid_argument("Bernstein form: partial contraction of another form");
+  std::array<VariableTable, 8> T;
+  double eps = 0;
+  if (!box_tables(c, r, d, K_, a1_, radius_, T, eps)) return false;
+  long A = 1;
+  for (int v = 0; v < l; ++v) A *= P;
+  const long B = static_cast<long>(a_.size()) / (A * P);
+  auto& buf = contraction_buffers(a_.size());
+  double* x = buf[0].data();
+  if (P == 5) contract_axis<5>(partial.data(), A, B, T[l].T, x);
+  else contract_axis<3>(partial.data(), A, B, T[l].T, x);
+  double lo = 0, hi = 0;
+  range(x, static_cast<long>(a_.size()), lo, hi);
+  lower = detail::next_down(lo - eps);
+  upper = up(hi + eps);
+  if (split_weight) neighbour_steps(x, d, P, split_weight);
+  return true;
+}
+
+namespace {
+
+using simd::V4;
+
+/// range()'s loop: lane-wise running minima and maxima (in the form minpd/maxpd compute) and a
+/// running sum of v − v, 0 for every finite v and NaN from the first NaN or infinity on.
+[[gnu::always_inline]] inline void range_kernel(const double* x, long n, double& lo, double& hi, bool& finite) {
+  V4 mn = V4{} + x[0], mx = mn, bad = V4{};
+  long i = 0;
+  for (; i + 4 <= n; i += 4) {
+    V4 v;
+    simd::load(v, x + i);
+    mn = v < mn ? v : mn;
+    mx = v > mx ? v : mx;
+    bad += v - v;
+  }
+  double l = std::min(std::min(mn[0], mn[1]), std::min(mn[2], mn[3]));
+  double h = std::max(std::max(mx[0], mx[1]), std::max(mx[2], mx[3]));
+  double b = bad[0] + bad[1] + bad[2] + bad[3];
+  for (; i < n; ++i) {
+    l = x[i] < l ? x[i] : l;
+    h = x[i] > h ? x[i] : h;
+    b += x[i] - x[i];
+  }
+  lo = l;
+  hi = h;
+  finite = b == 0;
+}
+[[gnu::target("avx2")]] void range_avx2(const double* x, long n, double& lo, double& hi, bool& finite) {
+  range_kernel(x, n, lo, hi, finite);
+}
+void range_base(const double* x, long n, double& lo, double& hi, bool& finite) { range_kernel(x, n, lo, hi, finite); }
+
+/// neighbour_steps()'s loops: along variable l (stride P^l) every block of P slices holds
+/// (P − 1)·stride contiguous entries with a neighbour one stride on, compared four at a time (with
+/// P = 5 each run is a multiple of four, at l = 0 one vector per block). A NaN is skipped, as
+/// std::max does.
+[[gnu::always_inline]] inline void steps_kernel(const double* x, int d, int P, double* w) {
   long size = 1;
   for (int l = 0; l < d; ++l) size *= P;
   long stride = 1;
   for (int l = 0; l < d; ++l, stride *= P) {
-    // in each block of P slices along variable l, the entries with index j_l < P − 1 are the first
-    // (P − 1)·stride, contiguous; four running maxima (in the form maxpd computes, a NaN skipped as std::max does) so that the
-    // loop vectorises and its comparisons do not wait on one another
-    double m[4] = {0, 0, 0, 0};
+    V4 m = V4{};
+    double tail = 0;
     const long run = (P - 1) * stride;
     for (long base = 0; base < size; base += stride * P) {
       const double* a = x + base;
       long i = 0;
-      for (; i + 4 <= run; i += 4)
-        for (int k = 0; k < 4; ++k) {
-          const double v = std::fabs(a[i + k + stride] - a[i + k]);
-          m[k] = v > m[k] ? v : m[k];
-        }
+      for (; i + 4 <= run; i += 4) {
+        V4 next, here;
+        simd::load(next, a + i + stride);
+        simd::load(here, a + i);
+        const V4 diff = next - here;
+        const V4 v = diff < 0 ? -diff : diff;
+        m = v > m ? v : m;
+      }
       for (; i < run; ++i) {
         const double v = std::fabs(a[i + stride] - a[i]);
-        m[0] = v > m[0] ? v : m[0];
+        tail = v > tail ? v : tail;
       }
     }
-    w[l] = std::max(std::max(m[0], m[1]), std::max(m[2], m[3]));
+    w[l] = std::max(std::max(std::max(m[0], m[1]), std::max(m[2], m[3])), tail);
   }
+}
+[[gnu::target("avx2")]] void steps_avx2(const double* x, int d, int P, double* w) { steps_kernel(x, d, P, w); }
+void steps_base(const double* x, int d, int P, double* w) { steps_kernel(x, d, P, w); }
+
+}  // namespace
+
+void BernsteinForm::range(const double* x, long n, double& lo, double& hi) {
+  bool finite = true;
+  (simd::has_avx2() ? range_avx2 : range_base)(x, n, lo, hi, finite);
+  if (!finite) {
+    lo = -std::numeric_limits<double>::infinity();
+    hi = std::numeric_limits<double>::infinity();
+  }
+}
+
+void BernsteinForm::neighbour_steps(const double* x, int d, int P, double* w) {
+  (simd::has_avx2() ? steps_avx2 : steps_base)(x, d, P, w);
 }
 
 int BernsteinForm::split_variable(const double* r, int d, int chosen) {

@@ -254,20 +254,27 @@ struct Prepared {
 class BoxBounder {
  public:
   explicit BoxBounder(Prepared& f) : f_(f) {}
-  void operator()(Box& b) {
-    const int d = f_.d;
-    std::array<double, kMaxVars> c{}, r{}, w{};
-    double reach = 0;
+  /// The centre and half-widths of a box, rounded so that [c − r, c + r] covers it.
+  static void centre(const Box& b, int d, std::array<double, kMaxVars>& c, std::array<double, kMaxVars>& r) {
     for (int l = 0; l < d; ++l) {
       c[l] = 0.5 * (b.lo[l] + b.hi[l]);
       r[l] = up(std::max(up(b.hi[l] - c[l]), up(c[l] - b.lo[l])));
-      reach += f_.K * r[l];
     }
+  }
+  /// `partial`, when given: the Bernstein contraction over every variable but `cut` of the box
+  /// this one was cut from along `cut` (BernsteinForm::contract_except).
+  void operator()(Box& b, const std::vector<double>* partial = nullptr, int cut = -1) {
+    const int d = f_.d;
+    std::array<double, kMaxVars> c{}, r{}, w{};
+    centre(b, d, c, r);
+    double reach = 0;
+    for (int l = 0; l < d; ++l) reach += f_.K * r[l];
     // The rational Bernstein enclosure on every box narrow enough for it (it beat the Taylor
     // form on every box of the 7-joint searches); the Taylor form on the wide boxes, and on the
     // narrowest too, where its cubic convergence can win at tight tolerances.
     double lo = 0, hi = 0;
-    const bool bern = f_.bernstein.enclose(c.data(), r.data(), lo, hi, w.data());
+    const bool bern = partial ? f_.bernstein.enclose_piece(*partial, cut, c.data(), r.data(), lo, hi, w.data())
+                              : f_.bernstein.enclose(c.data(), r.data(), lo, hi, w.data());
     b.upper = f_.global;
     if (bern) {
       b.upper = std::min(b.upper, std::max(std::fabs(lo), std::fabs(hi)));
@@ -440,6 +447,7 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
   auto last_progress = start;
   auto worker = [&] {
     long since_check = 0;
+    std::vector<double> partial;  // the shared contraction of the pieces of the box being cut
     for (;;) {
       Entry e;
       {
@@ -471,12 +479,18 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
       BoxBounder bound(f);
       // in halves, or in thirds while the variable spans the torus (BernsteinForm::split_parts)
       const int parts = BernsteinForm::split_parts(0.5 * (b.hi[l] - b.lo[l]));
+      // the pieces share every variable but l: their Bernstein contraction over those is done once
+      // (a 6-variable piece of a kc2 search then costs 1 + 5/2 contraction steps instead of 6)
+      std::array<double, kMaxVars> bc{}, br{};
+      BoxBounder::centre(b, f.d, bc, br);
+      const bool shared = f.bernstein.contract_except(bc.data(), br.data(), l, partial);
       Entry kids[3] = {e, e, e};
       for (int part = 0; part < parts; ++part) {
         Box& c = kids[part].box;
         c.lo[l] = cut_point(b.lo[l], b.hi[l], parts, part);
         c.hi[l] = cut_point(b.lo[l], b.hi[l], parts, part + 1);
-        bound(c);
+        if (shared) bound(c, &partial, l);
+        else bound(c);
         offer(f, c);
       }
       boxes += parts;

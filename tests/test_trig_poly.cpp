@@ -2,8 +2,11 @@
 // derivatives against central differences, the Taylor-form box bound against dense sampling
 // (and its r² convergence), the rational Bernstein enclosure against dense sampling, a closed
 // form and its r² convergence, and the torus maximum against closed forms.
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
+#include <thread>
 
 #include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
@@ -240,6 +243,162 @@ TEST(BernsteinForm, EnclosureCoversDenseSamplesAndTightensLikeRSquared) {
     }
     prev = hi - 1;
   }
+}
+
+// The pieces of a box cut along one variable, enclosed from the contraction over the other
+// variables done once (contract_except, enclose_piece), against the whole contraction of each piece
+// (enclose): the same enclosure to rounding and the same split weights, over every variable of
+// sparse random polynomials of 1 to 6 variables and degrees 1 and 2, and dense samples inside.
+TEST(BernsteinForm, PiecesFromTheSharedContractionEncloseAsTheWholeContraction) {
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> u(-1, 1), w(0, 1);
+  int pieces = 0;
+  for (int K = 1; K <= 2; ++K)
+    for (int d = 1; d <= 6; ++d) {
+      const int P = 2 * K + 1;
+      TrigPoly f;
+      for (int l = 0; l < d; ++l) f.vars.push_back(l);
+      f.K = K;
+      long size = 1;
+      for (int l = 0; l < d; ++l) size *= P;
+      for (long m = 0; m < size; ++m) f.c.push_back(Interval(w(rng) < 0.6 ? 0.0 : u(rng)));  // 60 % zeros, as kc2's
+      const BernsteinForm form(f);
+      for (int trial = 0; trial < 4; ++trial) {
+        std::vector<double> c(d), r(d);
+        for (int v = 0; v < d; ++v) {
+          c[v] = M_PI * u(rng);
+          r[v] = BernsteinForm::kMaxHalfWidth * (0.02 + 0.98 * w(rng));
+        }
+        for (int l = 0; l < d; ++l) {
+          std::vector<double> partial;
+          ASSERT_TRUE(form.contract_except(c.data(), r.data(), l, partial));
+          for (int part = 0; part < 2; ++part) {
+            std::vector<double> pc = c, pr = r;
+            pr[l] = 0.5 * r[l];
+            pc[l] = c[l] + (part == 0 ? -pr[l] : pr[l]);
+            double lo = 0, hi = 0, lo1 = 0, hi1 = 0;
+            std::vector<double> sw(d), sw1(d);
+            ASSERT_TRUE(form.enclose(pc.data(), pr.data(), lo, hi, sw.data()));
+            ASSERT_TRUE(form.enclose_piece(partial, l, pc.data(), pr.data(), lo1, hi1, sw1.data()));
+            const double scale = 1e-13 * std::max(1.0, std::fabs(hi) + std::fabs(lo));
+            EXPECT_NEAR(lo1, lo, scale) << "K " << K << " d " << d << " l " << l;
+            EXPECT_NEAR(hi1, hi, scale) << "K " << K << " d " << d << " l " << l;
+            for (int v = 0; v < d; ++v) EXPECT_NEAR(sw1[v], sw[v], scale) << "K " << K << " d " << d << " v " << v;
+            for (int s = 0; s < 100; ++s) {
+              double q[6];
+              for (int v = 0; v < d; ++v) q[v] = pc[v] + pr[v] * (s < 2 ? (s ? 1 : -1) : u(rng));
+              const double x = form.value(q);
+              if (s == 2) {  // value() against TrigPoly's own evaluation, once a piece
+                std::vector<Interval> qi(q, q + d);
+                EXPECT_NEAR(x, f(qi).mid(), 1e-12 * (1 + std::fabs(x)));
+              }
+              EXPECT_LE(lo1, x);
+              EXPECT_GE(hi1, x);
+            }
+            ++pieces;
+          }
+        }
+      }
+    }
+  EXPECT_EQ(pieces, 2 * 4 * 2 * (1 + 2 + 3 + 4 + 5 + 6));
+  // a variable other than the cut one too wide for the form: no partial contraction
+  TrigPoly g;
+  g.vars = {0, 1};
+  g.K = 2;
+  g.c.assign(25, Interval(1.0));
+  const BernsteinForm form(g);
+  std::vector<double> partial;
+  const double c[2] = {0, 0}, r[2] = {0.5, 2.0};
+  EXPECT_TRUE(form.contract_except(c, r, 1, partial));  // the cut variable may be wide: its pieces are narrower
+  EXPECT_FALSE(form.contract_except(c, r, 0, partial));
+}
+
+// The enclosure of a box does not depend on the boxes enclosed before it on the same thread (the
+// per-thread cache of variable tables): a box whose first variable's table sits in the slot the
+// next miss overwrites, enclosed after the sequence that puts it there, against the same box on a
+// fresh thread. The cache had handed out pointers into its slots, and this box was enclosed with
+// its second variable's table in place of its first: upper 11.61 where f reaches
+// 23.56 on the box.
+TEST(BernsteinForm, EnclosureDoesNotDependOnTheBoxesBefore) {
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> u(-1, 1);
+  TrigPoly f;
+  f.vars = {0, 1, 2, 3, 4, 5};
+  f.K = 2;
+  for (int m = 0; m < 15625; ++m) f.c.push_back(Interval(u(rng) * (m % 3 == 0)));
+  const BernsteinForm form(f);
+  std::vector<double> c{0.3, 0.5, 0.7, 0.9, 1.1, 1.3}, r(6, 0.4);  // six different tables
+  std::vector<double> c1 = c, r1 = r;
+  c1[1] = -0.9;  // the box after: the first variable's table hit, the second a miss
+  r1[1] = 0.25;
+  auto enclose = [&](const std::vector<double>& cc, const std::vector<double>& rr) {
+    double lo = 0, hi = 0;
+    EXPECT_TRUE(form.enclose(cc.data(), rr.data(), lo, hi));
+    return std::make_pair(lo, hi);
+  };
+  std::pair<double, double> fresh, after;
+  std::thread([&] { fresh = enclose(c1, r1); }).join();
+  std::thread([&] {
+    enclose(c, r);  // its six tables in slots 0–5
+    for (int k = 0; k < 10; ++k) {  // ten misses in variable 5: slots 6–15, the next miss overwrites slot 0
+      std::vector<double> ck = c;
+      ck[5] = 1.3 + 0.01 * (k + 1);
+      enclose(ck, r);
+    }
+    after = enclose(c1, r1);
+  }).join();
+  EXPECT_EQ(after.first, fresh.first);
+  EXPECT_EQ(after.second, fresh.second);
+  double smax = -1e300, smin = 1e300;
+  for (int s = 0; s < 20000; ++s) {
+    double q[6];
+    for (int v = 0; v < 6; ++v) q[v] = c1[v] + r1[v] * u(rng);
+    const double x = form.value(q);
+    smax = std::max(smax, x);
+    smin = std::min(smin, x);
+  }
+  EXPECT_GT(smax, 22.5);  // above the 11.61 of the old cache
+  EXPECT_GE(after.second, smax);
+  EXPECT_LE(after.first, smin);
+}
+
+// range() (vectorised) against std::minmax_element at every length and position of the extremes,
+// and ±∞ when any entry is NaN or infinite; neighbour_steps against a direct loop over the tensor.
+TEST(BernsteinForm, RangeAndNeighbourStepsAgainstDirectLoops) {
+  std::mt19937 rng(29);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (long n = 1; n <= 41; ++n)
+    for (int trial = 0; trial < 5; ++trial) {
+      std::vector<double> x(n);
+      for (double& v : x) v = u(rng);
+      double lo = 0, hi = 0;
+      BernsteinForm::range(x.data(), n, lo, hi);
+      EXPECT_EQ(lo, *std::min_element(x.begin(), x.end())) << n;
+      EXPECT_EQ(hi, *std::max_element(x.begin(), x.end())) << n;
+      for (double bad : {std::nan(""), std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()}) {
+        std::vector<double> y = x;
+        y[static_cast<std::size_t>(trial * 7) % n] = bad;
+        BernsteinForm::range(y.data(), n, lo, hi);
+        EXPECT_EQ(lo, -std::numeric_limits<double>::infinity()) << n;
+        EXPECT_EQ(hi, std::numeric_limits<double>::infinity()) << n;
+      }
+    }
+  for (int P : {3, 5})
+    for (int d = 1; d <= 5; ++d) {
+      long size = 1;
+      for (int l = 0; l < d; ++l) size *= P;
+      std::vector<double> x(size);
+      for (double& v : x) v = u(rng);
+      std::vector<double> w(d);
+      BernsteinForm::neighbour_steps(x.data(), d, P, w.data());
+      long stride = 1;
+      for (int l = 0; l < d; ++l, stride *= P) {
+        double expect = 0;
+        for (long i = 0; i < size; ++i)
+          if ((i / stride) % P < P - 1) expect = std::max(expect, std::fabs(x[i + stride] - x[i]));
+        EXPECT_EQ(w[l], expect) << "P " << P << " d " << d << " l " << l;
+      }
+    }
 }
 
 // Coefficients whose intervals hold 0 (the interpolation's noise around the coefficients a mass

@@ -42,6 +42,21 @@ class BernsteinForm {
   /// `split_weight` (may be null; one per variable): the largest difference between neighbouring
   /// ratios along each variable, where splitting would tighten the enclosure most.
   bool enclose(const double* c, const double* r, double& lower, double& upper, double* split_weight = nullptr) const;
+  /// The pieces of one box cut along variable l share every variable but l, so the contraction
+  /// over those is done once for all of them (on a box cut in halves 2d − 2 of the 2d steps are
+  /// shared: d + 1 steps in place of 2d). `partial` receives it: the coefficients contracted on
+  /// the box (c, r) along every variable but l, variable l still in the trigonometric basis at its
+  /// own place in the layout. False (nothing written) when some r_v, v ≠ l, exceeds kMaxHalfWidth.
+  bool contract_except(const double* c, const double* r, int l, std::vector<double>& partial) const;
+  /// enclose() on the box (c, r) from contract_except(c', r', l, partial) of a box that differs from
+  /// this one at most in variable l: one contraction step (variable l), then the same enclosure,
+  /// error bound and split weights as enclose(), to the last bit.
+  bool enclose_piece(const std::vector<double>& partial, int l, const double* c, const double* r, double& lower,
+                     double& upper, double* split_weight = nullptr) const;
+  /// The least and largest of x[0..n) (n ≥ 1); a NaN or infinity among them gives −∞ and +∞, so an
+  /// enclosure read from them stays sound. Vectorised: std::minmax_element had been a fifth of a
+  /// 7-joint kc2 search.
+  static void range(const double* x, long n, double& lo, double& hi);
   /// The largest difference between neighbouring entries along each of the d variables of a
   /// ratio tensor x (index Σ_l j_l P^l), into w[0..d).
   static void neighbour_steps(const double* x, int d, int P, double* w);
