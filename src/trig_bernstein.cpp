@@ -272,10 +272,14 @@ const double* BernsteinForm::contract(const double* c, const double* r, double& 
   return in;
 }
 
-bool BernsteinForm::contract_except(const double* c, const double* r, int l, std::vector<double>& partial) const {
+bool BernsteinForm::contract_except(const double* c, const double* r, int l, Partial& partial) const {
   const int d = d_, P = P_;
-  if (d == 0 || K_ == 0) return true;  // nothing to contract: enclose_piece reads the coefficients
-  if (l < 0 || l >= d) throw std::invalid_argument("Bernstein form: no such variable");
+  if (l < 0 || l >= std::max(d, 1)) throw std::invalid_argument("Bernstein form: no such variable");
+  partial.c.assign(c, c + d);
+  partial.r.assign(r, r + d);
+  partial.cut = l;
+  partial.x.clear();
+  if (d == 0 || K_ == 0) return true;  // nothing to contract: enclose_piece encloses the coefficients
   std::array<VariableTable, 8> T;
   for (int v = 0; v < d; ++v) {
     if (v == l) continue;
@@ -297,7 +301,7 @@ bool BernsteinForm::contract_except(const double* c, const double* r, int l, std
     in = out;
     out = (out == buf[0].data()) ? buf[1].data() : buf[0].data();
   }
-  partial.assign(in, in + size);
+  partial.x.assign(in, in + size);
   return true;
 }
 
@@ -320,11 +324,16 @@ bool BernsteinForm::enclose(const double* c, const double* r, double& lower, dou
   return true;
 }
 
-bool BernsteinForm::enclose_piece(const std::vector<double>& partial, int l, const double* c, const double* r,
-                                  double& lower, double& upper, double* split_weight) const {
-  const int d = d_, P = P_;
+bool BernsteinForm::enclose_piece(const Partial& partial, const double* c, const double* r, double& lower, double& upper,
+                                  double* split_weight) const {
+  const int d = d_, P = P_, l = partial.cut;
+  if (static_cast<int>(partial.c.size()) != d || l < 0 || l >= std::max(d, 1))
+    throw std::logic_error("Bernstein form: a partial contraction of another form");
+  for (int v = 0; v < d; ++v)
+    if (v != l && (partial.c[v] != c[v] || partial.r[v] != r[v]))
+      throw std::logic_error("Bernstein form: a piece that differs from its box in a variable not cut");
   if (d == 0 || K_ == 0) return enclose(c, r, lower, upper, split_weight);
-  if (partial.size() != a_.size()) throw std::invalid_argument("Bernstein form: partial contraction of another form");
+  if (partial.x.size() != a_.size()) throw std::logic_error("Bernstein form: a partial contraction of another form");
   std::array<VariableTable, 8> T;
   double eps = 0;
   if (!box_tables(c, r, d, K_, a1_, radius_, T, eps)) return false;
@@ -333,8 +342,8 @@ bool BernsteinForm::enclose_piece(const std::vector<double>& partial, int l, con
   const long B = static_cast<long>(a_.size()) / (A * P);
   auto& buf = contraction_buffers(a_.size());
   double* x = buf[0].data();
-  if (P == 5) contract_axis<5>(partial.data(), A, B, T[l].T, x);
-  else contract_axis<3>(partial.data(), A, B, T[l].T, x);
+  if (P == 5) contract_axis<5>(partial.x.data(), A, B, T[l].T, x);
+  else contract_axis<3>(partial.x.data(), A, B, T[l].T, x);
   double lo = 0, hi = 0;
   range(x, static_cast<long>(a_.size()), lo, hi);
   lower = detail::next_down(lo - eps);

@@ -261,9 +261,9 @@ class BoxBounder {
       r[l] = up(std::max(up(b.hi[l] - c[l]), up(c[l] - b.lo[l])));
     }
   }
-  /// `partial`, when given: the Bernstein contraction over every variable but `cut` of the box
-  /// this one was cut from along `cut` (BernsteinForm::contract_except).
-  void operator()(Box& b, const std::vector<double>* partial = nullptr, int cut = -1) {
+  /// `partial`, when given: the Bernstein contraction over every variable but one of the box this
+  /// one was cut from along it (BernsteinForm::contract_except).
+  void operator()(Box& b, const BernsteinForm::Partial* partial = nullptr) {
     const int d = f_.d;
     std::array<double, kMaxVars> c{}, r{}, w{};
     centre(b, d, c, r);
@@ -273,7 +273,7 @@ class BoxBounder {
     // form on every box of the 7-joint searches); the Taylor form on the wide boxes, and on the
     // narrowest too, where its cubic convergence can win at tight tolerances.
     double lo = 0, hi = 0;
-    const bool bern = partial ? f_.bernstein.enclose_piece(*partial, cut, c.data(), r.data(), lo, hi, w.data())
+    const bool bern = partial ? f_.bernstein.enclose_piece(*partial, c.data(), r.data(), lo, hi, w.data())
                               : f_.bernstein.enclose(c.data(), r.data(), lo, hi, w.data());
     b.upper = f_.global;
     if (bern) {
@@ -447,7 +447,7 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
   auto last_progress = start;
   auto worker = [&] {
     long since_check = 0;
-    std::vector<double> partial;  // the shared contraction of the pieces of the box being cut
+    BernsteinForm::Partial partial;  // the shared contraction of the pieces of the box being cut
     for (;;) {
       Entry e;
       {
@@ -489,7 +489,7 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
         Box& c = kids[part].box;
         c.lo[l] = cut_point(b.lo[l], b.hi[l], parts, part);
         c.hi[l] = cut_point(b.lo[l], b.hi[l], parts, part + 1);
-        if (shared) bound(c, &partial, l);
+        if (shared) bound(c, &partial);
         else bound(c);
         offer(f, c);
       }

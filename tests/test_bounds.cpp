@@ -151,7 +151,8 @@ TEST_P(RandomRobotBounds, CertifiedBoundIsNeverBelowSampledMaxima) {
   EXPECT_LE(r.get("kM").attained, 2 * r.get("kc1").bound * (1 + 1e-12));
 }
 
-// n ≤ 3 to tolerance; larger n with a time limit (the bound stays sound when stopped early).
+// n ≤ 3 to tolerance; larger n with a time limit (the bound stays sound when stopped early); a
+// 7-joint robot at 1e-2 with 20 s per constant (in Release each completes within it).
 // 30,000 samples (and the compass search from the 10 best) at n = 5, 6: the sampling of the
 // Christoffel derivatives is what these two cost (80 s of the Release suite at 100,000, 300 s
 // under the sanitizers), and their bounds, stopped at 2 s, sit 5 % to 100 % above any maximum.
@@ -159,7 +160,7 @@ INSTANTIATE_TEST_SUITE_P(Seeds, RandomRobotBounds,
                          ::testing::Values(RandomCase{2, 1, 1e-6, 60, 100000}, RandomCase{2, 2, 1e-6, 60, 100000},
                                            RandomCase{3, 3, 1e-5, 60, 100000}, RandomCase{3, 4, 1e-5, 60, 100000},
                                            RandomCase{4, 5, 1e-3, 2, 100000}, RandomCase{5, 6, 1e-3, 2, 30000},
-                                           RandomCase{6, 7, 1e-3, 2, 30000}),
+                                           RandomCase{6, 7, 1e-3, 2, 30000}, RandomCase{7, 2, 1e-2, 20, 10000}),
                          [](const auto& pinfo) {
                            return "n" + std::to_string(pinfo.param.n) + "_seed" + std::to_string(pinfo.param.seed);
                          });

@@ -270,7 +270,7 @@ TEST(BernsteinForm, PiecesFromTheSharedContractionEncloseAsTheWholeContraction) 
           r[v] = BernsteinForm::kMaxHalfWidth * (0.02 + 0.98 * w(rng));
         }
         for (int l = 0; l < d; ++l) {
-          std::vector<double> partial;
+          BernsteinForm::Partial partial;
           ASSERT_TRUE(form.contract_except(c.data(), r.data(), l, partial));
           for (int part = 0; part < 2; ++part) {
             std::vector<double> pc = c, pr = r;
@@ -279,7 +279,7 @@ TEST(BernsteinForm, PiecesFromTheSharedContractionEncloseAsTheWholeContraction) 
             double lo = 0, hi = 0, lo1 = 0, hi1 = 0;
             std::vector<double> sw(d), sw1(d);
             ASSERT_TRUE(form.enclose(pc.data(), pr.data(), lo, hi, sw.data()));
-            ASSERT_TRUE(form.enclose_piece(partial, l, pc.data(), pr.data(), lo1, hi1, sw1.data()));
+            ASSERT_TRUE(form.enclose_piece(partial, pc.data(), pr.data(), lo1, hi1, sw1.data()));
             const double scale = 1e-13 * std::max(1.0, std::fabs(hi) + std::fabs(lo));
             EXPECT_NEAR(lo1, lo, scale) << "K " << K << " d " << d << " l " << l;
             EXPECT_NEAR(hi1, hi, scale) << "K " << K << " d " << d << " l " << l;
@@ -307,10 +307,15 @@ TEST(BernsteinForm, PiecesFromTheSharedContractionEncloseAsTheWholeContraction) 
   g.K = 2;
   g.c.assign(25, Interval(1.0));
   const BernsteinForm form(g);
-  std::vector<double> partial;
+  BernsteinForm::Partial partial;
   const double c[2] = {0, 0}, r[2] = {0.5, 2.0};
-  EXPECT_TRUE(form.contract_except(c, r, 1, partial));  // the cut variable may be wide: its pieces are narrower
   EXPECT_FALSE(form.contract_except(c, r, 0, partial));
+  EXPECT_TRUE(form.contract_except(c, r, 1, partial));  // the cut variable may be wide: its pieces are narrower
+  // a piece that differs from the box in a variable not cut is refused, not enclosed
+  double lo = 0, hi = 0;
+  const double piece_c[2] = {0, 0.5}, piece_r[2] = {0.5, 0.5}, other_c[2] = {0.1, 0.5};
+  EXPECT_TRUE(form.enclose_piece(partial, piece_c, piece_r, lo, hi));
+  EXPECT_THROW(form.enclose_piece(partial, other_c, piece_r, lo, hi), std::logic_error);
 }
 
 // The enclosure of a box does not depend on the boxes enclosed before it on the same thread (the

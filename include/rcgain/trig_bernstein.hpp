@@ -42,17 +42,24 @@ class BernsteinForm {
   /// `split_weight` (may be null; one per variable): the largest difference between neighbouring
   /// ratios along each variable, where splitting would tighten the enclosure most.
   bool enclose(const double* c, const double* r, double& lower, double& upper, double* split_weight = nullptr) const;
+  /// The contraction over every variable but `cut` of a box (contract_except), with the box it was
+  /// made on: enclose_piece refuses a box that differs from it in another variable.
+  struct Partial {
+    std::vector<double> x;  ///< the layout of the coefficients, variable `cut` still in the trigonometric basis
+    std::vector<double> c, r;
+    int cut = -1;
+  };
   /// The pieces of one box cut along variable l share every variable but l, so the contraction
   /// over those is done once for all of them (on a box cut in halves 2d − 2 of the 2d steps are
-  /// shared: d + 1 steps in place of 2d). `partial` receives it: the coefficients contracted on
-  /// the box (c, r) along every variable but l, variable l still in the trigonometric basis at its
-  /// own place in the layout. False (nothing written) when some r_v, v ≠ l, exceeds kMaxHalfWidth.
-  bool contract_except(const double* c, const double* r, int l, std::vector<double>& partial) const;
-  /// enclose() on the box (c, r) from contract_except(c', r', l, partial) of a box that differs from
-  /// this one at most in variable l: one contraction step (variable l), then the same enclosure,
-  /// error bound and split weights as enclose(), to the last bit.
-  bool enclose_piece(const std::vector<double>& partial, int l, const double* c, const double* r, double& lower,
-                     double& upper, double* split_weight = nullptr) const;
+  /// shared: d + 1 steps in place of 2d). False (nothing written) when some r_v, v ≠ l, exceeds
+  /// kMaxHalfWidth.
+  bool contract_except(const double* c, const double* r, int l, Partial& partial) const;
+  /// enclose() on the box (c, r) from the Partial of a box that differs from this one at most in
+  /// variable partial.cut: one contraction step (that variable), then the same enclosure, error
+  /// bound and split weights as enclose(), equal to rounding (both within the error bound: the same
+  /// d nested sums, in another order). Throws std::logic_error for a box that differs elsewhere.
+  bool enclose_piece(const Partial& partial, const double* c, const double* r, double& lower, double& upper,
+                     double* split_weight = nullptr) const;
   /// The least and largest of x[0..n) (n ≥ 1); a NaN or infinity among them gives −∞ and +∞, so an
   /// enclosure read from them stays sound. Vectorised: std::minmax_element had been a fifth of a
   /// 7-joint kc2 search.
