@@ -244,6 +244,28 @@ std::array<std::vector<double>, 2>& contraction_buffers(std::size_t size) {
   return buf;
 }
 
+/// The d contraction steps over the coefficients a: step q takes the slowest tensor dimension
+/// (variable d−1−q) and appends its Bernstein index as the fastest, so after d steps every
+/// variable is in the Bernstein basis — but variable `skip` (−1: none), whose step only moves the
+/// layout on (it stays in the trigonometric basis). The result is in a per-thread buffer.
+const double* contract_steps(const std::vector<double>& a, int d, int P, const std::array<VariableTable, 8>& T, int skip) {
+  auto& buf = contraction_buffers(a.size());
+  const double* in = a.data();
+  double* out = buf[0].data();
+  const long S = static_cast<long>(a.size()) / P;
+  for (int q = 0; q < d; ++q) {
+    const int v = d - 1 - q;
+    if (v == skip) {
+      if (P == 5) rotate_step<5>(in, S, out);
+      else rotate_step<3>(in, S, out);
+    } else if (P == 5) contract_step<5>(in, S, T[v].T, out);
+    else contract_step<3>(in, S, T[v].T, out);
+    in = out;
+    out = (out == buf[0].data()) ? buf[1].data() : buf[0].data();
+  }
+  return in;
+}
+
 }  // namespace
 
 const double* BernsteinForm::contract(const double* c, const double* r, double& error) const {
@@ -255,21 +277,7 @@ const double* BernsteinForm::contract(const double* c, const double* r, double& 
   // per variable: T_l, its largest entry β_l and its radius δ_l
   std::array<VariableTable, 8> T;
   if (!box_tables(c, r, d, K_, a1_, radius_, T, error)) return nullptr;
-  // the contraction: step q takes the slowest tensor dimension (variable d−1−q) and appends its
-  // Bernstein index as the fastest; after d steps every variable is in the Bernstein basis
-  const std::size_t size = a_.size();
-  auto& buf = contraction_buffers(size);
-  const double* in = a_.data();
-  double* out = buf[0].data();
-  const long S = static_cast<long>(size) / P;
-  for (int q = 0; q < d; ++q) {
-    const auto& Tl = T[d - 1 - q].T;
-    if (P == 5) contract_step<5>(in, S, Tl, out);
-    else contract_step<3>(in, S, Tl, out);
-    in = out;
-    out = (out == buf[0].data()) ? buf[1].data() : buf[0].data();
-  }
-  return in;
+  return contract_steps(a_, d, P, T, -1);
 }
 
 bool BernsteinForm::contract_except(const double* c, const double* r, int l, Partial& partial) const {
@@ -280,28 +288,15 @@ bool BernsteinForm::contract_except(const double* c, const double* r, int l, Par
   partial.cut = l;
   partial.x.clear();
   if (d == 0 || K_ == 0) return true;  // nothing to contract: enclose_piece encloses the coefficients
+  if (d > 8) throw std::invalid_argument("Bernstein form: more than 8 variables");
   std::array<VariableTable, 8> T;
   for (int v = 0; v < d; ++v) {
     if (v == l) continue;
     if (!(r[v] <= kMaxHalfWidth)) return false;
     if (!cached_table(c[v], r[v], K_, T[v])) return false;
   }
-  const std::size_t size = a_.size();
-  auto& buf = contraction_buffers(size);
-  const double* in = a_.data();
-  double* out = buf[0].data();
-  const long S = static_cast<long>(size) / P;
-  for (int q = 0; q < d; ++q) {
-    const int v = d - 1 - q;
-    if (v == l) {
-      if (P == 5) rotate_step<5>(in, S, out);
-      else rotate_step<3>(in, S, out);
-    } else if (P == 5) contract_step<5>(in, S, T[v].T, out);
-    else contract_step<3>(in, S, T[v].T, out);
-    in = out;
-    out = (out == buf[0].data()) ? buf[1].data() : buf[0].data();
-  }
-  partial.x.assign(in, in + size);
+  const double* x = contract_steps(a_, d, P, T, l);
+  partial.x.assign(x, x + a_.size());
   return true;
 }
 
@@ -312,15 +307,25 @@ bool BernsteinForm::ratios(const double* c, const double* r, std::vector<double>
   return true;
 }
 
+namespace {
+
+/// The enclosure read from the n ratios x, each within eps of its exact value (their least and
+/// largest, widened by eps and rounded outward), and the split weights when asked for.
+void read_enclosure(const double* x, long n, int d, int P, double eps, double& lower, double& upper, double* split_weight) {
+  double lo = 0, hi = 0;
+  BernsteinForm::range(x, n, lo, hi);
+  lower = detail::next_down(lo - eps);
+  upper = up(hi + eps);
+  if (split_weight) BernsteinForm::neighbour_steps(x, d, P, split_weight);
+}
+
+}  // namespace
+
 bool BernsteinForm::enclose(const double* c, const double* r, double& lower, double& upper, double* split_weight) const {
   double eps = 0;
   const double* x = contract(c, r, eps);
   if (!x) return false;
-  double lo = 0, hi = 0;
-  range(x, static_cast<long>(a_.size()), lo, hi);
-  lower = detail::next_down(lo - eps);
-  upper = up(hi + eps);
-  if (split_weight) neighbour_steps(x, d_, P_, split_weight);
+  read_enclosure(x, static_cast<long>(a_.size()), d_, P_, eps, lower, upper, split_weight);
   return true;
 }
 
@@ -344,11 +349,7 @@ bool BernsteinForm::enclose_piece(const Partial& partial, const double* c, const
   double* x = buf[0].data();
   if (P == 5) contract_axis<5>(partial.x.data(), A, B, T[l].T, x);
   else contract_axis<3>(partial.x.data(), A, B, T[l].T, x);
-  double lo = 0, hi = 0;
-  range(x, static_cast<long>(a_.size()), lo, hi);
-  lower = detail::next_down(lo - eps);
-  upper = up(hi + eps);
-  if (split_weight) neighbour_steps(x, d, P, split_weight);
+  read_enclosure(x, static_cast<long>(a_.size()), d, P, eps, lower, upper, split_weight);
   return true;
 }
 
