@@ -1178,7 +1178,7 @@ std::vector<BoundConstant> search_constants(const Robot& robot, const std::vecto
                                             const std::vector<std::vector<PreparedSearch>>& preps,
                                             const BoundsOptions& options, Clock::time_point start) {
   struct Job {
-    std::size_t constant = 0, mass = 0;
+    std::size_t constant = 0;  ///< its index in `names`; its payload masses in order (results are read in job order)
     SearchBudget budget;
     BranchAndBoundSummary result;
     std::exception_ptr error;
@@ -1189,7 +1189,6 @@ std::vector<BoundConstant> search_constants(const Robot& robot, const std::vecto
     for (std::size_t m = 0; m < preps[k].size(); ++m) {
       auto job = std::make_unique<Job>();
       job->constant = k;
-      job->mass = m;
       BranchAndBoundOptions bo = search_options(names[k], robot.dof(), m, preps[k].size(), options);
       bo.budget = &job->budget;
       Job* j = job.get();
