@@ -36,12 +36,11 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(urdfdom REQUIRED)
 find_package(tinyxml2 REQUIRED)
-find_package(OpenSSL REQUIRED)
 find_package(Threads REQUIRED)
 find_package(NLopt REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
-# rcgain serve's HTTP server (Debian's libcpp-httplib-dev, built as a library); the CLI only
+# rcgain serve's HTTP server (Debian's libcpp-httplib-dev, built as a library); its module only
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 # Warnings for project code only.
@@ -52,6 +51,7 @@ set(RCGAIN_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
 add_library(rcgain
   src/json_field.cpp
   src/io.cpp
+  src/sha256.cpp
   src/robot_json.cpp
   src/robot_urdf.cpp
   src/robot_validate.cpp
@@ -98,7 +98,7 @@ target_compile_options(rcgain PRIVATE ${RCGAIN_WARNINGS})
 target_compile_definitions(rcgain PUBLIC RCGAIN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(rcgain
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE ${urdfdom_LIBRARIES} tinyxml2::tinyxml2 OpenSSL::Crypto NLopt::nlopt PkgConfig::IPOPT)
+  PRIVATE ${urdfdom_LIBRARIES} tinyxml2::tinyxml2 NLopt::nlopt PkgConfig::IPOPT)
 target_include_directories(rcgain SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})
 
 add_executable(rcgain_cli
@@ -114,8 +114,20 @@ add_executable(rcgain_cli
 )
 set_target_properties(rcgain_cli PROPERTIES OUTPUT_NAME rcgain)
 target_compile_options(rcgain_cli PRIVATE ${RCGAIN_WARNINGS})
-target_link_libraries(rcgain_cli PRIVATE rcgain CLI11::CLI11 PkgConfig::HTTPLIB)
-target_compile_definitions(rcgain_cli PRIVATE RCGAIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(rcgain_cli PRIVATE rcgain CLI11::CLI11 ${CMAKE_DL_LIBS})
+# rcgain serve's HTTP transport, loaded by `rcgain serve` alone (src/cli/http_server.hpp says why):
+# beside the executable in the build tree, in LIBDIR/rcgain when installed.
+include(GNUInstallDirs)
+add_library(rcgain_http MODULE src/cli/http_server.cpp)
+set_target_properties(rcgain_http PROPERTIES PREFIX "" OUTPUT_NAME rcgain_http
+  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR} CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+target_compile_options(rcgain_http PRIVATE ${RCGAIN_WARNINGS})
+target_link_libraries(rcgain_http PRIVATE PkgConfig::HTTPLIB Threads::Threads)
+add_dependencies(rcgain_cli rcgain_http)
+file(RELATIVE_PATH RCGAIN_HTTP_MODULE_FROM_BINDIR ${CMAKE_INSTALL_FULL_BINDIR}
+  ${CMAKE_INSTALL_FULL_LIBDIR}/rcgain/rcgain_http.so)
+target_compile_definitions(rcgain_cli PRIVATE RCGAIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  RCGAIN_HTTP_MODULE_FROM_BINDIR="${RCGAIN_HTTP_MODULE_FROM_BINDIR}")
 
 # The embedding example: the controller in a 1 kHz loop against the simulated plant.
 add_executable(embed_controller examples/embed_controller.cpp)
@@ -152,6 +164,7 @@ install(TARGETS rcgain rcgain_cli EXPORT rcgainTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS rcgain_http LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/rcgain)
 install(DIRECTORY include/rcgain DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 include(CMakePackageConfigHelpers)
 set(RCGAIN_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/rcgain)

@@ -15,8 +15,6 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <openssl/evp.h>
-
 #include "rcgain/error.hpp"
 
 namespace rcgain {
@@ -105,20 +103,6 @@ void write_files_atomic(const std::vector<std::pair<std::string, std::string>>& 
       throw InputError(staged[k].second, "", std::string("cannot replace: ") + std::strerror(e));
     }
   if (!to_stdout.empty()) std::cout << to_stdout << std::flush;
-}
-
-std::string sha256_hex(const std::string& data) {
-  unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  if (EVP_Digest(data.data(), data.size(), md, &len, EVP_sha256(), nullptr) != 1)
-    throw std::runtime_error("SHA-256 failed");
-  static const char* hex = "0123456789abcdef";
-  std::string out;
-  for (unsigned int i = 0; i < len; ++i) {
-    out += hex[md[i] >> 4];
-    out += hex[md[i] & 15];
-  }
-  return out;
 }
 
 }  // namespace rcgain

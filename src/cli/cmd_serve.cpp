@@ -1,7 +1,8 @@
 // rcgain serve [CASE] [--port P] [--out DIR] [--pareto FILE | --no-pareto] [--margin M]
 //   [--torque-margin M] [--constants certified|reported] [--bounds FILE | --tol T --max-seconds S]
 //   [--quiet]
-// The design page: an HTTP server (Debian's cpp-httplib) bound to 127.0.0.1 serving the page
+// The design page: an HTTP server (Debian's cpp-httplib, loaded at run time: http_server.hpp)
+// bound to 127.0.0.1 serving the page
 // (src/web/), its charting library (Plotly, installed from npm into tools/web/ by tools/setup.sh:
 // no CDN, works offline) and a JSON API over DesignSession (design_session.hpp):
 //   GET  /api/info, GET /api/pareto, POST /api/contour, /api/certify, /api/simulate, /api/save.
@@ -9,25 +10,50 @@
 // or Origin is not this server (DNS rebinding, cross-site pages) and POSTs that are not JSON
 // (415: a cross-site form cannot send application/json without a preflight this server never
 // answers). Bodies are limited to 64 KiB; bad fields are 400 with the JSON pointer.
-#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
-#include <iostream>
 #include <memory>
 #include <pthread.h>
-#include <thread>
+#include <stdexcept>
 
-#include <httplib.h>
+#include <dlfcn.h>
+#include <unistd.h>
 
 #include "cli_common.hpp"
+#include "http_server.hpp"
 #include "rcgain/design_session.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/io.hpp"
 
 namespace rcgain::cli {
 
+HttpServeFn load_http_server() {
+  // beside the executable (the build tree), or in the install tree's library directory
+  std::filesystem::path exe;
+  {
+    std::error_code ec;
+    exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  }
+  const std::filesystem::path dir = exe.parent_path();
+  const std::vector<std::filesystem::path> candidates{dir / "rcgain_http.so", dir / RCGAIN_HTTP_MODULE_FROM_BINDIR};
+  std::string tried;
+  for (const auto& c : candidates) {
+    if (void* h = ::dlopen(c.c_str(), RTLD_NOW | RTLD_LOCAL)) {
+      if (void* fn = ::dlsym(h, kHttpServeSymbol)) return reinterpret_cast<HttpServeFn>(fn);
+      tried += "\n  " + c.string() + ": no symbol " + kHttpServeSymbol;
+    } else {
+      tried += "\n  " + c.string() + ": " + ::dlerror();
+    }
+  }
+  throw std::runtime_error("rcgain serve cannot load its HTTP module rcgain_http.so (rebuild or reinstall rcgain); tried:" + tried);
+}
+
 namespace {
+
+struct Asset {
+  std::string path, type, body;
+};
 
 struct ServeCliOptions : DesignCommandOptions {
   std::string pareto;
@@ -35,22 +61,17 @@ struct ServeCliOptions : DesignCommandOptions {
   bool no_pareto = false;
 };
 
-/// 127.0.0.0/8, ::1 and ::ffff:127.x (an IPv4 loopback peer seen on an IPv6 socket).
-bool is_loopback(const std::string& addr) {
-  return addr.rfind("127.", 0) == 0 || addr == "::1" || addr.rfind("::ffff:127.", 0) == 0;
-}
-
-struct Asset {
-  std::string path, type, body;
-};
-
-// Debian's httplib compresses "text/*", "application/javascript" and "application/json" bodies with
-// Brotli at its slowest quality when the browser accepts it: 13 s for Plotly's 4.8 MB, 1 s for a
-// contour grid, on this loopback-only server where compression saves nothing. A charset parameter
-// keeps the types standard and, not being an exact match, leaves the bodies as they are.
-void reply_json(httplib::Response& res, int status, const nlohmann::json& j) {
-  res.status = status;
-  res.set_content(j.dump(), "application/json; charset=utf-8");
+/// A route's reply: the session's JSON, or its exception as 400 (bad field, with the JSON
+/// pointer) or 500.
+template <class F>
+HttpReply answer(F&& f) {
+  try {
+    return {200, f().dump()};
+  } catch (const InputError& e) {
+    return {400, nlohmann::json{{"error", e.what()}}.dump()};
+  } catch (const std::exception& e) {
+    return {500, nlohmann::json{{"error", std::string("internal error: ") + e.what()}}.dump()};
+  }
 }
 
 }  // namespace
@@ -81,8 +102,10 @@ void add_serve(CLI::App& app, int& exit_code) {
     so.pareto_file = o->pareto;
     so.compute_pareto = !o->no_pareto;
     so.pareto.verify_agreement = false;  // the page's front; Save verifies in full
+    const HttpServeFn serve = load_http_server();  // before the front is computed: a broken install fails at once
 
-    // SIGINT and SIGTERM go to one thread that stops the server (no work in a signal handler)
+    // SIGINT and SIGTERM are blocked in every thread before any starts (the session's workers
+    // inherit the mask); the module waits for them on one thread that stops the server
     sigset_t stop_signals;
     sigemptyset(&stop_signals);
     sigaddset(&stop_signals, SIGINT);
@@ -91,69 +114,26 @@ void add_serve(CLI::App& app, int& exit_code) {
 
     DesignSession session(std::move(c), so);
     end_progress(so.tune.bounds);
-    httplib::Server svr;
-    svr.set_payload_max_length(64 * 1024);
-    const int port = o->port == 0 ? svr.bind_to_any_port("127.0.0.1") : (svr.bind_to_port("127.0.0.1", o->port) ? o->port : -1);
-    if (port < 0) throw InputError("", "--port", std::to_string(o->port) + " cannot be bound on 127.0.0.1 (in use?)");
-    const std::string p = std::to_string(port);
-    const std::vector<std::string> hosts{"127.0.0.1:" + p, "localhost:" + p};
-    svr.set_pre_routing_handler([hosts](const httplib::Request& req, httplib::Response& res) {
-      const std::string host = req.get_header_value("Host"), origin = req.get_header_value("Origin");
-      const bool host_ok = std::find(hosts.begin(), hosts.end(), host) != hosts.end();
-      const bool origin_ok = origin.empty() || std::find_if(hosts.begin(), hosts.end(), [&](const std::string& h) {
-                                                 return origin == "http://" + h;
-                                               }) != hosts.end();
-      if (!is_loopback(req.remote_addr) || !host_ok || !origin_ok) {
-        reply_json(res, 403, {{"error", "refused: rcgain serve answers only this machine's loopback interface, addressed as " + hosts.front()}});
-        return httplib::Server::HandlerResponse::Handled;
-      }
-      if (req.method == "POST" && req.get_header_value("Content-Type").rfind("application/json", 0) != 0) {
-        reply_json(res, 415, {{"error", "POST bodies must be application/json"}});
-        return httplib::Server::HandlerResponse::Handled;
-      }
-      return httplib::Server::HandlerResponse::Unhandled;
-    });
-    svr.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
-      try {
-        std::rethrow_exception(ep);
-      } catch (const InputError& e) {
-        reply_json(res, 400, {{"error", e.what()}});
-      } catch (const std::exception& e) {
-        reply_json(res, 500, {{"error", std::string("internal error: ") + e.what()}});
-      } catch (...) {
-        reply_json(res, 500, {{"error", "internal error"}});
-      }
-    });
-    for (const Asset& a : assets)
-      svr.Get(a.path, [&a](const httplib::Request&, httplib::Response& res) {
-        res.set_header("Cache-Control", "no-store");
-        res.set_header("X-Content-Type-Options", "nosniff");
-        res.set_content(a.body, a.type);
-      });
-    svr.Get("/favicon.ico", [](const httplib::Request&, httplib::Response& res) { res.status = 204; });
-    svr.Get("/api/info", [&](const httplib::Request&, httplib::Response& res) { reply_json(res, 200, session.info()); });
-    svr.Get("/api/pareto", [&](const httplib::Request&, httplib::Response& res) { reply_json(res, 200, session.pareto()); });
+    HttpSite site;
+    site.port = o->port;
+    for (Asset& a : assets) site.assets.push_back({a.path, a.type, std::move(a.body)});
+    site.gets.emplace_back("/api/info", [&session] { return answer([&] { return session.info(); }); });
+    site.gets.emplace_back("/api/pareto", [&session] { return answer([&] { return session.pareto(); }); });
     auto post = [&](const std::string& path, nlohmann::json (DesignSession::*fn)(const nlohmann::json&) const) {
-      svr.Post(path, [&session, fn, path](const httplib::Request& req, httplib::Response& res) {
-        const nlohmann::json body = parse_json(req.body, "<" + path.substr(5) + " request>");
-        reply_json(res, 200, (session.*fn)(body));
+      site.posts.emplace_back(path, [&session, fn, path](const std::string& body) {
+        return answer([&] { return (session.*fn)(parse_json(body, "<" + path.substr(5) + " request>")); });
       });
     };
     post("/api/contour", &DesignSession::contour);
     post("/api/certify", &DesignSession::certify);
     post("/api/simulate", &DesignSession::simulate);
     post("/api/save", &DesignSession::save);
-
-    std::thread stopper([&svr, stop_signals] {
-      int sig = 0;
-      sigwait(&stop_signals, &sig);
-      svr.stop();
-    });
-    std::printf("rcgain serve: http://127.0.0.1:%d/ (%s; Ctrl-C stops)\n", port, session.info()["case"].get<std::string>().c_str());
-    std::fflush(stdout);
-    svr.listen_after_bind();
-    pthread_kill(stopper.native_handle(), SIGTERM);  // when the server stopped by itself
-    stopper.join();
+    const std::string name = session.info()["case"].get<std::string>();
+    site.on_bound = [&name](int port) {
+      std::printf("rcgain serve: http://127.0.0.1:%d/ (%s; Ctrl-C stops)\n", port, name.c_str());
+      std::fflush(stdout);
+    };
+    if (serve(&site) != 0) throw InputError("", "--port", std::to_string(o->port) + " cannot be bound on 127.0.0.1 (in use?)");
     exit_code = kOk;
   });
 }

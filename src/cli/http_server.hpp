@@ -1,0 +1,50 @@
+// The interface between `rcgain serve` and the HTTP transport it loads at run time
+// (http_server.cpp, built as the module rcgain_http.so).
+//
+// Why a module: Debian's cpp-httplib is a shared library built with OpenSSL, zlib and Brotli, and
+// linking it into the rcgain executable made every rcgain process load and relocate those six
+// libraries: about 5 ms of start-up on the benchmark machine (perf stat of an empty program with
+// and without them), a tenth of the 50 ms a whole `rcgain simulate` of the paper case may take
+// (issue 16). Only `serve` needs them, so only `serve` loads them (load_http_server).
+//
+// The module is pure transport: it knows nothing of rcgain's types. Routes are std::functions
+// returning a status and a JSON body; exceptions are turned into replies on rcgain's side.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace rcgain::cli {
+
+struct HttpAsset {
+  std::string path, type, body;
+};
+
+struct HttpReply {
+  int status = 200;
+  std::string json;
+};
+
+/// What `rcgain serve` serves, and where.
+struct HttpSite {
+  std::vector<HttpAsset> assets;
+  std::vector<std::pair<std::string, std::function<HttpReply()>>> gets;
+  /// POST routes: called with the request body (already checked to be application/json).
+  std::vector<std::pair<std::string, std::function<HttpReply(const std::string&)>>> posts;
+  int port = 8050;  ///< 0: any free port
+  /// Called once bound, with the port, before the server starts listening.
+  std::function<void(int)> on_bound;
+};
+
+/// The module's entry point: binds 127.0.0.1 and serves until SIGINT or SIGTERM. Returns 0 when
+/// stopped, 1 when the port cannot be bound.
+using HttpServeFn = int (*)(const HttpSite*);
+inline constexpr const char* kHttpServeSymbol = "rcgain_http_serve";
+
+/// Loads rcgain_http.so from beside the executable or from its install directory and returns
+/// its entry point; throws std::runtime_error naming the paths tried when it cannot.
+HttpServeFn load_http_server();
+
+}  // namespace rcgain::cli

@@ -1,0 +1,97 @@
+// SHA-256 (FIPS 180-4, Secure Hash Standard, Section 6.2) for sha256_hex (io.hpp): the digests
+// that tie a certificate and a bounds file to the exact inputs they were made from.
+//
+// Written here rather than taken from OpenSSL's libcrypto: linking libcrypto (4.5 MB) cost every
+// rcgain process about 3 ms of start-up on the benchmark machine (loading and relocating it,
+// measured with perf stat on an empty program linked with and without it), a tenth of the 50 ms
+// a whole `rcgain simulate` of the paper case may take (issue 16); hashing a case file is a few
+// microseconds either way. tests/test_sha256.cpp checks it against FIPS 180-2's examples and
+// against OpenSSL's EVP_sha256 on random messages of every length around the block boundaries.
+#include <array>
+#include <cstdint>
+#include <cstring>
+#include <string>
+
+#include "rcgain/io.hpp"
+
+namespace rcgain {
+
+namespace {
+
+constexpr std::array<std::uint32_t, 64> kRound = {
+    0x428a2f98, 0x71374491, 0xb5c0fbcf, 0xe9b5dba5, 0x3956c25b, 0x59f111f1, 0x923f82a4, 0xab1c5ed5,
+    0xd807aa98, 0x12835b01, 0x243185be, 0x550c7dc3, 0x72be5d74, 0x80deb1fe, 0x9bdc06a7, 0xc19bf174,
+    0xe49b69c1, 0xefbe4786, 0x0fc19dc6, 0x240ca1cc, 0x2de92c6f, 0x4a7484aa, 0x5cb0a9dc, 0x76f988da,
+    0x983e5152, 0xa831c66d, 0xb00327c8, 0xbf597fc7, 0xc6e00bf3, 0xd5a79147, 0x06ca6351, 0x14292967,
+    0x27b70a85, 0x2e1b2138, 0x4d2c6dfc, 0x53380d13, 0x650a7354, 0x766a0abb, 0x81c2c92e, 0x92722c85,
+    0xa2bfe8a1, 0xa81a664b, 0xc24b8b70, 0xc76c51a3, 0xd192e819, 0xd6990624, 0xf40e3585, 0x106aa070,
+    0x19a4c116, 0x1e376c08, 0x2748774c, 0x34b0bcb5, 0x391c0cb3, 0x4ed8aa4a, 0x5b9cca4f, 0x682e6ff3,
+    0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208, 0x90befffa, 0xa4506ceb, 0xbef9a3f7, 0xc67178f2};
+
+constexpr std::uint32_t rotr(std::uint32_t x, int r) { return (x >> r) | (x << (32 - r)); }
+
+/// One 64-byte block into the state H (FIPS 180-4, 6.2.2).
+void compress(std::array<std::uint32_t, 8>& H, const unsigned char* block) {
+  std::uint32_t w[64];
+  for (int t = 0; t < 16; ++t)
+    w[t] = std::uint32_t(block[4 * t]) << 24 | std::uint32_t(block[4 * t + 1]) << 16 |
+           std::uint32_t(block[4 * t + 2]) << 8 | std::uint32_t(block[4 * t + 3]);
+  for (int t = 16; t < 64; ++t) {
+    const std::uint32_t s0 = rotr(w[t - 15], 7) ^ rotr(w[t - 15], 18) ^ (w[t - 15] >> 3);
+    const std::uint32_t s1 = rotr(w[t - 2], 17) ^ rotr(w[t - 2], 19) ^ (w[t - 2] >> 10);
+    w[t] = w[t - 16] + s0 + w[t - 7] + s1;
+  }
+  std::uint32_t a = H[0], b = H[1], c = H[2], d = H[3], e = H[4], f = H[5], g = H[6], h = H[7];
+  for (int t = 0; t < 64; ++t) {
+    const std::uint32_t S1 = rotr(e, 6) ^ rotr(e, 11) ^ rotr(e, 25);
+    const std::uint32_t ch = (e & f) ^ (~e & g);
+    const std::uint32_t t1 = h + S1 + ch + kRound[t] + w[t];
+    const std::uint32_t S0 = rotr(a, 2) ^ rotr(a, 13) ^ rotr(a, 22);
+    const std::uint32_t maj = (a & b) ^ (a & c) ^ (b & c);
+    const std::uint32_t t2 = S0 + maj;
+    h = g;
+    g = f;
+    f = e;
+    e = d + t1;
+    d = c;
+    c = b;
+    b = a;
+    a = t1 + t2;
+  }
+  H[0] += a;
+  H[1] += b;
+  H[2] += c;
+  H[3] += d;
+  H[4] += e;
+  H[5] += f;
+  H[6] += g;
+  H[7] += h;
+}
+
+}  // namespace
+
+std::string sha256_hex(const std::string& data) {
+  std::array<std::uint32_t, 8> H = {0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a,
+                                    0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19};
+  const auto* p = reinterpret_cast<const unsigned char*>(data.data());
+  const std::size_t len = data.size();
+  std::size_t off = 0;
+  for (; off + 64 <= len; off += 64) compress(H, p + off);
+  // padding (5.1.1): the rest, a 1 bit, zeros to 56 mod 64 bytes, the length in bits (big-endian)
+  unsigned char tail[128] = {};
+  const std::size_t rest = len - off;
+  std::memcpy(tail, p + off, rest);
+  tail[rest] = 0x80;
+  const std::size_t blocks = rest + 1 + 8 <= 64 ? 1 : 2;
+  const std::uint64_t bits = static_cast<std::uint64_t>(len) * 8;
+  for (int k = 0; k < 8; ++k) tail[blocks * 64 - 1 - k] = static_cast<unsigned char>(bits >> (8 * k));
+  for (std::size_t b = 0; b < blocks; ++b) compress(H, tail + 64 * b);
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  out.reserve(64);
+  for (std::uint32_t word : H)
+    for (int shift = 28; shift >= 0; shift -= 4) out += hex[(word >> shift) & 15];
+  return out;
+}
+
+}  // namespace rcgain
