@@ -80,7 +80,7 @@ const Transformed& coefficients() {
 }  // namespace
 
 RosenbrockW::RosenbrockW(OdeRhs f, WOperator w, int dim, double rtol_, double atol_)
-    : rtol(rtol_), atol(atol_), f_(std::move(f)), w_(std::move(w)), n_(dim), y_(dim), r_(dim), fy_(dim) {
+    : rtol(rtol_), atol(atol_), f_(std::move(f)), w_(std::move(w)), n_(dim), y_(dim), r_(dim), fy_(dim), scale_(dim) {
   for (auto& u : u_) u.resize(dim);
 }
 
@@ -132,13 +132,16 @@ bool RosenbrockW::try_step(double t, const std::vector<double>& x, const std::ve
   double err = 0;
   bool finite = true;
   const double* u3 = u_[3].data();
+  for (int l = 0; l < n; ++l) x_new[l] = x0[l] + k.m[0] * u0[l] + k.m[1] * u1[l] + k.m[2] * u2[l] + k.m[3] * u3[l];
+  double* sc = scale_.data();
+  const double* s = x_new.data();
+  if (error_scale_) error_scale_(x0, s, sc);
+  else
+    for (int l = 0; l < n; ++l) sc[l] = std::max(std::fabs(x0[l]), std::fabs(s[l]));
   for (int l = 0; l < n; ++l) {
-    const double s = x0[l] + k.m[0] * u0[l] + k.m[1] * u1[l] + k.m[2] * u2[l] + k.m[3] * u3[l];
-    const double e = k.e[0] * u0[l] + k.e[1] * u1[l] + k.e[2] * u2[l] + k.e[3] * u3[l];
-    x_new[l] = s;
-    const double sc = atol + rtol * std::max(std::fabs(x[l]), std::fabs(s));
-    err += (e / sc) * (e / sc);
-    finite = finite && std::isfinite(s);
+    const double e = (k.e[0] * u0[l] + k.e[1] * u1[l] + k.e[2] * u2[l] + k.e[3] * u3[l]) / (atol + rtol * sc[l]);
+    err += e * e;
+    finite = finite && std::isfinite(s[l]);
   }
   err = std::sqrt(err / n);
   if (!finite || !std::isfinite(err)) {

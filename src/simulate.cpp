@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <optional>
 #include <sstream>
@@ -111,13 +112,248 @@ class SmallLdlt {
   std::vector<double> dinv_;  ///< 1 / d_j
 };
 
+/// LU factorisation with partial pivoting of a small general matrix, P A = L U, and its solve
+/// (Golub and Van Loan, Alg. 3.4.1), for the Rosenbrock–W stage matrix. Hand-written for the same
+/// reason as SmallLdlt: at n ≤ 7 Eigen's dynamic-size PartialPivLU and its triangular-solve kernels
+/// were a tenth of the paper case's simulation. A zero pivot gives NaN, as in SmallLdlt.
+class SmallLu {
+ public:
+  /// Factors the row-major n × n matrix A (copied).
+  void compute(const double* A, int n) {
+    n_ = n;
+    lu_.assign(A, A + static_cast<std::size_t>(n) * n);
+    piv_.resize(n);
+    double* a = lu_.data();
+    for (int j = 0; j < n; ++j) {
+      int p = j;
+      for (int i = j + 1; i < n; ++i)
+        if (std::fabs(a[i * n + j]) > std::fabs(a[p * n + j])) p = i;
+      piv_[j] = p;
+      if (p != j)
+        for (int c = 0; c < n; ++c) std::swap(a[j * n + c], a[p * n + c]);
+      const double d = a[j * n + j];
+      const double di = d != 0 ? 1.0 / d : std::numeric_limits<double>::quiet_NaN();
+      for (int i = j + 1; i < n; ++i) {
+        const double l = a[i * n + j] * di;
+        a[i * n + j] = l;
+        for (int c = j + 1; c < n; ++c) a[i * n + c] -= l * a[j * n + c];
+      }
+    }
+  }
+  /// b ← A⁻¹ b.
+  void solve(double* b) const {
+    const int n = n_;
+    const double* a = lu_.data();
+    for (int j = 0; j < n; ++j)
+      if (piv_[j] != j) std::swap(b[j], b[piv_[j]]);
+    for (int i = 1; i < n; ++i) {
+      double s = b[i];
+      for (int c = 0; c < i; ++c) s -= a[i * n + c] * b[c];
+      b[i] = s;
+    }
+    for (int i = n - 1; i >= 0; --i) {
+      double s = b[i];
+      for (int c = i + 1; c < n; ++c) s -= a[i * n + c] * b[c];
+      b[i] = s / a[i * n + i];
+    }
+  }
+
+ private:
+  int n_ = 0;
+  std::vector<double> lu_;  ///< L (unit, strictly below the diagonal) and U, row-major
+  std::vector<int> piv_;    ///< row j was swapped with row piv_[j]
+};
+
 /// Every |x_i| ≤ limit (false for NaN and ±∞). One pass without early exit or branches, which the
 /// compiler vectorises: it runs on every step.
 bool within_limit(const std::vector<double>& x, double limit) {
-  int over = 0;
-  for (double v : x) over |= !(std::fabs(v) <= limit);
-  return over == 0;
+  // the largest |x_i| and a NaN flag, each a reduction the compiler keeps in vector registers
+  double top = 0;
+  bool nan = false;
+  for (double v : x) {
+    top = std::max(top, std::fabs(v));
+    nan |= v != v;
+  }
+  return !nan && top <= limit;
 }
+
+/// The oscillator bank's free motion over a step, which the Rosenbrock–W stepper takes exactly.
+///
+/// Over a step from t0 the bank's state x_b = [z; ż] of (12) splits as
+///     x_b(t0 + τ) = e^{τA} x_b(t0) + σ(τ),   A: z' = ż, ż' = −k²ω² z (the bank's own block),
+/// so that σ(0) = 0 and σ' = Aσ + B w (w = q̃̇ + αq̃): the bank's own equation, started from rest.
+/// The stepper integrates (robot, σ), whose Jacobian is the original system's (W serves
+/// unchanged), and adds the free rotation e^{τA}x_b(t0) in closed form: the oscillators' phase
+/// no longer costs steps (with the bank in the error norm as it stood, ż of harmonics 11 and 12
+/// set 58 % of the paper case's steps). Unlike a Lawson frame e^{−Aτ} rotating the whole bank
+/// (tried in session 17: more steps), σ stays in physical coordinates and obeys the bank's own
+/// equation, so the right-hand side of (robot, σ) is the original one evaluated on σ, except
+/// that the law's memory Σ Qk ż_k also takes the free part Σ Qk ż_k,free(τ)
+/// (ClosedLoopRhs::set_shift).
+class FreeBank {
+ public:
+  FreeBank(int n, int N, double omega)
+      : n_(n), N_(N), nN_(n * N), omega_(omega), xb0_(2 * n * N), xb0_acc_(2 * n * N), qzd0_(n * N), qwz0_(n * N),
+        k_(n * N), om_(n * N), inv_om_(n * N) {
+    for (int m = 0; m < nN_; ++m) {
+      k_[m] = m / n;
+      om_[m] = (k_[m] + 1) * omega;
+      inv_om_[m] = 1 / om_[m];
+    }
+    for (Slot& s : slots_) {
+      s.c.resize(N);
+      s.s.resize(N);
+    }
+  }
+  bool active() const { return N_ > 0; }
+  int begin() const { return 3 * n_; }  ///< the bank's first state index
+  /// A step (attempt) from t0 with the full state X0.
+  void start(double t0, const double* X0) {
+    t0_ = t0;
+    q_ = nullptr;  // free_memory's products are of the new start
+    std::copy(X0 + 3 * n_, X0 + 3 * n_ + 2 * nN_, xb0_.begin());
+  }
+  /// The attempt just started was accepted with step h: the interpolant's context.
+  void accept(double h) {
+    t0_acc_ = t0_;
+    h_acc_ = h;
+    xb0_acc_ = xb0_;
+  }
+  /// X = Y on the robot, Y + e^{τA}x_b(t0) on the bank (τ = t − t0); X may be Y.
+  void to_full(double t, const double* Y, double* X) { add_free(t - t0_, xb0_, Y, X); }
+  /// d += d/dτ e^{τA}x_b(t0) = (ż_free, −k²ω² z_free) on the bank: the full state's rate from σ's.
+  void to_full_rate(double t, double* d) {
+    const Slot& c = trig(t - t0_);
+    const double* z0 = xb0_.data();
+    const double* zd0 = z0 + nN_;
+    double* __restrict dz = d + 3 * n_;
+    double* __restrict dzd = dz + nN_;
+    const double* cc = c.c.data();
+    const double* ss = c.s.data();
+    const double* om = om_.data();
+    const int* kk = k_.data();
+    for (int m = 0; m < nN_; ++m) {
+      const double cm = cc[kk[m]], sm = ss[kk[m]];
+      dz[m] += zd0[m] * cm - z0[m] * om[m] * sm;
+      dzd[m] -= om[m] * (om[m] * z0[m] * cm + zd0[m] * sm);
+    }
+  }
+  /// σ's rate at the step's start from the full one: d −= A x_b(t0) on the bank.
+  void to_shifted_start_rate(double* d) const {
+    const double* z0 = xb0_.data();
+    const double* zd0 = z0 + nN_;
+    for (int m = 0; m < nN_; ++m) {
+      d[3 * n_ + m] -= zd0[m];
+      d[3 * n_ + nN_ + m] += om_[m] * om_[m] * z0[m];
+    }
+  }
+  /// The free part of the memory, Σ_k Q_k,i ż_k,i,free(τ) = Σ_k (Q ż(t0))_k,i cos kωτ −
+  /// (Q kω z(t0))_k,i sin kωτ, into out (n); Q in the bank's layout, the products formed once a step.
+  void free_memory(double t, const double* Q, double* out) {
+    if (q_ != Q) {
+      q_ = Q;
+      const double* z0 = xb0_.data();
+      const double* zd0 = z0 + nN_;
+      for (int m = 0; m < nN_; ++m) {
+        qzd0_[m] = Q[m] * zd0[m];
+        qwz0_[m] = Q[m] * om_[m] * z0[m];
+      }
+    }
+    const Slot& c = trig(t - t0_);
+    std::fill(out, out + n_, 0.0);
+    const double* a = qzd0_.data();
+    const double* b = qwz0_.data();
+    for (int k = 0, m = 0; k < N_; ++k) {
+      const double ck = c.c[k], sk = c.s[k];
+      for (int i = 0; i < n_; ++i, ++m) out[i] += a[m] * ck - b[m] * sk;
+    }
+  }
+  /// The accepted step's interpolant at θ, from σ's: out += e^{θhA}x_b(t0) on the bank.
+  void dense_to_full(double theta, double* out) { add_free(theta * h_acc_, xb0_acc_, out, out); }
+  double dense_component(double theta, int i, double shifted) {
+    if (i < 3 * n_ || i >= 3 * n_ + 2 * nN_) return shifted;
+    const Slot& c = trig(theta * h_acc_);
+    const int m = (i - 3 * n_) % nN_;
+    const double z0 = xb0_acc_[m], zd0 = xb0_acc_[nN_ + m], cm = c.c[k_[m]], sm = c.s[k_[m]];
+    const bool velocity = i >= 3 * n_ + nN_;
+    return shifted + (velocity ? zd0 * cm - z0 * om_[m] * sm : z0 * cm + zd0 * sm * inv_om_[m]);
+  }
+  /// The magnitudes rtol refers to on the bank: each oscillator's amplitude √(ż² + k²ω²z²) (over
+  /// kω for z), the larger at the two ends of the step (the full state: x_b(t0) and
+  /// e^{hA}x_b(t0) + σ(h), whose free part has x_b(t0)'s amplitude). The amplitude is what the
+  /// free motion keeps; the instantaneous values it replaces pass through zero twice a cycle,
+  /// where they had made the relative tolerance an absolute one.
+  void bank_scale(double h, const double* y1, double* sc) {
+    const Slot& c = trig(h);
+    const double* sz = y1 + 3 * n_;
+    const double* szd = sz + nN_;
+    for (int m = 0; m < nN_; ++m) {
+      const double w = om_[m], z0 = xb0_[m], zd0 = xb0_[nN_ + m], cm = c.c[k_[m]], sm = c.s[k_[m]];
+      const double z1 = z0 * cm + zd0 * sm * inv_om_[m] + sz[m];
+      const double zd1 = zd0 * cm - z0 * w * sm + szd[m];
+      const double a0 = zd0 * zd0 + w * w * z0 * z0, a1 = zd1 * zd1 + w * w * z1 * z1;
+      const double a = std::sqrt(std::max(a0, a1));
+      sc[3 * n_ + nN_ + m] = a;
+      sc[3 * n_ + m] = a * inv_om_[m];
+    }
+  }
+
+ private:
+  struct Slot {
+    double tau = std::numeric_limits<double>::quiet_NaN();
+    std::vector<double> c, s;  ///< cos, sin of kωτ, k = 1..N
+  };
+  /// cos and sin of kωτ for every k: one sincos and the angle-addition recurrence (rounding
+  /// grows as k·u: below 1e-13 for N ≤ 1000). The stages' few instants are kept.
+  const Slot& trig(double tau) {
+    for (const Slot& s : slots_)
+      if (s.tau == tau) return s;
+    Slot& s = slots_[next_];
+    next_ = (next_ + 1) % kSlots;
+    const double c1 = std::cos(omega_ * tau), s1 = std::sin(omega_ * tau);
+    double c = c1, sn = s1;
+    for (int k = 0; k < N_; ++k) {
+      s.c[k] = c;
+      s.s[k] = sn;
+      const double cn = c * c1 - sn * s1;
+      sn = sn * c1 + c * s1;
+      c = cn;
+    }
+    s.tau = tau;
+    return s;
+  }
+  void add_free(double tau, const std::vector<double>& xb0, const double* Y, double* X) {
+    if (X != Y) std::copy(Y, Y + 3 * n_, X);
+    const Slot& c = trig(tau);
+    const double* z0 = xb0.data();
+    const double* zd0 = z0 + nN_;
+    const double* yz = Y + 3 * n_;
+    const double* yzd = yz + nN_;
+    double* xz = X + 3 * n_;
+    double* xzd = xz + nN_;
+    const double* cc = c.c.data();
+    const double* ss = c.s.data();
+    const double* om = om_.data();
+    const double* inv_om = inv_om_.data();
+    const int* kk = k_.data();
+    for (int m = 0; m < nN_; ++m) {
+      const double cm = cc[kk[m]], sm = ss[kk[m]];
+      xz[m] = yz[m] + (z0[m] * cm + zd0[m] * sm * inv_om[m]);
+      xzd[m] = yzd[m] + (zd0[m] * cm - z0[m] * om[m] * sm);
+    }
+  }
+  static constexpr int kSlots = 6;
+  int n_, N_, nN_;
+  double omega_;
+  double t0_ = 0, t0_acc_ = 0, h_acc_ = 0;
+  std::vector<double> xb0_, xb0_acc_;
+  const double* q_ = nullptr;        ///< the Q of qzd0_, qwz0_ (null: not formed for this start)
+  std::vector<double> qzd0_, qwz0_;  ///< Q ż(t0) and Q kω z(t0), entry by entry
+  std::vector<int> k_;              ///< the oscillator k (0-based) of the bank's entry m = k·n + i
+  std::vector<double> om_, inv_om_;  ///< (k + 1)ω and its reciprocal at entry m
+  Slot slots_[kSlots];
+  int next_ = 0;
+};
 
 /// The closed-loop right-hand side. State x = [q, q̇, z0, z_1..z_N, ż_1..ż_N] (each n long).
 class ClosedLoopRhs {
@@ -141,12 +377,21 @@ class ClosedLoopRhs {
         const double kw = (k + 1) * loop.reference.omega;
         kw2f_[k * n_ + i] = kw * kw;
       }
-    for (auto* v : {&w_inv_s_, &w_gkw2_, &w_gQ_}) v->resize(n_ * N_);
-    for (auto* v : {&w_s_, &w_w_, &w2_}) v->resize(n_);
+    for (auto* v : {&w_inv_s_, &w_gkw2_, &w_gQ_, &w_rQ_, &w_rQk_}) v->resize(n_ * N_);
+    joint_.resize(n_ * N_);
+    free_memory_.resize(n_);
+    for (int m = 0; m < n_ * N_; ++m) joint_[m] = m % n_;
+    for (auto* v : {&w_s_, &w_w_, &w2_, &w_rhs_}) v->resize(n_);
     if (!o.gravity) plant_model_.gravity = {0, 0, 0};
   }
 
   int dim() const { return 3 * n_ + 2 * n_ * N_; }
+  /// While a Rosenbrock–W step integrates the bank's forced part σ (FreeBank), the law's memory
+  /// takes the free part too: Σ Qk ż_k = Σ Qk (σ_ζk + ż_k,free(τ)). nullptr: the state is the full one.
+  void set_shift(FreeBank* b) { shift_ = b; }
+  /// The number of oscillators in the state (the continuous RC's bank, else 0).
+  int bank_size() const { return N_; }
+  double omega() const { return L_.reference.omega; }
   int n() const { return n_; }
   std::vector<int>& modes() { return mode_; }
   /// Event-driven Coulomb friction (modes, sticking) is in force: exact sign, and not cancelled
@@ -168,8 +413,10 @@ class ClosedLoopRhs {
   /// The law has a time derivative the peak search can use: the continuous RC or PID law.
   bool has_rate() const { return !sampled_ && (o_.controller == ControllerKind::RC || o_.controller == ControllerKind::PID); }
   /// u(t, x) into u and u̇ along ẋ = dx into udot (control_torque_rate), for has_rate().
-  void control_and_rate(double t, const double* x, const double* dx, double* u, double* udot) {
-    const std::vector<double>& uu = law(t, x);
+  /// last_law: the last law() call was at (t, x), so u_ holds u (Stepper::end_law_calls).
+  void control_and_rate(double t, const double* x, const double* dx, double* u, double* udot, bool last_law = false) {
+    if (last_law) reference_at(t);
+    const std::vector<double>& uu = last_law ? u_ : law(t, x);
     std::copy(uu.begin(), uu.end(), u);
     const int n = n_;
     for (int i = 0; i < n; ++i) {
@@ -221,7 +468,12 @@ class ClosedLoopRhs {
   }
 
   /// The continuous law at (t, x) into u_.
+  /// How many times law() has run: a caller that saw the count after a law call at (t, x) knows
+  /// u_ is still u(t, x) while it is unchanged.
+  long law_calls() const { return law_calls_; }
+
   const std::vector<double>& law(double t, const double* x) {
+    ++law_calls_;
     const int n = n_;
     const double* q = x;
     const double* qd = x + n;
@@ -239,6 +491,14 @@ class ClosedLoopRhs {
         }
         control_torque(g, o_.controller == ControllerKind::RC ? Law::Repetitive : Law::PID, n, e_.data(), ed_.data(), z0, zd,
                        u_.data(), memory_.data());
+        if (shift_) {
+          // u is affine in the memory y2 (11): u(full) = u(σ) − y2,free
+          shift_->free_memory(t, Qf_.data(), free_memory_.data());
+          for (int i = 0; i < n; ++i) {
+            u_[i] -= free_memory_[i];
+            memory_[i] += free_memory_[i];
+          }
+        }
         break;
       case ControllerKind::CT: {
         // u = M(q)(q̈_d − Kd q̃̇ − Kp q̃) + C(q, q̇)q̇ + g(q) on the controller's model
@@ -310,15 +570,16 @@ class ClosedLoopRhs {
       w2_[i] = (qd[i] - vref_[i]) + a * (q[i] - qref_[i]);
       dx[2 * n + i] = bank ? w2_[i] : 0.0;
     }
-    std::copy(zd, zd + n * N_, dx + 3 * n);
-    double* zdd = dx + 3 * n + n * N_;
-    for (int k = 0; k < N_; ++k) {
-      const double* Qk = &Qf_[k * n];
-      const double* kw2 = &kw2f_[k * n];
-      const double* zk = z + k * n;
-      double* out = zdd + k * n;
-      for (int i = 0; i < n; ++i) out[i] = -kw2[i] * zk[i] + Qk[i] * w2_[i];
-    }
+    const int nN = n * N_;
+    std::copy(zd, zd + nN, dx + 3 * n);
+    // one pass over the bank, its joint read from joint_ (loops by oscillator and then by joint ran
+    // n = 3 iterations at a time, mostly loop overhead)
+    double* __restrict zdd = dx + 3 * n + nN;
+    const double* w2 = w2_.data();
+    const double* kw2 = kw2f_.data();
+    const double* Qf = Qf_.data();
+    const int* joint = joint_.data();
+    for (int m = 0; m < nN; ++m) zdd[m] = -kw2[m] * z[m] + Qf[m] * w2[joint[m]];
   }
 
   /// The point of the Rosenbrock–W matrix W ≈ ∂f/∂x: the stiff linear part of the loop at (t, x).
@@ -335,7 +596,10 @@ class ClosedLoopRhs {
     const int n = n_;
     const double* q = x;
     const double* qd = x + n;
-    const std::vector<double>& u = control(t, x);
+    // the torque only to find the joints saturated at the point; otherwise the reference suffices
+    const std::vector<double>* u = nullptr;
+    if (o_.saturate) u = &control(t, x);
+    else reference_at(t);
     if (M_q_.size() == static_cast<std::size_t>(n) && std::equal(q, q + n, M_q_.begin())) {
       Wm_ = M_;  // the step's start is the last right-hand side's point (the previous step's end)
     } else {
@@ -351,7 +615,8 @@ class ClosedLoopRhs {
     // under a sampled controller the held torque does not depend on the state within a step
     integrating_ = !sampled_ && (o_.controller == ControllerKind::RC || o_.controller == ControllerKind::PID);
     if (integrating_) {
-      Eigen::VectorXd ed(n);
+      Eigen::VectorXd& ed = w_ed_;
+      ed.resize(n);
       for (int i = 0; i < n; ++i) ed[i] = qd[i] - vref_[i];
       const double kd1 = o_.controller == ControllerKind::RC ? g.kD1 : 0.0, nrm = ed.norm();
       for (int i = 0; i < n; ++i) {
@@ -381,7 +646,7 @@ class ClosedLoopRhs {
       Wm_(s, s) = 1;
     }
     for (int i = 0; i < n; ++i) {
-      if (o_.saturate && std::fabs(u[i]) > L_.torque_limits[i]) {
+      if (u && std::fabs((*u)[i]) > L_.torque_limits[i]) {
         Dq_.row(i).setZero();
         Dv_.row(i).setZero();
       }
@@ -412,56 +677,74 @@ class ClosedLoopRhs {
     const double* bz0 = b + 2 * n;
     const double* bz = b + 3 * n;
     const double* bzd = b + 3 * n + nN;
+    const double* Wm = Wm_.data();  // symmetric, or with its stuck rows and columns replaced by I
+    const double* Dq = Dq_.data();
     if (g != w_g_) {
-      w_A_ = Wm_ + g * Dv_ + (g * g) * Dq_;
-      sq_.assign(n, 0.0);
+      // the bank's coefficients for this g, over its [k·n + i] layout: 1/(1 + g²k²ω²) = s_m, and
+      // s_m·g k²ω², s_m·g Q_m, and for the reduction into the velocity system Q_m s_m, Q_m g k²ω² s_m
       for (int m = 0; m < nN; ++m) {
-        w_inv_s_[m] = 1.0 / (1 + g * g * kw2f_[m]);
-        w_gkw2_[m] = g * kw2f_[m];
-        w_gQ_[m] = g * Qf_[m];
+        const double inv = 1.0 / (1 + g * g * kw2f_[m]);
+        w_inv_s_[m] = inv;
+        w_gkw2_[m] = g * kw2f_[m] * inv;
+        w_gQ_[m] = g * Qf_[m] * inv;
+        w_rQ_[m] = Qf_[m] * inv;
+        w_rQk_[m] = Qf_[m] * g * kw2f_[m] * inv;
       }
+      sq_.assign(n, 0.0);
+      w_A_.resize(static_cast<std::size_t>(n) * n);
+      const double* Dv = Dv_.data();
+      for (int r = 0; r < n * n; ++r) w_A_[r] = Wm[r] + g * Dv[r] + (g * g) * Dq[r];
       if (integrating_) {
-        for (int m = 0; m < nN; ++m) sq_[m % n] += Qf_[m] * Qf_[m] * w_inv_s_[m];
-        for (int i = 0; i < n; ++i) w_A_(i, i) += g * g * (1 + a * g) * (L_.gains.KI[i] + sq_[i]);
+        for (int m = 0; m < nN; ++m) sq_[joint_[m]] += Qf_[m] * w_rQ_[m];
+        for (int i = 0; i < n; ++i) w_A_[i * n + i] += g * g * (1 + a * g) * (L_.gains.KI[i] + sq_[i]);
       }
       for (int s : w_stuck_) {
-        w_A_.row(s).setZero();
-        w_A_(s, s) = 1;
+        std::fill(w_A_.begin() + s * n, w_A_.begin() + (s + 1) * n, 0.0);
+        w_A_[s * n + s] = 1;
       }
-      w_lu_.compute(w_A_);
+      w_lu_.compute(w_A_.data(), n);
       w_g_ = g;
     }
-    // coefficient-wise products: at these sizes Eigen's GEMV kernel costs more than the arithmetic
-    w_rhs_.noalias() = Wm_.lazyProduct(Eigen::Map<const Eigen::VectorXd>(bv, n));
-    w_rhs_.noalias() -= g * Dq_.lazyProduct(Eigen::Map<const Eigen::VectorXd>(bq, n));
-    if (integrating_) {
-      for (int i = 0; i < n; ++i) w_s_[i] = L_.gains.KI[i] * (bz0[i] + g * a * bq[i]) + g * a * sq_[i] * bq[i];
-      // Σ_k Qk (b_ζk − g k²ω² b_zk)/(1 + g²k²ω²), joint by joint
-      for (int k = 0; k < N; ++k) {
-        const int o = k * n;
-        for (int i = 0; i < n; ++i) w_s_[i] += Qf_[o + i] * (bzd[o + i] - w_gkw2_[o + i] * bz[o + i]) * w_inv_s_[o + i];
-      }
-      for (int i = 0; i < n; ++i) w_rhs_[i] -= g * w_s_[i];
-    }
-    for (int s : w_stuck_) w_rhs_[s] = bv[s];
-    w_xv_ = w_lu_.solve(w_rhs_);
+    double* rhs = w_rhs_.data();
     for (int i = 0; i < n; ++i) {
-      const double xv = w_xv_[i];
+      double sm = 0, sd = 0;
+      for (int j = 0; j < n; ++j) {
+        sm += Wm[i * n + j] * bv[j];
+        sd += Dq[i * n + j] * bq[j];
+      }
+      rhs[i] = sm - g * sd;
+    }
+    if (integrating_) {
+      double* ws = w_s_.data();
+      for (int i = 0; i < n; ++i) ws[i] = L_.gains.KI[i] * (bz0[i] + g * a * bq[i]) + g * a * sq_[i] * bq[i];
+      // Σ_k Qk (b_ζk − g k²ω² b_zk)/(1 + g²k²ω²), in one pass over the bank (the arrays' addresses
+      // held in locals: stores through ws would otherwise make the compiler reload them)
+      const double* rQ = w_rQ_.data();
+      const double* rQk = w_rQk_.data();
+      const int* joint = joint_.data();
+      for (int m = 0; m < nN; ++m) ws[joint[m]] += rQ[m] * bzd[m] - rQk[m] * bz[m];
+      for (int i = 0; i < n; ++i) rhs[i] -= g * ws[i];
+    }
+    for (int s : w_stuck_) rhs[s] = bv[s];
+    w_lu_.solve(rhs);
+    double* ww = w_w_.data();
+    for (int i = 0; i < n; ++i) {
+      const double xv = rhs[i];
       out[n + i] = xv;
       out[i] = bq[i] + g * xv;
-      w_w_[i] = xv + a * out[i];
-      out[2 * n + i] = integrating_ ? bz0[i] + g * w_w_[i] : bz0[i];
+      ww[i] = xv + a * out[i];
+      out[2 * n + i] = integrating_ ? bz0[i] + g * ww[i] : bz0[i];
     }
-    double* oz = out + 3 * n;
-    double* ozd = out + 3 * n + nN;
-    for (int k = 0; k < N; ++k) {
-      const int o = k * n;
-      for (int i = 0; i < n; ++i) {
-        const int m = o + i;
-        const double zd = (bzd[m] - w_gkw2_[m] * bz[m] + w_gQ_[m] * w_w_[i]) * w_inv_s_[m];
-        ozd[m] = zd;
-        oz[m] = bz[m] + g * zd;
-      }
+    double* __restrict oz = out + 3 * n;
+    double* __restrict ozd = out + 3 * n + nN;
+    const double* inv_s = w_inv_s_.data();
+    const double* gkw2 = w_gkw2_.data();
+    const double* gQ = w_gQ_.data();
+    const int* joint = joint_.data();
+    for (int m = 0; m < nN; ++m) {
+      const double zd = inv_s[m] * bzd[m] - gkw2[m] * bz[m] + gQ[m] * ww[joint[m]];
+      ozd[m] = zd;
+      oz[m] = bz[m] + g * zd;
     }
   }
 
@@ -532,12 +815,18 @@ class ClosedLoopRhs {
   RefSlot ref_slots_[2];
   int ref_next_ = 0;
   // Rosenbrock–W matrix: plant M, stiffness and damping at the point, its factor for g = w_g_
-  Eigen::MatrixXd Wm_, Dq_, Dv_, w_A_;
-  Eigen::VectorXd w_rhs_, w_xv_;
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  RowMajor Wm_, Dq_, Dv_;  ///< row-major: w_solve reads them as arrays
+  Eigen::VectorXd w_ed_;
+  std::vector<double> w_A_, w_rhs_;
   /// The bank's gains in its state layout [k·n + i]: Q_k,i and (kω)², and per g of W's factor
   /// 1/(1 + g²k²ω²), g k²ω², g Q_k,i.
-  std::vector<double> Qf_, kw2f_, w_inv_s_, w_gkw2_, w_gQ_, w_s_, w_w_, w2_;
-  Eigen::PartialPivLU<Eigen::MatrixXd> w_lu_;
+  std::vector<double> Qf_, kw2f_, w_inv_s_, w_gkw2_, w_gQ_, w_rQ_, w_rQk_, w_s_, w_w_, w2_;
+  std::vector<int> joint_;  ///< the joint i of the bank's entry m = k·n + i
+  FreeBank* shift_ = nullptr;
+  long law_calls_ = 0;
+  std::vector<double> free_memory_;
+  SmallLu w_lu_;
   std::vector<double> sq_;
   std::vector<int> w_stuck_;
   double w_g_ = -1;
@@ -551,18 +840,43 @@ class ClosedLoopRhs {
 class Stepper {
  public:
   Stepper(ClosedLoopRhs& f, const SimulationOptions& o)
-      : f_(f), o_(o), dp_([&f](double t, const double* x, double* dx) { f(t, x, dx); }, f.dim(), o.rtol, o.atol),
+      : f_(f), o_(o), bank_(f.n(), o.integrator == Integrator::RosenbrockW ? f.bank_size() : 0, f.omega()),
+        dp_([&f](double t, const double* x, double* dx) { f(t, x, dx); }, f.dim(), o.rtol, o.atol),
         rw_([&f](double t, const double* x, double* dx) { f(t, x, dx); },
             WOperator{[&f](double t, const double* x) { f.w_point(t, x); },
                       [&f](double g, const double* b, double* out) { f.w_solve(g, b, out); }},
-            f.dim(), o.rtol, o.atol) {}
+            f.dim(), o.rtol, o.atol) {
+    if (bank_.active())
+      rw_.set_error_scale([this](const double* y0, const double* y1, double* sc) {
+        for (int l = 0; l < bank_.begin(); ++l) sc[l] = std::max(std::fabs(y0[l]), std::fabs(y1[l]));
+        bank_.bank_scale(attempt_h_, y1, sc);
+      });
+  }
 
   /// Attempts a step; on success x1, f1 hold the end state and derivative.
   bool step(double t, const std::vector<double>& x0, const std::vector<double>& f0, double h, std::vector<double>& x1,
             std::vector<double>& f1, double* h_next) {
     switch (o_.integrator) {
       case Integrator::Dopri5: return dp_.try_step(t, x0, f0, h, x1, f1, h_next);
-      case Integrator::RosenbrockW: return rw_.try_step(t, x0, f0, h, x1, f1, h_next);
+      case Integrator::RosenbrockW: {
+        // the step's last right-hand side is its end's, f(t + h, x1): its law call gave u there
+        end_law_calls_ = -1;
+        if (!bank_.active()) {
+          const bool ok = rw_.try_step(t, x0, f0, h, x1, f1, h_next);
+          if (ok) end_law_calls_ = f_.law_calls();
+          return ok;
+        }
+        shift(t, x0, f0);
+        attempt_h_ = h;
+        const bool ok = rw_.try_step(t, y0_, dy0_, h, x1, f1, h_next);
+        f_.set_shift(nullptr);
+        if (!ok) return false;
+        end_law_calls_ = f_.law_calls();
+        bank_.to_full(t + h, x1.data(), x1.data());
+        bank_.to_full_rate(t + h, f1.data());
+        bank_.accept(h);
+        return true;
+      }
       case Integrator::RK4: break;
     }
     // f0 = f(t, x0) under the current friction modes (the simulator keeps it so across events)
@@ -575,38 +889,64 @@ class Stepper {
   }
 
   /// Component i of the state at t0 + θh on the accepted step.
-  double at(double theta, int i) const {
+  double at(double theta, int i) {
     switch (o_.integrator) {
       case Integrator::Dopri5: return dp_.dense(theta, i);
-      case Integrator::RosenbrockW: return rw_.dense(theta, i);
+      case Integrator::RosenbrockW: return bank_.active() ? bank_.dense_component(theta, i, rw_.dense(theta, i)) : rw_.dense(theta, i);
       case Integrator::RK4: break;
     }
     return rk4_interpolant_.at(theta, i);
   }
-  void at(double theta, double* out) const {
+  void at(double theta, double* out) {
     switch (o_.integrator) {
       case Integrator::Dopri5: return dp_.dense(theta, out);
-      case Integrator::RosenbrockW: return rw_.dense(theta, out);
+      case Integrator::RosenbrockW:
+        rw_.dense(theta, out);
+        if (bank_.active()) bank_.dense_to_full(theta, out);
+        return;
       case Integrator::RK4: break;
     }
     rk4_interpolant_.at(theta, out);
   }
+  /// ClosedLoopRhs::law_calls() just after the last accepted step's end was evaluated (−1: unknown):
+  /// while the count is the same, the law's u is that of the step's end.
+  long end_law_calls() const { return end_law_calls_; }
   double initial_step(double t, const std::vector<double>& x, const std::vector<double>& dx, double h_max) {
     switch (o_.integrator) {
       case Integrator::Dopri5: return dp_.initial_step(t, x, dx, h_max);
-      case Integrator::RosenbrockW: return rw_.initial_step(t, x, dx, h_max);
+      case Integrator::RosenbrockW: {
+        if (!bank_.active()) return rw_.initial_step(t, x, dx, h_max);
+        shift(t, x, dx);
+        const double h0 = rw_.initial_step(t, y0_, dy0_, h_max);
+        f_.set_shift(nullptr);
+        return h0;
+      }
       case Integrator::RK4: break;
     }
     return o_.dt;
   }
 
  private:
+  /// The shifted start of a step from (t, x0) with derivative f0: the robot as it is, σ = 0 and
+  /// σ' = f0 − A x_b(t); the right-hand side takes the bank's free part from here on.
+  void shift(double t, const std::vector<double>& x0, const std::vector<double>& f0) {
+    bank_.start(t, x0.data());
+    y0_ = x0;
+    std::fill(y0_.begin() + bank_.begin(), y0_.end(), 0.0);
+    dy0_ = f0;
+    bank_.to_shifted_start_rate(dy0_.data());
+    f_.set_shift(&bank_);
+  }
+
   ClosedLoopRhs& f_;
   const SimulationOptions& o_;
+  FreeBank bank_;
   DormandPrince dp_;
   RosenbrockW rw_;
   HermiteStep rk4_interpolant_;
-  std::vector<double> scratch_;
+  std::vector<double> scratch_, y0_, dy0_;
+  double attempt_h_ = 0;
+  long end_law_calls_ = -1;
 };
 
 /// Least-squares slope of ln(max error per period) against time, over the converging periods.
@@ -834,14 +1174,31 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   // u and u̇ at the step's ends, which agrees with them to O(h⁴); either way a candidate maximum
   // is confirmed by exact evaluations, so a reported peak is always u at an interpolated state.
   std::vector<double> u_end(n), udot_start(n), udot_end(n);
+  bool have_end_rate = false;  // u, u̇ at (end_rate_t, end_rate_x, end_rate_dx) are in scan_u[kScan], udot_end
+  double end_rate_t = 0;
+  std::vector<double> end_rate_x, end_rate_dx;
   auto scan_step = [&](double t0, double h, double h_interp, const double* x_start, const double* x_end,
                        const double* dx_start, const double* dx_end, bool modelled) {
     const double span = h / h_interp;
     if (modelled) {
-      f.control_and_rate(t0, x_start, dx_start, u_end.data(), udot_start.data());
-      scan_u[0] = u_end;
-      f.control_and_rate(t0 + h, x_end, dx_end, u_end.data(), udot_end.data());
+      // u and u̇ at the start: the previous step's end values when it ended at this very state
+      // and derivative (no event or sample changed them in between)
+      const std::size_t bytes = sizeof(double) * dim;
+      const bool reuse = have_end_rate && t0 == end_rate_t && std::memcmp(x_start, end_rate_x.data(), bytes) == 0 &&
+                         std::memcmp(dx_start, end_rate_dx.data(), bytes) == 0;
+      if (reuse) {
+        scan_u[0] = scan_u[kScan];
+        udot_start = udot_end;
+      } else {
+        f.control_and_rate(t0, x_start, dx_start, u_end.data(), udot_start.data());
+        scan_u[0] = u_end;
+      }
+      f.control_and_rate(t0 + h, x_end, dx_end, u_end.data(), udot_end.data(), f.law_calls() == stepper.end_law_calls());
       scan_u[kScan] = u_end;
+      have_end_rate = true;
+      end_rate_t = t0 + h;
+      end_rate_x.assign(x_end, x_end + dim);
+      end_rate_dx.assign(dx_end, dx_end + dim);
       for (int k : {0, kScan})
         for (int i = 0; i < n; ++i)
           if (std::fabs(scan_u[k][i]) > r.peak_torque[i]) {
@@ -857,6 +1214,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
           scan_u[k][i] = h00 * scan_u[0][i] + h01 * scan_u[kScan][i] + h * (h10 * udot_start[i] + h11 * udot_end[i]);
       }
     } else {
+      have_end_rate = false;
       for (int k = 0; k <= kScan; ++k) {
         const double th = span * k / kScan;
         const double* st = k == 0 ? x_start : (k == kScan ? x_end : nullptr);
@@ -1126,7 +1484,8 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
           f(t, x.data(), dx.data());
           std::copy(f.required_all().begin(), f.required_all().end(), required_end.begin());
         }
-    if (!within_limit(x, o.divergence_limit)) {
+    // (the accepted step's end was checked above; an event may have replaced it)
+    if (event && !within_limit(x, o.divergence_limit)) {
       r.status = "diverged";
       std::ostringstream m;
       m << "the state left |x| <= " << o.divergence_limit << " at t = " << t << " s";

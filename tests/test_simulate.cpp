@@ -172,6 +172,59 @@ TEST(Ode, RosenbrockWTakesLongStepsOnAStiffProblem) {
   EXPECT_LT(worst_dense, 1e-5);
 }
 
+/// An undamped oscillator p'' = −Ω²p started at amplitude A, by ROS34PW2 with its exact W, from
+/// t = 0 to 20: the accepted steps and the largest deviation of the energy amplitude from A. With
+/// `amplitude` the error norm refers rtol to the amplitude √(v² + Ω²p²) (set_error_scale).
+std::pair<int, double> oscillator_run(bool amplitude) {
+  const double om = 12, A = 0.03;
+  OdeRhs f = [&](double, const double* x, double* d) {
+    d[0] = x[1];
+    d[1] = -om * om * x[0];
+  };
+  WOperator w{[](double, const double*) {}, [&](double g, const double* b, double* out) {
+                const double det = 1 + g * g * om * om;  // (I − gW)⁻¹ with W = [0 1; −Ω² 0]
+                out[0] = (b[0] + g * b[1]) / det;
+                out[1] = (b[1] - g * om * om * b[0]) / det;
+              }};
+  RosenbrockW rw(f, w, 2, 1e-6, 1e-8);
+  if (amplitude)
+    rw.set_error_scale([&](const double* x0, const double* x1, double* sc) {
+      const double a = std::sqrt(std::max(x0[1] * x0[1] + om * om * x0[0] * x0[0], x1[1] * x1[1] + om * om * x1[0] * x1[0]));
+      sc[0] = a / om;
+      sc[1] = a;
+    });
+  std::vector<double> x{0, A}, dx(2), x1, f1;
+  f(0, x.data(), dx.data());
+  double t = 0, h = rw.initial_step(0, x, dx, 0.1), hn, worst = 0;
+  int steps = 0;
+  for (int tries = 0; t < 20 && tries < 1000000; ++tries) {
+    h = std::min(h, 20 - t);
+    if (rw.try_step(t, x, dx, h, x1, f1, &hn)) {
+      t += h;
+      x = x1;
+      dx = f1;
+      ++steps;
+      worst = std::max(worst, std::fabs(std::sqrt(x[1] * x[1] + om * om * x[0] * x[0]) - A));
+    }
+    h = hn;
+  }
+  EXPECT_NEAR(t, 20.0, 1e-12);
+  return {steps, worst};
+}
+
+TEST(Ode, RosenbrockWErrorScaleRefersRtolToTheOscillationsAmplitude) {
+  // Per component, rtol refers to values that pass through zero twice a cycle, where the test
+  // becomes atol alone; against the amplitude it is rtol throughout: fewer steps, the same control
+  // of the error relative to the oscillation.
+  const auto [plain_steps, plain_dev] = oscillator_run(false);
+  const auto [amp_steps, amp_dev] = oscillator_run(true);
+  std::printf("oscillator at 12 rad/s, amplitude 0.03: %d steps (per component) against %d (amplitude); amplitude error %.2e, %.2e\n",
+              plain_steps, amp_steps, plain_dev, amp_dev);
+  EXPECT_LT(amp_steps, 0.9 * plain_steps);  // measured 6380 against 7417
+  EXPECT_LT(amp_dev, 1.5 * plain_dev);       // measured 1.13e-5 against 8.7e-6 (0.04 % of A over 38 cycles)
+  EXPECT_LT(amp_dev, 1e-3 * 0.03);
+}
+
 /// A closed loop whose controller does nothing: the free robot.
 ClosedLoop free_robot(const Robot& robot) {
   ClosedLoop L;
@@ -265,8 +318,42 @@ TEST(PaperCase, RosenbrockWAgreesWithTightDormandPrinceInAFifthOfTheSteps) {
   SimulationResult dp = p.run(ControllerKind::RC, FrictionMode::On, -1, Integrator::Dopri5);
   ASSERT_TRUE(ref.ok() && rw.ok() && dp.ok());
   ASSERT_EQ(ref.t.size(), rw.t.size());
-  EXPECT_LT(max_position_difference(ref, rw), 1e-6);  // measured 1.7e-7 at rtol 1e-6 (Dormand–Prince at rtol 1e-6: 1.9e-9 since break-aways are located events)
-  EXPECT_LT(5 * rw.steps, dp.steps);  // measured 18468 against 103207
+  EXPECT_LT(max_position_difference(ref, rw), 1e-6);  // measured 4.8e-7 at rtol 1e-6 (Dormand–Prince at rtol 1e-6: 1.9e-9 since break-aways are located events)
+  EXPECT_LT(7 * rw.steps, dp.steps);  // measured 13192 against 103207 (18468 before the bank's free motion was taken exactly)
+}
+
+TEST(PaperCase, TheBanksFreeMotionIsExactAtAnyFrequencyAndBankSize) {
+  // The Rosenbrock–W stepper takes the oscillators' free rotation in closed form and integrates
+  // only their forced part. Here the bank is large (N = 30, up to 75 rad/s), the reference fast
+  // (ω = 2.5 rad/s) and the oscillators start moving (amplitudes up to 0.05): q from the stepper
+  // against Dormand–Prince at rtol 1e-11 on the same loop, and the peak torques.
+  Paper p;
+  ClosedLoop L = p.cs.loop;
+  const int n = L.plant_model.n, N = 30;
+  L.reference.omega = 2.5;
+  L.gains.Q.assign(N, std::vector<double>(n, 4.0));
+  L.gains.N = N;
+  Scenario s = p.cs.scenarios.front();
+  std::mt19937 rng(4);
+  s.z0 = test::random_vector(rng, n, -0.01, 0.01);
+  s.z = test::random_vector(rng, n * N, -0.01, 0.01);
+  s.zd = test::random_vector(rng, n * N, -0.05, 0.05);
+  SimulationOptions o = p.cs.options;
+  o.t_end = 10;
+  o.integrator = Integrator::Dopri5;
+  o.rtol = 1e-11;
+  o.atol = 1e-13;
+  const SimulationResult ref = simulate(L, s, o);
+  o.integrator = Integrator::RosenbrockW;
+  o.rtol = 1e-6;
+  o.atol = 1e-8;
+  const SimulationResult rw = simulate(L, s, o);
+  ASSERT_TRUE(ref.ok() && rw.ok()) << ref.message << rw.message;
+  ASSERT_EQ(ref.t.size(), rw.t.size());
+  const double dq = max_position_difference(ref, rw);
+  std::printf("N = 30, omega = 2.5: max |q - q_ref| = %.2e rad in %ld steps\n", dq, rw.steps);
+  EXPECT_LT(dq, 2e-6);
+  for (int i = 0; i < n; ++i) EXPECT_NEAR(rw.peak_torque[i], ref.peak_torque[i], 1e-5 * ref.peak_torque[i]) << i;
 }
 
 /// The paper's claims hold under either adaptive integrator.

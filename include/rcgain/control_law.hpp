@@ -26,12 +26,29 @@ S joint_torque(const S& kp, const S& kd, const S& kd1, double e, double ed, doub
 /// y2_i = KI_i z0_i + Σ_k Q_k,i ż_k,i for all n joints into y: the oscillator bank's output, (11)–(13).
 /// `zd` holds ż_k,i at zd[k·n + i]. The sum runs over k in order for each joint; the loops go
 /// oscillator by oscillator, so each Q_k is read once and not once per joint.
-inline void oscillator_outputs(const Gains& g, int n, int N, const double* z0, const double* zd, double* y) {
-  for (int i = 0; i < n; ++i) y[i] = g.KI[i] * z0[i];
+/// (The joint loop is instantiated for each n up to 8, where a run-time bound of a few iterations
+/// was mostly loop overhead: a third of the law's cost on the paper's 3-joint arm.)
+template <int kN>
+void oscillator_outputs_n(const Gains& g, int n, int N, const double* z0, const double* zd, double* y) {
+  const int m = kN > 0 ? kN : n;
+  for (int i = 0; i < m; ++i) y[i] = g.KI[i] * z0[i];
   for (int k = 0; k < N; ++k) {
     const double* Qk = g.Q[k].data();
-    const double* zk = zd + k * n;
-    for (int i = 0; i < n; ++i) y[i] += Qk[i] * zk[i];
+    const double* zk = zd + k * m;
+    for (int i = 0; i < m; ++i) y[i] += Qk[i] * zk[i];
+  }
+}
+inline void oscillator_outputs(const Gains& g, int n, int N, const double* z0, const double* zd, double* y) {
+  switch (n) {
+    case 1: return oscillator_outputs_n<1>(g, n, N, z0, zd, y);
+    case 2: return oscillator_outputs_n<2>(g, n, N, z0, zd, y);
+    case 3: return oscillator_outputs_n<3>(g, n, N, z0, zd, y);
+    case 4: return oscillator_outputs_n<4>(g, n, N, z0, zd, y);
+    case 5: return oscillator_outputs_n<5>(g, n, N, z0, zd, y);
+    case 6: return oscillator_outputs_n<6>(g, n, N, z0, zd, y);
+    case 7: return oscillator_outputs_n<7>(g, n, N, z0, zd, y);
+    case 8: return oscillator_outputs_n<8>(g, n, N, z0, zd, y);
+    default: return oscillator_outputs_n<0>(g, n, N, z0, zd, y);
   }
 }
 

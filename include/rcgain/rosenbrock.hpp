@@ -10,7 +10,9 @@
 //     x₁ = x + Σ m_i u_i,   error estimate Σ (m_i − m̂_i) u_i,
 //
 // with a = αΓ⁻¹, C = diag(1/γ) − Γ⁻¹, m = bᵀΓ⁻¹ computed from the published (α, Γ, b, b̂).
-// The caller provides the solve with (I − gW) for g = hγ; the interpolant over a step is the
+// The caller provides the solve with (I − gW) for g = hγ, and may say what rtol refers to per
+// component (set_error_scale: the simulator measures its oscillators against their amplitudes);
+// the interpolant over a step is the
 // cubic Hermite one through the end values and derivatives (the end derivative is the next
 // step's first stage, so it costs nothing extra).
 #pragma once
@@ -45,6 +47,13 @@ class RosenbrockW {
   void dense(double theta, double* out) const;
 
   double initial_step(double t, const std::vector<double>& x, const std::vector<double>& dx, double h_max);
+
+  /// The magnitudes the relative tolerance refers to, per component, for a step from x to
+  /// x_new: scale[l] = max(|x_l|, |x_new,l|) unless set. The error test is
+  /// ‖e_l / (atol + rtol·scale_l)‖_rms ≤ 1.
+  using ErrorScale = std::function<void(const double* x, const double* x_new, double* scale)>;
+  void set_error_scale(ErrorScale s) { error_scale_ = std::move(s); }
+
   double rtol, atol;
   static constexpr int kStages = 4;
   static constexpr double kGamma = 4.3586652150845900e-01;
@@ -55,6 +64,8 @@ class RosenbrockW {
   int n_;
   HermiteStep interpolant_;
   std::vector<double> u_[kStages], y_, r_, fy_;
+  ErrorScale error_scale_;
+  std::vector<double> scale_;
 };
 
 }  // namespace rcgain
