@@ -4,7 +4,8 @@ find_package(orocos_kdl REQUIRED)
 find_library(KDL_PARSER_LIBRARY kdl_parser REQUIRED)
 find_path(KDL_PARSER_INCLUDE_DIR kdl_parser/kdl_parser.hpp REQUIRED)
 find_package(urdfdom REQUIRED)
-# OpenSSL: test_sha256.cpp checks the library's own SHA-256 against it (the library does not link it)
+# OpenSSL: test_sha256.cpp checks the library's own SHA-256 against it (the library does not link it);
+# cpp-httplib's client: test_design_session.cpp talks to a live rcgain serve
 find_package(OpenSSL REQUIRED)
 include(GoogleTest)
 
@@ -36,7 +37,7 @@ add_executable(rcgain_tests
   test_sha256.cpp
 )
 target_compile_options(rcgain_tests PRIVATE ${RCGAIN_WARNINGS})
-target_link_libraries(rcgain_tests PRIVATE rcgain GTest::gtest_main OpenSSL::Crypto mpfr ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
+target_link_libraries(rcgain_tests PRIVATE rcgain GTest::gtest_main OpenSSL::Crypto PkgConfig::HTTPLIB mpfr ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
 target_include_directories(rcgain_tests SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS} ${KDL_PARSER_INCLUDE_DIR})
 target_compile_definitions(rcgain_tests PRIVATE
   RCGAIN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"

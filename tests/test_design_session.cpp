@@ -4,7 +4,12 @@
 // directory, a front read from a file or computed and cancelled.
 #include <chrono>
 #include <cmath>
+#include <csignal>
+#include <cstdio>
 #include <filesystem>
+
+#include <httplib.h>
+#include <sys/wait.h>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -213,6 +218,49 @@ TEST(DesignSession, ServeRefusesBadOptionsBeforeServing) {
   const test::CliRun r = test::rcgain_cli("serve " + paper + " --out " + dir + "/out --pareto " + dir + "/front.json", dir);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("front.json: /points/0"), std::string::npos) << r.err;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(DesignSession, ServeAnswersTheLoopbackRefusesTheRestAndStopsOnSigint) {
+  // the whole path through the HTTP module rcgain serve loads at run time (src/cli/http_server.hpp)
+  const std::string dir = test::private_temp("serve_live");
+  std::filesystem::create_directories(dir);
+  const std::string cmd = "sh -c 'echo $$; exec " + std::string(RCGAIN_CLI) + " serve " + test::data_path("cases/paper.json") +
+                          " --port 0 --no-pareto --out " + dir + "/out 2>" + dir + "/stderr.txt'";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  char line[512];
+  ASSERT_NE(std::fgets(line, sizeof line, p), nullptr);
+  const pid_t pid = static_cast<pid_t>(std::stol(line));
+  ASSERT_NE(std::fgets(line, sizeof line, p), nullptr) << read_file(dir + "/stderr.txt");
+  const std::string banner = line;
+  const auto colon = banner.find("127.0.0.1:");
+  ASSERT_NE(colon, std::string::npos) << banner;
+  const int port = std::stoi(banner.substr(colon + 10));
+  {
+    httplib::Client cli("127.0.0.1", port);
+    auto info = cli.Get("/api/info");
+    ASSERT_TRUE(info);
+    EXPECT_EQ(info->status, 200);
+    EXPECT_EQ(nlohmann::json::parse(info->body).at("case").get<std::string>().find("paper.json") != std::string::npos, true);
+    auto bad = cli.Post("/api/certify", R"({"gains": 5})", "application/json");
+    ASSERT_TRUE(bad);
+    EXPECT_EQ(bad->status, 400);
+    EXPECT_NE(bad->body.find("/gains"), std::string::npos) << bad->body;
+    auto plain = cli.Post("/api/certify", "{}", "text/plain");
+    ASSERT_TRUE(plain);
+    EXPECT_EQ(plain->status, 415);
+    auto rebound = cli.Get("/api/info", {{"Host", "evil.example:80"}});
+    ASSERT_TRUE(rebound);
+    EXPECT_EQ(rebound->status, 403);
+    auto page = cli.Get("/");
+    ASSERT_TRUE(page);
+    EXPECT_EQ(page->status, 200);
+    EXPECT_NE(page->body.find("<html"), std::string::npos);
+  }
+  ASSERT_EQ(::kill(pid, SIGINT), 0);
+  const int status = ::pclose(p);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status << " " << read_file(dir + "/stderr.txt");
   std::filesystem::remove_all(dir);
 }
 
