@@ -164,6 +164,35 @@ class SmallLu {
   std::vector<int> piv_;    ///< row j was swapped with row piv_[j]
 };
 
+/// out[i] += Σ_k term(k·n + i) for each joint i < n, over the bank's [k·n + i] layout. The joint
+/// loop is instantiated for n ≤ 8 so that each joint's sum stays in a register: a gathered
+/// out[joint(m)] += term(m) chains every n-th update through a store and a load (the largest
+/// single cost of the W solve on the paper's 3-joint arm).
+template <int kN, class Term>
+void bank_sum_n(int N, double* out, const Term& term) {
+  double acc[kN];
+  for (int i = 0; i < kN; ++i) acc[i] = out[i];
+  for (int k = 0; k < N; ++k)
+    for (int i = 0; i < kN; ++i) acc[i] += term(k * kN + i);
+  for (int i = 0; i < kN; ++i) out[i] = acc[i];
+}
+template <class Term>
+void bank_sum(int n, int N, double* out, const Term& term) {
+  switch (n) {
+    case 1: return bank_sum_n<1>(N, out, term);
+    case 2: return bank_sum_n<2>(N, out, term);
+    case 3: return bank_sum_n<3>(N, out, term);
+    case 4: return bank_sum_n<4>(N, out, term);
+    case 5: return bank_sum_n<5>(N, out, term);
+    case 6: return bank_sum_n<6>(N, out, term);
+    case 7: return bank_sum_n<7>(N, out, term);
+    case 8: return bank_sum_n<8>(N, out, term);
+    default:
+      for (int k = 0; k < N; ++k)
+        for (int i = 0; i < n; ++i) out[i] += term(k * n + i);
+  }
+}
+
 /// Every |x_i| ≤ limit (false for NaN and ±∞). One pass without early exit or branches, which the
 /// compiler vectorises: it runs on every step.
 bool within_limit(const std::vector<double>& x, double limit) {
@@ -263,10 +292,10 @@ class FreeBank {
     std::fill(out, out + n_, 0.0);
     const double* a = qzd0_.data();
     const double* b = qwz0_.data();
-    for (int k = 0, m = 0; k < N_; ++k) {
-      const double ck = c.c[k], sk = c.s[k];
-      for (int i = 0; i < n_; ++i, ++m) out[i] += a[m] * ck - b[m] * sk;
-    }
+    const double* cc = c.c.data();
+    const double* ss = c.s.data();
+    const int* kk = k_.data();
+    bank_sum(n_, N_, out, [&](int m) { return a[m] * cc[kk[m]] - b[m] * ss[kk[m]]; });
   }
   /// The accepted step's interpolant at θ, from σ's: out += e^{θhA}x_b(t0) on the bank.
   void dense_to_full(double theta, double* out) { add_free(theta * h_acc_, xb0_acc_, out, out); }
@@ -695,7 +724,9 @@ class ClosedLoopRhs {
       const double* Dv = Dv_.data();
       for (int r = 0; r < n * n; ++r) w_A_[r] = Wm[r] + g * Dv[r] + (g * g) * Dq[r];
       if (integrating_) {
-        for (int m = 0; m < nN; ++m) sq_[joint_[m]] += Qf_[m] * w_rQ_[m];
+        const double* Qf = Qf_.data();
+        const double* rQ = w_rQ_.data();
+        bank_sum(n, N, sq_.data(), [&](int m) { return Qf[m] * rQ[m]; });
         for (int i = 0; i < n; ++i) w_A_[i * n + i] += g * g * (1 + a * g) * (L_.gains.KI[i] + sq_[i]);
       }
       for (int s : w_stuck_) {
@@ -717,12 +748,10 @@ class ClosedLoopRhs {
     if (integrating_) {
       double* ws = w_s_.data();
       for (int i = 0; i < n; ++i) ws[i] = L_.gains.KI[i] * (bz0[i] + g * a * bq[i]) + g * a * sq_[i] * bq[i];
-      // Σ_k Qk (b_ζk − g k²ω² b_zk)/(1 + g²k²ω²), in one pass over the bank (the arrays' addresses
-      // held in locals: stores through ws would otherwise make the compiler reload them)
+      // Σ_k Qk (b_ζk − g k²ω² b_zk)/(1 + g²k²ω²), in one pass over the bank
       const double* rQ = w_rQ_.data();
       const double* rQk = w_rQk_.data();
-      const int* joint = joint_.data();
-      for (int m = 0; m < nN; ++m) ws[joint[m]] += rQ[m] * bzd[m] - rQk[m] * bz[m];
+      bank_sum(n, N, ws, [&](int m) { return rQ[m] * bzd[m] - rQk[m] * bz[m]; });
       for (int i = 0; i < n; ++i) rhs[i] -= g * ws[i];
     }
     for (int s : w_stuck_) rhs[s] = bv[s];

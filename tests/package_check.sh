@@ -13,4 +13,11 @@ out=$("$tmp/consumer/consumer" "$src/data/robots/paper-3dof.json")
 # M33 = m3 l3²/3 + m l3² for the paper arm
 /usr/bin/python3 -c "import sys; v=float(sys.argv[1]); e=4.8*0.4331**2/3+0.5*0.4331**2; sys.exit(0 if abs(v-e)<1e-12 else 1)" "$out"
 test -x "$tmp/prefix/bin/rcgain"
+# the installed rcgain serve finds its HTTP module in LIBDIR/rcgain and serves
+"$tmp/prefix/bin/rcgain" serve "$src/data/cases/paper.json" --port 0 --no-pareto --out "$tmp/out" >"$tmp/serve.txt" 2>&1 &
+pid=$!
+for _ in $(seq 300); do grep -q "rcgain serve: http" "$tmp/serve.txt" && break; kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+kill -INT "$pid" 2>/dev/null || true
+wait "$pid" || true
+grep -q "rcgain serve: http" "$tmp/serve.txt" || { echo "package: the installed rcgain serve did not start:"; cat "$tmp/serve.txt"; exit 1; }
 echo "package: consumer built against the installed rcgain::rcgain, M33 = $out"

@@ -27,7 +27,7 @@ S joint_torque(const S& kp, const S& kd, const S& kd1, double e, double ed, doub
 /// `zd` holds ż_k,i at zd[k·n + i]. The sum runs over k in order for each joint; the loops go
 /// oscillator by oscillator, so each Q_k is read once and not once per joint.
 /// (The joint loop is instantiated for each n up to 8, where a run-time bound of a few iterations
-/// was mostly loop overhead: a third of the law's cost on the paper's 3-joint arm.)
+/// was mostly loop overhead: a quarter of the law's cost on the paper's 3-joint arm.)
 template <int kN>
 void oscillator_outputs_n(const Gains& g, int n, int N, const double* z0, const double* zd, double* y) {
   const int m = kN > 0 ? kN : n;
