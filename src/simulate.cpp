@@ -8,10 +8,10 @@
 #include <limits>
 #include <optional>
 #include <sstream>
+#include <type_traits>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
-#include <Eigen/LU>
 
 #include "rcgain/control_law.hpp"
 #include "rcgain/controller.hpp"
@@ -164,33 +164,52 @@ class SmallLu {
   std::vector<int> piv_;    ///< row j was swapped with row piv_[j]
 };
 
-/// out[i] += Σ_k term(k·n + i) for each joint i < n, over the bank's [k·n + i] layout. The joint
-/// loop is instantiated for n ≤ 8 so that each joint's sum stays in a register: a gathered
-/// out[joint(m)] += term(m) chains every n-th update through a store and a load (the largest
-/// single cost of the W solve on the paper's 3-joint arm).
-template <int kN, class Term>
-void bank_sum_n(int N, double* out, const Term& term) {
-  double acc[kN];
-  for (int i = 0; i < kN; ++i) acc[i] = out[i];
-  for (int k = 0; k < N; ++k)
-    for (int i = 0; i < kN; ++i) acc[i] += term(k * kN + i);
-  for (int i = 0; i < kN; ++i) out[i] = acc[i];
+/// f(std::integral_constant<int, n>) for n ≤ 8, f(std::integral_constant<int, 0>) (n known only at
+/// run time) above: the bank's per-joint loops instantiated for the arm at hand. With a run-time
+/// bound of a few joints they were mostly loop overhead, and a gathered out[joint(m)] += term(m)
+/// chained every n-th update through a store and a load (the W solve's largest single cost on the
+/// paper's 3-joint arm).
+template <class F>
+void with_joint_count(int n, const F& f) {
+  switch (n) {
+    case 1: return f(std::integral_constant<int, 1>{});
+    case 2: return f(std::integral_constant<int, 2>{});
+    case 3: return f(std::integral_constant<int, 3>{});
+    case 4: return f(std::integral_constant<int, 4>{});
+    case 5: return f(std::integral_constant<int, 5>{});
+    case 6: return f(std::integral_constant<int, 6>{});
+    case 7: return f(std::integral_constant<int, 7>{});
+    case 8: return f(std::integral_constant<int, 8>{});
+    default: return f(std::integral_constant<int, 0>{});
+  }
 }
+
+/// body(m, i) for every bank entry m = k·n + i (k < N), with its joint i.
+template <class Body>
+void bank_each(int n, int N, const Body& body) {
+  with_joint_count(n, [&](auto fixed) {
+    const int J = decltype(fixed)::value > 0 ? decltype(fixed)::value : n;
+    for (int k = 0; k < N; ++k)
+      for (int i = 0; i < J; ++i) body(k * J + i, i);
+  });
+}
+
+/// out[i] += Σ_k term(k·n + i) for each joint i < n, each joint's sum in a register.
 template <class Term>
 void bank_sum(int n, int N, double* out, const Term& term) {
-  switch (n) {
-    case 1: return bank_sum_n<1>(N, out, term);
-    case 2: return bank_sum_n<2>(N, out, term);
-    case 3: return bank_sum_n<3>(N, out, term);
-    case 4: return bank_sum_n<4>(N, out, term);
-    case 5: return bank_sum_n<5>(N, out, term);
-    case 6: return bank_sum_n<6>(N, out, term);
-    case 7: return bank_sum_n<7>(N, out, term);
-    case 8: return bank_sum_n<8>(N, out, term);
-    default:
+  with_joint_count(n, [&](auto fixed) {
+    constexpr int J = decltype(fixed)::value;
+    if constexpr (J > 0) {
+      double acc[J];
+      for (int i = 0; i < J; ++i) acc[i] = out[i];
+      for (int k = 0; k < N; ++k)
+        for (int i = 0; i < J; ++i) acc[i] += term(k * J + i);
+      for (int i = 0; i < J; ++i) out[i] = acc[i];
+    } else {
       for (int k = 0; k < N; ++k)
         for (int i = 0; i < n; ++i) out[i] += term(k * n + i);
-  }
+    }
+  });
 }
 
 /// Every |x_i| ≤ limit (false for NaN and ±∞). One pass without early exit or branches, which the
@@ -407,9 +426,7 @@ class ClosedLoopRhs {
         kw2f_[k * n_ + i] = kw * kw;
       }
     for (auto* v : {&w_inv_s_, &w_gkw2_, &w_gQ_, &w_rQ_, &w_rQk_}) v->resize(n_ * N_);
-    joint_.resize(n_ * N_);
     free_memory_.resize(n_);
-    for (int m = 0; m < n_ * N_; ++m) joint_[m] = m % n_;
     for (auto* v : {&w_s_, &w_w_, &w2_, &w_rhs_}) v->resize(n_);
     if (!o.gravity) plant_model_.gravity = {0, 0, 0};
   }
@@ -601,14 +618,12 @@ class ClosedLoopRhs {
     }
     const int nN = n * N_;
     std::copy(zd, zd + nN, dx + 3 * n);
-    // one pass over the bank, its joint read from joint_ (loops by oscillator and then by joint ran
-    // n = 3 iterations at a time, mostly loop overhead)
+    // (12) over the bank, the joint loop instantiated for the arm (bank_each)
     double* __restrict zdd = dx + 3 * n + nN;
     const double* w2 = w2_.data();
     const double* kw2 = kw2f_.data();
     const double* Qf = Qf_.data();
-    const int* joint = joint_.data();
-    for (int m = 0; m < nN; ++m) zdd[m] = -kw2[m] * z[m] + Qf[m] * w2[joint[m]];
+    bank_each(n, N_, [&](int m, int i) { zdd[m] = -kw2[m] * z[m] + Qf[m] * w2[i]; });
   }
 
   /// The point of the Rosenbrock–W matrix W ≈ ∂f/∂x: the stiff linear part of the loop at (t, x).
@@ -769,12 +784,11 @@ class ClosedLoopRhs {
     const double* inv_s = w_inv_s_.data();
     const double* gkw2 = w_gkw2_.data();
     const double* gQ = w_gQ_.data();
-    const int* joint = joint_.data();
-    for (int m = 0; m < nN; ++m) {
-      const double zd = inv_s[m] * bzd[m] - gkw2[m] * bz[m] + gQ[m] * ww[joint[m]];
+    bank_each(n, N, [&](int m, int i) {
+      const double zd = inv_s[m] * bzd[m] - gkw2[m] * bz[m] + gQ[m] * ww[i];
       ozd[m] = zd;
       oz[m] = bz[m] + g * zd;
-    }
+    });
   }
 
   /// Stuck joints S (mode 0): the friction f_S that keeps them at rest, (M⁻¹(τ + f))_S = 0 (exact;
@@ -851,7 +865,6 @@ class ClosedLoopRhs {
   /// The bank's gains in its state layout [k·n + i]: Q_k,i and (kω)², and per g of W's factor
   /// 1/(1 + g²k²ω²), g k²ω², g Q_k,i.
   std::vector<double> Qf_, kw2f_, w_inv_s_, w_gkw2_, w_gQ_, w_rQ_, w_rQk_, w_s_, w_w_, w2_;
-  std::vector<int> joint_;  ///< the joint i of the bank's entry m = k·n + i
   FreeBank* shift_ = nullptr;
   long law_calls_ = 0;
   std::vector<double> free_memory_;
