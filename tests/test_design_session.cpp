@@ -253,6 +253,9 @@ TEST(DesignSession, ServeAnswersTheLoopbackRefusesTheRestAndStopsOnSigint) {
     auto rebound = cli.Get("/api/info", {{"Host", "evil.example:80"}});
     ASSERT_TRUE(rebound);
     EXPECT_EQ(rebound->status, 403);
+    // the module's own replies are JSON too
+    EXPECT_NE(nlohmann::json::parse(rebound->body).at("error").get<std::string>().find("loopback"), std::string::npos);
+    EXPECT_EQ(nlohmann::json::parse(plain->body).at("error").get<std::string>(), "POST bodies must be application/json");
     auto page = cli.Get("/");
     ASSERT_TRUE(page);
     EXPECT_EQ(page->status, 200);

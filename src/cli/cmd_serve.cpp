@@ -18,7 +18,6 @@
 #include <stdexcept>
 
 #include <dlfcn.h>
-#include <unistd.h>
 
 #include "cli_common.hpp"
 #include "http_server.hpp"
@@ -50,10 +49,6 @@ HttpServeFn load_http_server() {
 }
 
 namespace {
-
-struct Asset {
-  std::string path, type, body;
-};
 
 struct ServeCliOptions : DesignCommandOptions {
   std::string pareto;
@@ -88,12 +83,12 @@ void add_serve(CLI::App& app, int& exit_code) {
     Case c = read_design_case(*o, so.tune);
     // the page and its library, read before anything is served
     const std::string src = RCGAIN_SOURCE_DIR;
-    std::vector<Asset> assets{{"/", "text/html; charset=utf-8", src + "/src/web/index.html"},
+    std::vector<HttpAsset> assets{{"/", "text/html; charset=utf-8", src + "/src/web/index.html"},
                               {"/app.js", "application/javascript; charset=utf-8", src + "/src/web/app.js"},
                               {"/style.css", "text/css; charset=utf-8", src + "/src/web/style.css"},
                               {"/vendor/plotly.min.js", "application/javascript; charset=utf-8",
                                src + "/tools/web/node_modules/plotly.js-dist-min/plotly.min.js"}};
-    for (Asset& a : assets) {
+    for (HttpAsset& a : assets) {
       if (!std::filesystem::exists(a.body))
         throw InputError(a.body, "", "missing: the page's files come with the source tree; its library from npm (run tools/setup.sh)");
       a.body = read_file(a.body);
@@ -116,7 +111,7 @@ void add_serve(CLI::App& app, int& exit_code) {
     end_progress(so.tune.bounds);
     HttpSite site;
     site.port = o->port;
-    for (Asset& a : assets) site.assets.push_back({a.path, a.type, std::move(a.body)});
+    site.assets = std::move(assets);
     site.gets.emplace_back("/api/info", [&session] { return answer([&] { return session.info(); }); });
     site.gets.emplace_back("/api/pareto", [&session] { return answer([&] { return session.pareto(); }); });
     auto post = [&](const std::string& path, nlohmann::json (DesignSession::*fn)(const nlohmann::json&) const) {

@@ -33,12 +33,21 @@ void reply(httplib::Response& res, const HttpReply& r) {
   res.set_content(r.json, "application/json; charset=utf-8");
 }
 
-/// A JSON string literal of s (for the few replies made here).
+/// A JSON string literal of s (for the few replies made here; RFC 8259 section 7).
 std::string json_string(const std::string& s) {
   std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
+  for (unsigned char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += static_cast<char>(c);
+    } else if (c < 0x20) {
+      static const char* hex = "0123456789abcdef";
+      out += "\\u00";
+      out += hex[c >> 4];
+      out += hex[c & 15];
+    } else {
+      out += static_cast<char>(c);
+    }
   }
   return out + "\"";
 }
