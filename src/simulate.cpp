@@ -8,7 +8,6 @@
 #include <limits>
 #include <optional>
 #include <sstream>
-#include <type_traits>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -17,6 +16,7 @@
 #include "rcgain/controller.hpp"
 #include "rcgain/dynamics.hpp"
 #include "rcgain/error.hpp"
+#include "rcgain/joint_count.hpp"
 #include "rcgain/ode.hpp"
 #include "rcgain/rosenbrock.hpp"
 
@@ -164,37 +164,17 @@ class SmallLu {
   std::vector<int> piv_;    ///< row j was swapped with row piv_[j]
 };
 
-/// f(std::integral_constant<int, n>) for n ≤ 8, f(std::integral_constant<int, 0>) (n known only at
-/// run time) above: the bank's per-joint loops instantiated for the arm at hand. With a run-time
-/// bound of a few joints they were mostly loop overhead, and a gathered out[joint(m)] += term(m)
-/// chained every n-th update through a store and a load (the W solve's largest single cost on the
-/// paper's 3-joint arm).
-template <class F>
-void with_joint_count(int n, const F& f) {
-  switch (n) {
-    case 1: return f(std::integral_constant<int, 1>{});
-    case 2: return f(std::integral_constant<int, 2>{});
-    case 3: return f(std::integral_constant<int, 3>{});
-    case 4: return f(std::integral_constant<int, 4>{});
-    case 5: return f(std::integral_constant<int, 5>{});
-    case 6: return f(std::integral_constant<int, 6>{});
-    case 7: return f(std::integral_constant<int, 7>{});
-    case 8: return f(std::integral_constant<int, 8>{});
-    default: return f(std::integral_constant<int, 0>{});
-  }
-}
-
-/// body(m, i) for every bank entry m = k·n + i (k < N), with its joint i.
+/// body(m, i, k) for every bank entry m = k·n + i (k < N), with its joint i and oscillator k.
 template <class Body>
 void bank_each(int n, int N, const Body& body) {
   with_joint_count(n, [&](auto fixed) {
     const int J = decltype(fixed)::value > 0 ? decltype(fixed)::value : n;
     for (int k = 0; k < N; ++k)
-      for (int i = 0; i < J; ++i) body(k * J + i, i);
+      for (int i = 0; i < J; ++i) body(k * J + i, i, k);
   });
 }
 
-/// out[i] += Σ_k term(k·n + i) for each joint i < n, each joint's sum in a register.
+/// out[i] += Σ_k term(k·n + i, k) for each joint i < n, each joint's sum in a register.
 template <class Term>
 void bank_sum(int n, int N, double* out, const Term& term) {
   with_joint_count(n, [&](auto fixed) {
@@ -203,11 +183,11 @@ void bank_sum(int n, int N, double* out, const Term& term) {
       double acc[J];
       for (int i = 0; i < J; ++i) acc[i] = out[i];
       for (int k = 0; k < N; ++k)
-        for (int i = 0; i < J; ++i) acc[i] += term(k * J + i);
+        for (int i = 0; i < J; ++i) acc[i] += term(k * J + i, k);
       for (int i = 0; i < J; ++i) out[i] = acc[i];
     } else {
       for (int k = 0; k < N; ++k)
-        for (int i = 0; i < n; ++i) out[i] += term(k * n + i);
+        for (int i = 0; i < n; ++i) out[i] += term(k * n + i, k);
     }
   });
 }
@@ -242,11 +222,10 @@ class FreeBank {
  public:
   FreeBank(int n, int N, double omega)
       : n_(n), N_(N), nN_(n * N), omega_(omega), xb0_(2 * n * N), xb0_acc_(2 * n * N), qzd0_(n * N), qwz0_(n * N),
-        k_(n * N), om_(n * N), inv_om_(n * N) {
-    for (int m = 0; m < nN_; ++m) {
-      k_[m] = m / n;
-      om_[m] = (k_[m] + 1) * omega;
-      inv_om_[m] = 1 / om_[m];
+        om_(N), inv_om_(N) {
+    for (int k = 0; k < N; ++k) {
+      om_[k] = (k + 1) * omega;
+      inv_om_[k] = 1 / om_[k];
     }
     for (Slot& s : slots_) {
       s.c.resize(N);
@@ -271,29 +250,21 @@ class FreeBank {
   void to_full(double t, const double* Y, double* X) { add_free(t - t0_, xb0_, Y, X); }
   /// d += d/dτ e^{τA}x_b(t0) = (ż_free, −k²ω² z_free) on the bank: the full state's rate from σ's.
   void to_full_rate(double t, double* d) {
-    const Slot& c = trig(t - t0_);
-    const double* z0 = xb0_.data();
-    const double* zd0 = z0 + nN_;
     double* __restrict dz = d + 3 * n_;
     double* __restrict dzd = dz + nN_;
-    const double* cc = c.c.data();
-    const double* ss = c.s.data();
-    const double* om = om_.data();
-    const int* kk = k_.data();
-    for (int m = 0; m < nN_; ++m) {
-      const double cm = cc[kk[m]], sm = ss[kk[m]];
-      dz[m] += zd0[m] * cm - z0[m] * om[m] * sm;
-      dzd[m] -= om[m] * (om[m] * z0[m] * cm + zd0[m] * sm);
-    }
+    each_free(trig(t - t0_), xb0_, [&](int m, int k, const Free& f) {
+      dz[m] += f.zd;
+      dzd[m] -= om_[k] * om_[k] * f.z;
+    });
   }
   /// σ's rate at the step's start from the full one: d −= A x_b(t0) on the bank.
   void to_shifted_start_rate(double* d) const {
     const double* z0 = xb0_.data();
     const double* zd0 = z0 + nN_;
-    for (int m = 0; m < nN_; ++m) {
+    bank_each(n_, N_, [&](int m, int, int k) {
       d[3 * n_ + m] -= zd0[m];
-      d[3 * n_ + nN_ + m] += om_[m] * om_[m] * z0[m];
-    }
+      d[3 * n_ + nN_ + m] += om_[k] * om_[k] * z0[m];
+    });
   }
   /// The free part of the memory, Σ_k Q_k,i ż_k,i,free(τ) = Σ_k (Q ż(t0))_k,i cos kωτ −
   /// (Q kω z(t0))_k,i sin kωτ, into out (n); Q in the bank's layout, the products formed once a step.
@@ -302,10 +273,10 @@ class FreeBank {
       q_ = Q;
       const double* z0 = xb0_.data();
       const double* zd0 = z0 + nN_;
-      for (int m = 0; m < nN_; ++m) {
+      bank_each(n_, N_, [&](int m, int, int k) {
         qzd0_[m] = Q[m] * zd0[m];
-        qwz0_[m] = Q[m] * om_[m] * z0[m];
-      }
+        qwz0_[m] = Q[m] * om_[k] * z0[m];
+      });
     }
     const Slot& c = trig(t - t0_);
     std::fill(out, out + n_, 0.0);
@@ -313,18 +284,15 @@ class FreeBank {
     const double* b = qwz0_.data();
     const double* cc = c.c.data();
     const double* ss = c.s.data();
-    const int* kk = k_.data();
-    bank_sum(n_, N_, out, [&](int m) { return a[m] * cc[kk[m]] - b[m] * ss[kk[m]]; });
+    bank_sum(n_, N_, out, [&](int m, int k) { return a[m] * cc[k] - b[m] * ss[k]; });
   }
   /// The accepted step's interpolant at θ, from σ's: out += e^{θhA}x_b(t0) on the bank.
   void dense_to_full(double theta, double* out) { add_free(theta * h_acc_, xb0_acc_, out, out); }
   double dense_component(double theta, int i, double shifted) {
     if (i < 3 * n_ || i >= 3 * n_ + 2 * nN_) return shifted;
-    const Slot& c = trig(theta * h_acc_);
     const int m = (i - 3 * n_) % nN_;
-    const double z0 = xb0_acc_[m], zd0 = xb0_acc_[nN_ + m], cm = c.c[k_[m]], sm = c.s[k_[m]];
-    const bool velocity = i >= 3 * n_ + nN_;
-    return shifted + (velocity ? zd0 * cm - z0 * om_[m] * sm : z0 * cm + zd0 * sm * inv_om_[m]);
+    const Free f = free_at(trig(theta * h_acc_), xb0_acc_, m, m / n_);
+    return shifted + (i >= 3 * n_ + nN_ ? f.zd : f.z);
   }
   /// The magnitudes rtol refers to on the bank: each oscillator's amplitude √(ż² + k²ω²z²) (over
   /// kω for z), the larger at the two ends of the step (the full state: x_b(t0) and
@@ -332,18 +300,16 @@ class FreeBank {
   /// free motion keeps; the instantaneous values it replaces pass through zero twice a cycle,
   /// where they had made the relative tolerance an absolute one.
   void bank_scale(double h, const double* y1, double* sc) {
-    const Slot& c = trig(h);
     const double* sz = y1 + 3 * n_;
     const double* szd = sz + nN_;
-    for (int m = 0; m < nN_; ++m) {
-      const double w = om_[m], z0 = xb0_[m], zd0 = xb0_[nN_ + m], cm = c.c[k_[m]], sm = c.s[k_[m]];
-      const double z1 = z0 * cm + zd0 * sm * inv_om_[m] + sz[m];
-      const double zd1 = zd0 * cm - z0 * w * sm + szd[m];
+    each_free(trig(h), xb0_, [&](int m, int k, const Free& f) {
+      const double w = om_[k], z0 = xb0_[m], zd0 = xb0_[nN_ + m];
+      const double z1 = f.z + sz[m], zd1 = f.zd + szd[m];
       const double a0 = zd0 * zd0 + w * w * z0 * z0, a1 = zd1 * zd1 + w * w * z1 * z1;
       const double a = std::sqrt(std::max(a0, a1));
       sc[3 * n_ + nN_ + m] = a;
-      sc[3 * n_ + m] = a * inv_om_[m];
-    }
+      sc[3 * n_ + m] = a * inv_om_[k];
+    });
   }
 
  private:
@@ -351,6 +317,21 @@ class FreeBank {
     double tau = std::numeric_limits<double>::quiet_NaN();
     std::vector<double> c, s;  ///< cos, sin of kωτ, k = 1..N
   };
+  /// An oscillator's free motion τ after the start: z_free, ż_free.
+  struct Free {
+    double z, zd;
+  };
+  /// The free motion of bank entry m (oscillator k) from xb0: z(t0) cos kωτ + ż(t0) sin kωτ / kω and
+  /// ż(t0) cos kωτ − kω z(t0) sin kωτ. The one place the rotation e^{τA} is written.
+  Free free_at(const Slot& c, const std::vector<double>& xb0, int m, int k) const {
+    const double cm = c.c[k], sm = c.s[k], z0 = xb0[m], zd0 = xb0[nN_ + m];
+    return {z0 * cm + zd0 * sm * inv_om_[k], zd0 * cm - z0 * om_[k] * sm};
+  }
+  /// body(m, k, free) over the bank, oscillator by oscillator.
+  template <class Body>
+  void each_free(const Slot& c, const std::vector<double>& xb0, const Body& body) const {
+    bank_each(n_, N_, [&](int m, int, int k) { body(m, k, free_at(c, xb0, m, k)); });
+  }
   /// cos and sin of kωτ for every k: one sincos and the angle-addition recurrence (rounding
   /// grows as k·u: below 1e-13 for N ≤ 1000). The stages' few instants are kept.
   const Slot& trig(double tau) {
@@ -372,23 +353,14 @@ class FreeBank {
   }
   void add_free(double tau, const std::vector<double>& xb0, const double* Y, double* X) {
     if (X != Y) std::copy(Y, Y + 3 * n_, X);
-    const Slot& c = trig(tau);
-    const double* z0 = xb0.data();
-    const double* zd0 = z0 + nN_;
     const double* yz = Y + 3 * n_;
     const double* yzd = yz + nN_;
     double* xz = X + 3 * n_;
     double* xzd = xz + nN_;
-    const double* cc = c.c.data();
-    const double* ss = c.s.data();
-    const double* om = om_.data();
-    const double* inv_om = inv_om_.data();
-    const int* kk = k_.data();
-    for (int m = 0; m < nN_; ++m) {
-      const double cm = cc[kk[m]], sm = ss[kk[m]];
-      xz[m] = yz[m] + (z0[m] * cm + zd0[m] * sm * inv_om[m]);
-      xzd[m] = yzd[m] + (zd0[m] * cm - z0[m] * om[m] * sm);
-    }
+    each_free(trig(tau), xb0, [&](int m, int, const Free& f) {
+      xz[m] = yz[m] + f.z;
+      xzd[m] = yzd[m] + f.zd;
+    });
   }
   static constexpr int kSlots = 6;
   int n_, N_, nN_;
@@ -397,8 +369,7 @@ class FreeBank {
   std::vector<double> xb0_, xb0_acc_;
   const double* q_ = nullptr;        ///< the Q of qzd0_, qwz0_ (null: not formed for this start)
   std::vector<double> qzd0_, qwz0_;  ///< Q ż(t0) and Q kω z(t0), entry by entry
-  std::vector<int> k_;              ///< the oscillator k (0-based) of the bank's entry m = k·n + i
-  std::vector<double> om_, inv_om_;  ///< (k + 1)ω and its reciprocal at entry m
+  std::vector<double> om_, inv_om_;  ///< kω (k = 1..N) and its reciprocal, by oscillator
   Slot slots_[kSlots];
   int next_ = 0;
 };
@@ -623,7 +594,7 @@ class ClosedLoopRhs {
     const double* w2 = w2_.data();
     const double* kw2 = kw2f_.data();
     const double* Qf = Qf_.data();
-    bank_each(n, N_, [&](int m, int i) { zdd[m] = -kw2[m] * z[m] + Qf[m] * w2[i]; });
+    bank_each(n, N_, [&](int m, int i, int) { zdd[m] = -kw2[m] * z[m] + Qf[m] * w2[i]; });
   }
 
   /// The point of the Rosenbrock–W matrix W ≈ ∂f/∂x: the stiff linear part of the loop at (t, x).
@@ -741,7 +712,7 @@ class ClosedLoopRhs {
       if (integrating_) {
         const double* Qf = Qf_.data();
         const double* rQ = w_rQ_.data();
-        bank_sum(n, N, sq_.data(), [&](int m) { return Qf[m] * rQ[m]; });
+        bank_sum(n, N, sq_.data(), [&](int m, int) { return Qf[m] * rQ[m]; });
         for (int i = 0; i < n; ++i) w_A_[i * n + i] += g * g * (1 + a * g) * (L_.gains.KI[i] + sq_[i]);
       }
       for (int s : w_stuck_) {
@@ -766,7 +737,7 @@ class ClosedLoopRhs {
       // Σ_k Qk (b_ζk − g k²ω² b_zk)/(1 + g²k²ω²), in one pass over the bank
       const double* rQ = w_rQ_.data();
       const double* rQk = w_rQk_.data();
-      bank_sum(n, N, ws, [&](int m) { return rQ[m] * bzd[m] - rQk[m] * bz[m]; });
+      bank_sum(n, N, ws, [&](int m, int) { return rQ[m] * bzd[m] - rQk[m] * bz[m]; });
       for (int i = 0; i < n; ++i) rhs[i] -= g * ws[i];
     }
     for (int s : w_stuck_) rhs[s] = bv[s];
@@ -784,7 +755,7 @@ class ClosedLoopRhs {
     const double* inv_s = w_inv_s_.data();
     const double* gkw2 = w_gkw2_.data();
     const double* gQ = w_gQ_.data();
-    bank_each(n, N, [&](int m, int i) {
+    bank_each(n, N, [&](int m, int i, int) {
       const double zd = inv_s[m] * bzd[m] - gkw2[m] * bz[m] + gQ[m] * ww[i];
       ozd[m] = zd;
       oz[m] = bz[m] + g * zd;

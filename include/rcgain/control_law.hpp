@@ -10,6 +10,7 @@
 #include <cmath>
 
 #include "rcgain/gains.hpp"
+#include "rcgain/joint_count.hpp"
 
 namespace rcgain {
 
@@ -26,8 +27,8 @@ S joint_torque(const S& kp, const S& kd, const S& kd1, double e, double ed, doub
 /// y2_i = KI_i z0_i + Σ_k Q_k,i ż_k,i for all n joints into y: the oscillator bank's output, (11)–(13).
 /// `zd` holds ż_k,i at zd[k·n + i]. The sum runs over k in order for each joint; the loops go
 /// oscillator by oscillator, so each Q_k is read once and not once per joint.
-/// (The joint loop is instantiated for each n up to 8, where a run-time bound of a few iterations
-/// was mostly loop overhead: a quarter of the law's cost on the paper's 3-joint arm.)
+/// (The joint loop is instantiated for each n up to 8, joint_count.hpp: a run-time bound of a few
+/// iterations was mostly loop overhead, a quarter of the law's cost on the paper's 3-joint arm.)
 template <int kN>
 void oscillator_outputs_n(const Gains& g, int n, int N, const double* z0, const double* zd, double* y) {
   const int m = kN > 0 ? kN : n;
@@ -39,17 +40,7 @@ void oscillator_outputs_n(const Gains& g, int n, int N, const double* z0, const 
   }
 }
 inline void oscillator_outputs(const Gains& g, int n, int N, const double* z0, const double* zd, double* y) {
-  switch (n) {
-    case 1: return oscillator_outputs_n<1>(g, n, N, z0, zd, y);
-    case 2: return oscillator_outputs_n<2>(g, n, N, z0, zd, y);
-    case 3: return oscillator_outputs_n<3>(g, n, N, z0, zd, y);
-    case 4: return oscillator_outputs_n<4>(g, n, N, z0, zd, y);
-    case 5: return oscillator_outputs_n<5>(g, n, N, z0, zd, y);
-    case 6: return oscillator_outputs_n<6>(g, n, N, z0, zd, y);
-    case 7: return oscillator_outputs_n<7>(g, n, N, z0, zd, y);
-    case 8: return oscillator_outputs_n<8>(g, n, N, z0, zd, y);
-    default: return oscillator_outputs_n<0>(g, n, N, z0, zd, y);
-  }
+  with_joint_count(n, [&](auto fixed) { oscillator_outputs_n<decltype(fixed)::value>(g, n, N, z0, zd, y); });
 }
 
 /// u of (11) for all n joints into u (and y2 into memory when not null), from q̃, q̃̇ and the
