@@ -93,7 +93,7 @@ bool RosenbrockW::try_step(double t, const std::vector<double>& x, const std::ve
   const Transformed& k = coefficients();
   const int n = n_;
   const double g = h * kGamma;
-  w_.set_point(t, x.data());
+  w_.set_point(t, x.data(), dx.data());
   // One pass per stage over the state for its argument and one for its right-hand side (the
   // stage count is fixed, so the sums over earlier stages are written out).
   const double* u0 = u_[0].data();

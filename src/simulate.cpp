@@ -603,11 +603,12 @@ class ClosedLoopRhs {
   ///           nonlinear damping kD1‖q̃̇‖q̃̇);
   ///   CT:     D_q = M_c Kp', D_v = M_c Kd' (+ Fv unless compensated), on the controller's M_c;
   ///   none:   D_v = Fv.
-  /// Joints saturated at the point keep only Fv; smoothed friction adds its slope Fc/ε·sech²(q̇/ε).
-  /// The z0 and oscillator rows, (12)–(13), are
+  /// Joints saturated at the point keep only Fv; smoothed friction adds its slope Fc/ε·sech²(v/ε)
+  /// at the velocity v = q̇ + h q̈ the step is predicted to end with (w_solve, per step size h; dx
+  /// gives q̈ at the point). The z0 and oscillator rows, (12)–(13), are
   /// linear and exact. M's derivatives, C(q, q̇) and g(q) are left out: the W-method's order
   /// does not depend on W, only its stability does, and these are the non-stiff terms.
-  void w_point(double t, const double* x) {
+  void w_point(double t, const double* x, const double* dx) {
     const int n = n_;
     const double* q = x;
     const double* qd = x + n;
@@ -665,17 +666,33 @@ class ClosedLoopRhs {
         Dq_.row(i).setZero();
         Dv_.row(i).setZero();
       }
-      if (!compensated_) {
-        Dv_(i, i) += Fv_[i];
-        // the smoothed Coulomb law's slope, Fc/ε·sech²(q̇/ε): stiff near a reversal (Fc/ε = 5000 N·m·s
-        // on the paper arm at ε = 1e-3); without it in W the steps there were set by stability
-        if (o_.friction_smoothing > 0) {
-          const double th = std::tanh(qd[i] / o_.friction_smoothing);
-          Dv_(i, i) += Fc_[i] / o_.friction_smoothing * (1 - th * th);
-        }
-      }
+      if (!compensated_) Dv_(i, i) += Fv_[i];
+    }
+    w_slope_ = o_.friction_smoothing > 0 && !compensated_;
+    if (w_slope_) {
+      w_qd_.assign(qd, qd + n);
+      w_qdd_.assign(dx + n, dx + 2 * n);
     }
     w_g_ = -1;  // factor on the next solve
+  }
+
+  /// The smoothed Coulomb law's slope Fc/ε·sech²(v/ε) into the diagonal of A (n × n, row-major),
+  /// times g: stiff near a reversal (Fc/ε = 5000 N·m·s on the paper arm at ε = 1e-3), and without
+  /// it in W the steps there were set by stability. It is taken at the velocity the step of size
+  /// h = g/γ is predicted to end with, v = q̇ + h q̈ from the point's derivative: a step that lands
+  /// in the tanh's steep band then has its stiffness in W (as backward Euler's Jacobian is the new
+  /// point's), and one that leaves it is not over-damped. On the paper case at ε = 1e-3 this took
+  /// 18 % (RC: 22416 against 27467), 21 % (PID) and 20 % (CT) fewer step attempts than the slope
+  /// at the step's start, at the same accuracy against Dormand–Prince (4.7e-7 rad); 7 % fewer on
+  /// the Panda. Any W keeps the W-method's order; the
+  /// choice only moves its stability and error constants.
+  void add_friction_slope(double g, double* A) const {
+    const int n = n_;
+    const double eps = o_.friction_smoothing, h = g / RosenbrockW::kGamma;
+    for (int i = 0; i < n; ++i) {
+      const double th = std::tanh((w_qd_[i] + h * w_qdd_[i]) / eps);
+      A[i * n + i] += g * Fc_[i] / eps * (1 - th * th);
+    }
   }
 
   /// out = (I − gW)⁻¹ b for the point of w_point. The position, z0 and oscillator unknowns are
@@ -709,6 +726,7 @@ class ClosedLoopRhs {
       w_A_.resize(static_cast<std::size_t>(n) * n);
       const double* Dv = Dv_.data();
       for (int r = 0; r < n * n; ++r) w_A_[r] = Wm[r] + g * Dv[r] + (g * g) * Dq[r];
+      if (w_slope_) add_friction_slope(g, w_A_.data());
       if (integrating_) {
         const double* Qf = Qf_.data();
         const double* rQ = w_rQ_.data();
@@ -843,6 +861,8 @@ class ClosedLoopRhs {
   std::vector<double> sq_;
   std::vector<int> w_stuck_;
   double w_g_ = -1;
+  bool w_slope_ = false;           ///< smoothed friction: its slope joins W per step size (add_friction_slope)
+  std::vector<double> w_qd_, w_qdd_;  ///< q̇ and q̈ at W's point
   bool integrating_ = false;
   std::vector<double> Fv_, Fc_, tau_, qref_, vref_, aref_, e_, ed_, edd_, u_, memory_, held_, held_memory_;
   std::vector<int> mode_, stuck_;
@@ -856,7 +876,7 @@ class Stepper {
       : f_(f), o_(o), bank_(f.n(), o.integrator == Integrator::RosenbrockW ? f.bank_size() : 0, f.omega()),
         dp_([&f](double t, const double* x, double* dx) { f(t, x, dx); }, f.dim(), o.rtol, o.atol),
         rw_([&f](double t, const double* x, double* dx) { f(t, x, dx); },
-            WOperator{[&f](double t, const double* x) { f.w_point(t, x); },
+            WOperator{[&f](double t, const double* x, const double* dx) { f.w_point(t, x, dx); },
                       [&f](double g, const double* b, double* out) { f.w_solve(g, b, out); }},
             f.dim(), o.rtol, o.atol) {
     if (bank_.active())

@@ -110,7 +110,7 @@ double rosenbrock_error(const std::function<void(const double*, double*)>& jac, 
   }
   const double exact = x[0];
   double W[4];
-  WOperator w{[&](double, const double* p) { jac(p, W); },
+  WOperator w{[&](double, const double* p, const double*) { jac(p, W); },
               [&](double g, const double* b, double* out) {  // (I − gW)⁻¹ b, 2 × 2
                 const double a = 1 - g * W[0], bb = -g * W[1], c = -g * W[2], d = 1 - g * W[3], det = a * d - bb * c;
                 out[0] = (d * b[0] - bb * b[1]) / det;
@@ -147,7 +147,7 @@ TEST(Ode, RosenbrockWTakesLongStepsOnAStiffProblem) {
   // h < 3.3e-6 here; the L-stable method's step follows the smooth solution.
   const double lambda = -1e6;
   OdeRhs f = [&](double t, const double* x, double* d) { d[0] = lambda * (x[0] - std::sin(t)) + std::cos(t); };
-  WOperator w{[](double, const double*) {}, [&](double g, const double* b, double* out) { out[0] = b[0] / (1 - g * lambda); }};
+  WOperator w{[](double, const double*, const double*) {}, [&](double g, const double* b, double* out) { out[0] = b[0] / (1 - g * lambda); }};
   RosenbrockW rw(f, w, 1, 1e-6, 1e-8);
   std::vector<double> x{0}, dx(1), x1, f1;
   f(0, x.data(), dx.data());
@@ -181,7 +181,7 @@ std::pair<int, double> oscillator_run(bool amplitude) {
     d[0] = x[1];
     d[1] = -om * om * x[0];
   };
-  WOperator w{[](double, const double*) {}, [&](double g, const double* b, double* out) {
+  WOperator w{[](double, const double*, const double*) {}, [&](double g, const double* b, double* out) {
                 const double det = 1 + g * g * om * om;  // (I − gW)⁻¹ with W = [0 1; −Ω² 0]
                 out[0] = (b[0] + g * b[1]) / det;
                 out[1] = (b[1] - g * om * om * b[0]) / det;
@@ -320,6 +320,33 @@ TEST(PaperCase, RosenbrockWAgreesWithTightDormandPrinceInAFifthOfTheSteps) {
   ASSERT_EQ(ref.t.size(), rw.t.size());
   EXPECT_LT(max_position_difference(ref, rw), 1e-6);  // measured 4.8e-7 at rtol 1e-6 (Dormand–Prince at rtol 1e-6: 1.9e-9 since break-aways are located events)
   EXPECT_LT(7 * rw.steps, dp.steps);  // measured 13192 against 103207 (18468 before the bank's free motion was taken exactly)
+}
+
+TEST(PaperCase, SmoothedFrictionCostsUnderTwiceTheExactSignAtTheSameAccuracy) {
+  // Issue 16's item 2, in step attempts (each costs about the same; wall time is benchmarked):
+  // tanh(q̇/ε) at ε = 1e-3 against the exact, event-driven sign, each against Dormand–Prince at
+  // rtol 1e-11 on its own friction law. W takes the tanh's slope where the step is predicted to
+  // end (add_friction_slope); at the step's start it had needed 27467 attempts (1.99×).
+  Paper p;
+  SimulationOptions o = p.cs.options;  // rosw, rtol 1e-6, atol 1e-8
+  SimulationOptions tight = o;
+  tight.integrator = Integrator::Dopri5;
+  tight.rtol = 1e-11;
+  tight.atol = 1e-13;
+  SimulationResult exact = simulate(p.cs.loop, p.cs.scenarios.front(), o);
+  SimulationResult exact_ref = simulate(p.cs.loop, p.cs.scenarios.front(), tight);
+  o.friction_smoothing = tight.friction_smoothing = 1e-3;
+  SimulationResult smooth = simulate(p.cs.loop, p.cs.scenarios.front(), o);
+  SimulationResult smooth_ref = simulate(p.cs.loop, p.cs.scenarios.front(), tight);
+  ASSERT_TRUE(exact.ok() && exact_ref.ok() && smooth.ok() && smooth_ref.ok());
+  const double e_exact = max_position_difference(exact, exact_ref), e_smooth = max_position_difference(smooth, smooth_ref);
+  const long a_exact = exact.steps + exact.rejected, a_smooth = smooth.steps + smooth.rejected;
+  std::printf("exact sign: %ld attempts, %.2e rad; tanh, eps = 1e-3: %ld attempts, %.2e rad (%.2fx)\n", a_exact, e_exact,
+              a_smooth, e_smooth, static_cast<double>(a_smooth) / a_exact);
+  EXPECT_LT(e_exact, 1e-6);                 // measured 4.8e-7
+  EXPECT_LT(e_smooth, 1.1 * e_exact);       // measured 4.7e-7
+  EXPECT_LT(a_smooth, 1.75 * a_exact);      // measured 22416 against 13786 (1.63×)
+  EXPECT_EQ(smooth.events, 0);              // no friction events under the smooth law
 }
 
 TEST(PaperCase, TheBanksFreeMotionIsExactAtAnyFrequencyAndBankSize) {

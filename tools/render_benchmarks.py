@@ -26,7 +26,14 @@ def main(d):
     bench = {b["name"]: b for r in runs.values() for b in r["benchmarks"]}
 
     def get(name):
-        return bench.get(name)
+        """A benchmark by its full name, or (repeated ones, bench_simulate.cpp's fastest_of) the
+        fastest of its repetitions: the "min" aggregate of the run named `name`/..."""
+        if name in bench:
+            return bench[name]
+        for b in bench.values():
+            if b.get("aggregate_name") == "min" and b.get("run_name", "").startswith(name + "/"):
+                return b
+        return None
 
     out += ["## Dynamics: M(q), C(q, q̇)q̇, g(q) together, puma560", "",
             "| implementation | time per call | target |", "| --- | --- | --- |"]
@@ -133,12 +140,14 @@ def simulator_section(get, extra):
     """The simulator's benchmarks (tools/bench/bench_simulate.cpp) against issue 16's targets."""
     out = ["", "## Simulator", "",
            "Each run's accuracy is max |q − q_ref| over its metric samples against Dormand–Prince at rtol 1e-11 "
-           "(1e-10 for the Panda) on the same model and friction law.", "",
+           "(1e-10 for the Panda) on the same model and friction law. Times are the fastest of repeated single "
+           "runs (7 for each simulation, 3 for each `verify`) interleaved in random order with the other "
+           "benchmarks' repetitions, the least disturbed measure on a shared machine (the runs are deterministic).", "",
            "| run | time | steps (rejected) | friction events | max \|q − q_ref\| | real-time factor |",
            "| --- | --- | --- | --- | --- | --- |"]
 
     def sim(arg, ig, sm):
-        return get(f"BM_simulate_paper_case/controller:{arg}/integrator:{ig}/smoothed:{sm}/iterations:5")
+        return get(f"BM_simulate_paper_case/controller:{arg}/integrator:{ig}/smoothed:{sm}")
 
     for arg, name in ((0, "repetitive controller"), (1, "PID")):
         for ig, iname in ((2, "rosw (default)"), (1, "dopri5")):
@@ -147,12 +156,12 @@ def simulator_section(get, extra):
                 if b:
                     out.append(f"| paper case 50 s, {name}, {iname}, {fname} | {ms(b):.1f} ms | {b['steps']:.0f} "
                                f"({b['rejected']:.0f}) | {b['events']:.0f} | {b['max_q_error']:.2g} rad | "
-                               f"{b['realtime_factor']:.0f}× |")
-    p = get("BM_simulate_panda_30s/iterations:3")
+                               f"{b['simulated_seconds'] / (ms(b) / 1e3):.0f}× |")
+    p = get("BM_simulate_panda_30s")
     if p:
         out.append(f"| panda case 30 s from rest, its gains, continuous controller, rosw | {ms(p):.1f} ms | "
                    f"{p['steps']:.0f} ({p['rejected']:.0f}) | {p['events']:.0f} | {p['max_q_error']:.2g} rad | "
-                   f"{p['realtime_factor']:.0f}× |")
+                   f"{p['simulated_seconds'] / (ms(p) / 1e3):.0f}× |")
     out += ["", "| target (issue 16) | measured | met |", "| --- | --- | --- |"]
     exact, smooth = sim(0, 2, 0), sim(0, 2, 1)
     scipy, proc = extra.get("scipy_baseline"), extra.get("process_simulate_paper")
@@ -178,12 +187,12 @@ def simulator_section(get, extra):
             r <= 2 and smooth["max_q_error"] <= 2 * exact["max_q_error"])
     if p:
         row("Panda 30 s ≤ 0.3 s", f"{ms(p) / 1e3:.3f} s", ms(p) <= 300 and p["completed"])
-    v = get("BM_verify/panda/iterations:1")
+    v = get("BM_verify/panda")
     if v:
         row("Panda `verify`, all scenarios and the cross-check, ≤ 5 s",
             f"{ms(v) / 1e3:.2f} s ({v['scenarios']:.0f} scenarios, {v['agreement_checked']:.0f} cross-checked)",
             ms(v) <= 5000 and v["agreement_checked"] == v["scenarios"])
-    vp = get("BM_verify/paper/iterations:1")
+    vp = get("BM_verify/paper")
     if vp:
         out.append(f"| (paper case `verify`, for comparison) | {ms(vp) / 1e3:.2f} s | |")
     one, allc = get("BM_batch_paper_case/1/iterations:2/real_time"), get("BM_batch_paper_case/0/iterations:2/real_time")

@@ -14,7 +14,9 @@ cmake --build build -j"$(nproc)" >/dev/null
 mkdir -p reports/bench
 for b in bench_dynamics bench_design bench_simulate bench_bounds; do
   echo "running $b" >&2
-  "build/tools/bench/$b" --benchmark_format=json --benchmark_out="reports/bench/$b.json" --benchmark_out_format=json >/dev/null
+  # repeated benchmarks (bench_simulate's fastest_of) run their repetitions interleaved at random
+  "build/tools/bench/$b" --benchmark_enable_random_interleaving=true --benchmark_format=json \
+    --benchmark_out="reports/bench/$b.json" --benchmark_out_format=json >/dev/null
 done
 if [ "$keep_growth" = 0 ] || [ ! -f reports/bench/bounds_growth.jsonl ]; then
   echo "running tools/bench/bounds_growth.sh (about 40 minutes)" >&2

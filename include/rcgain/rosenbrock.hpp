@@ -26,8 +26,9 @@ namespace rcgain {
 
 /// The approximate Jacobian W of a Rosenbrock–W method, as the linear solves it needs.
 struct WOperator {
-  /// Sets the point (t, x) at which W is taken (once per step).
-  std::function<void(double t, const double* x)> set_point;
+  /// Sets the point (t, x) at which W is taken (once per step), with dx = f(t, x) there (a W may use
+  /// it, e.g. to look ahead along the step).
+  std::function<void(double t, const double* x, const double* dx)> set_point;
   /// out = (I − g W)⁻¹ b, for the point last set.
   std::function<void(double g, const double* b, double* out)> solve;
 };

@@ -5,8 +5,10 @@
 // friction ≤ 2× the exact cost at the same accuracy, Panda 30 s ≤ 0.3 s, Panda verify ≤ 5 s.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <map>
 #include <tuple>
+#include <vector>
 
 #include "rcgain/batch.hpp"
 #include "rcgain/simulate.hpp"
@@ -34,11 +36,25 @@ const rcgain::SimulationResult& reference_run(const rcgain::CaseSimulation& cs, 
   return runs[key] = rcgain::simulate(cs.loop, cs.scenarios.front(), tight);
 }
 
+/// This machine is a shared VM whose wall times vary by up to 2× from run to run. Each simulation is
+/// therefore timed as single runs, repeated, interleaved with the other benchmarks' repetitions
+/// (tools/run-benchmarks.sh passes --benchmark_enable_random_interleaving), and reported by its
+/// fastest repetition ("min"): every repetition computes the same deterministic trajectory, so the
+/// fastest is the least disturbed measure of its cost, and interleaving keeps a slow spell of the
+/// machine from landing on one benchmark of a compared pair (exact against smoothed friction).
+template <int kRepetitions>
+void fastest_of(benchmark::internal::Benchmark* b) {
+  b->Iterations(1)
+      ->Repetitions(kRepetitions)
+      ->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); })
+      ->ReportAggregatesOnly(true);
+}
+
 void counters(benchmark::State& st, const rcgain::SimulationResult& r, const rcgain::SimulationResult& ref, double t_end) {
   st.counters["steps"] = r.steps;
   st.counters["rejected"] = r.rejected;
   st.counters["events"] = r.events;
-  st.counters["realtime_factor"] = t_end / r.wall_seconds;
+  st.counters["simulated_seconds"] = t_end;  // the report's real-time factor: this over the reported time
   st.counters["max_q_error"] = rcgain::max_position_difference(r, ref);
   st.counters["completed"] = r.ok();
 }
@@ -58,7 +74,7 @@ BENCHMARK(BM_simulate_paper_case)
     ->ArgsProduct({{0, 1}, {1, 2}, {0, 1}})
     ->ArgNames({"controller", "integrator", "smoothed"})
     ->Unit(benchmark::kMillisecond)
-    ->Iterations(5);
+    ->Apply(fastest_of<7>);
 
 /// The Panda case's gains over 30 s from rest, the controller continuous (the theorem's loop: its
 /// gains do not hold at the case's 1 kHz, verify says so), the case's integrator and tolerances.
@@ -70,7 +86,7 @@ void BM_simulate_panda_30s(benchmark::State& st) {
   for (auto _ : st) r = rcgain::simulate(cs.loop, cs.scenarios.front(), cs.options);
   counters(st, r, reference_run(cs, cs.options, 1e-10), 30);
 }
-BENCHMARK(BM_simulate_panda_30s)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_simulate_panda_30s)->Unit(benchmark::kMillisecond)->Apply(fastest_of<7>);
 
 /// verify on every scenario of the case with the RK4 / Dormand–Prince cross-check (continuous controller).
 void BM_verify(benchmark::State& st, const std::string& name) {
@@ -89,8 +105,8 @@ void BM_verify(benchmark::State& st, const std::string& name) {
   st.counters["agreement_checked"] = checked;
   st.counters["max_difference"] = diff;
 }
-BENCHMARK_CAPTURE(BM_verify, panda, std::string("panda"))->Unit(benchmark::kMillisecond)->Iterations(1);
-BENCHMARK_CAPTURE(BM_verify, paper, std::string("paper"))->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(BM_verify, panda, std::string("panda"))->Unit(benchmark::kMillisecond)->UseRealTime()->Apply(fastest_of<3>);
+BENCHMARK_CAPTURE(BM_verify, paper, std::string("paper"))->Unit(benchmark::kMillisecond)->UseRealTime()->Apply(fastest_of<3>);
 
 /// simulate_batch: 16 gain sets (Kp 600 … 2400) of the paper case, 50 s each; arg: threads (0: all).
 void BM_batch_paper_case(benchmark::State& st) {
