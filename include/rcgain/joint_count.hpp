@@ -7,11 +7,9 @@
 
 namespace rcgain {
 
-/// The largest arm the per-joint loops are instantiated for.
-inline constexpr int kMaxFixedJoints = 8;
-
-/// f(std::integral_constant<int, n>) for 1 ≤ n ≤ kMaxFixedJoints, else f(std::integral_constant<int, 0>)
-/// (n known only at run time): one dispatch for every instantiated loop. Every branch returns f's result.
+/// f(std::integral_constant<int, n>) for 1 ≤ n ≤ 8 (the arms the per-joint loops are instantiated
+/// for), else f(std::integral_constant<int, 0>) (n known only at run time): one dispatch for every
+/// instantiated loop. Every branch returns f's result.
 template <class F>
 decltype(auto) with_joint_count(int n, F&& f) {
   switch (n) {
