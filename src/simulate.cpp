@@ -668,13 +668,16 @@ class ClosedLoopRhs {
       }
       if (!compensated_) Dv_(i, i) += Fv_[i];
     }
-    w_slope_ = o_.friction_smoothing > 0 && !compensated_;
-    if (w_slope_) {
+    if (smoothed_slope()) {
       w_qd_.assign(qd, qd + n);
       w_qdd_.assign(dx + n, dx + 2 * n);
     }
     w_g_ = -1;  // factor on the next solve
   }
+
+  /// W has the smoothed Coulomb law's slope (add_friction_slope): tanh friction, not cancelled by a
+  /// compensating controller.
+  bool smoothed_slope() const { return o_.friction_smoothing > 0 && !compensated_; }
 
   /// The smoothed Coulomb law's slope Fc/ε·sech²(v/ε) into the diagonal of A (n × n, row-major),
   /// times g: stiff near a reversal (Fc/ε = 5000 N·m·s on the paper arm at ε = 1e-3), and without
@@ -684,8 +687,8 @@ class ClosedLoopRhs {
   /// point's), and one that leaves it is not over-damped. On the paper case at ε = 1e-3 this took
   /// 18 % (RC: 22416 against 27467), 21 % (PID) and 20 % (CT) fewer step attempts than the slope
   /// at the step's start, at the same accuracy against Dormand–Prince (4.7e-7 rad); 7 % fewer on
-  /// the Panda. Any W keeps the W-method's order; the
-  /// choice only moves its stability and error constants.
+  /// the Panda. Any W keeps the W-method's order; the choice only moves its stability and error
+  /// constants.
   void add_friction_slope(double g, double* A) const {
     const int n = n_;
     const double eps = o_.friction_smoothing, h = g / RosenbrockW::kGamma;
@@ -726,7 +729,7 @@ class ClosedLoopRhs {
       w_A_.resize(static_cast<std::size_t>(n) * n);
       const double* Dv = Dv_.data();
       for (int r = 0; r < n * n; ++r) w_A_[r] = Wm[r] + g * Dv[r] + (g * g) * Dq[r];
-      if (w_slope_) add_friction_slope(g, w_A_.data());
+      if (smoothed_slope()) add_friction_slope(g, w_A_.data());
       if (integrating_) {
         const double* Qf = Qf_.data();
         const double* rQ = w_rQ_.data();
@@ -861,8 +864,7 @@ class ClosedLoopRhs {
   std::vector<double> sq_;
   std::vector<int> w_stuck_;
   double w_g_ = -1;
-  bool w_slope_ = false;           ///< smoothed friction: its slope joins W per step size (add_friction_slope)
-  std::vector<double> w_qd_, w_qdd_;  ///< q̇ and q̈ at W's point
+  std::vector<double> w_qd_, w_qdd_;  ///< q̇ and q̈ at W's point (smoothed_slope())
   bool integrating_ = false;
   std::vector<double> Fv_, Fc_, tau_, qref_, vref_, aref_, e_, ed_, edd_, u_, memory_, held_, held_memory_;
   std::vector<int> mode_, stuck_;
