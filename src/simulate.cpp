@@ -66,6 +66,22 @@ class SmallLdlt {
     L_.resize(static_cast<std::size_t>(n) * n);
     W_.resize(static_cast<std::size_t>(n) * n);
     dinv_.resize(n);
+    with_joint_count(n, [&](auto fixed) { factor<decltype(fixed)::value>(A); });
+  }
+  /// b ← A⁻¹ b: L y = b, then D z = y, then Lᵀ x = z. Both substitutions by columns (each
+  /// solved unknown updates the rest at once): the updates are independent, where the dot product
+  /// of a row-by-row substitution is one chain of dependent subtractions.
+  void solve(double* b) const {
+    with_joint_count(n_, [&](auto fixed) { substitute<decltype(fixed)::value>(b); });
+  }
+
+ private:
+  // The loops over a joint count known at compile time (with_joint_count; kN = 0: n_ at run
+  // time): unrolled, the 7 × 7 factor and solve took a third of the instructions of the run-time
+  // loops (Panda, callgrind).
+  template <int kN>
+  void factor(const double* A) {
+    const int n = kN > 0 ? kN : n_;
     double* L = L_.data();
     double* W = W_.data();
     for (int j = 0; j < n; ++j) {
@@ -86,11 +102,14 @@ class SmallLdlt {
       }
     }
   }
-  /// b ← A⁻¹ b: L y = b, then D z = y, then Lᵀ x = z. Both substitutions by columns (each
-  /// solved unknown updates the rest at once): the updates are independent, where the dot product
-  /// of a row-by-row substitution is one chain of dependent subtractions.
-  void solve(double* b) const {
-    const int n = n_;
+  template <int kN>
+  void substitute(double* out) const {
+    const int n = kN > 0 ? kN : n_;
+    // a fixed count works on a local copy, which the compiler keeps in registers (b may alias
+    // the factor's storage as far as it knows)
+    double local[kN > 0 ? kN : 1];
+    double* b = kN > 0 ? local : out;
+    if (kN > 0) std::copy(out, out + n, local);
     const double* Lt = W_.data();  // Lᵀ, row k holding column k of L
     for (int k = 0; k < n; ++k) {
       const double bk = b[k];
@@ -103,9 +122,9 @@ class SmallLdlt {
       const double* r = L_.data() + k * n;
       for (int i = 0; i < k; ++i) b[i] -= r[i] * bk;
     }
+    if (kN > 0) std::copy(local, local + n, out);
   }
 
- private:
   int n_ = 0;
   std::vector<double> L_;     ///< L, strictly below the diagonal (row-major)
   std::vector<double> W_;     ///< L D strictly below the diagonal; Lᵀ strictly above it
@@ -123,6 +142,18 @@ class SmallLu {
     n_ = n;
     lu_.assign(A, A + static_cast<std::size_t>(n) * n);
     piv_.resize(n);
+    with_joint_count(n, [&](auto fixed) { factor<decltype(fixed)::value>(); });
+  }
+  /// b ← A⁻¹ b.
+  void solve(double* b) const {
+    with_joint_count(n_, [&](auto fixed) { substitute<decltype(fixed)::value>(b); });
+  }
+
+ private:
+  // over a compile-time joint count, as SmallLdlt's
+  template <int kN>
+  void factor() {
+    const int n = kN > 0 ? kN : n_;
     double* a = lu_.data();
     for (int j = 0; j < n; ++j) {
       int p = j;
@@ -140,9 +171,9 @@ class SmallLu {
       }
     }
   }
-  /// b ← A⁻¹ b.
-  void solve(double* b) const {
-    const int n = n_;
+  template <int kN>
+  void substitute(double* b) const {
+    const int n = kN > 0 ? kN : n_;
     const double* a = lu_.data();
     for (int j = 0; j < n; ++j)
       if (piv_[j] != j) std::swap(b[j], b[piv_[j]]);
@@ -158,7 +189,6 @@ class SmallLu {
     }
   }
 
- private:
   int n_ = 0;
   std::vector<double> lu_;  ///< L (unit, strictly below the diagonal) and U, row-major
   std::vector<int> piv_;    ///< row j was swapped with row piv_[j]

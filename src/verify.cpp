@@ -7,7 +7,10 @@
 #include <limits>
 #include <utility>
 
+#include <Eigen/Eigenvalues>
+
 #include "rcgain/batch.hpp"
+#include "rcgain/dynamics.hpp"
 
 namespace rcgain {
 
@@ -24,23 +27,45 @@ double rk4_step(const CaseSimulation& cs, const Gains& g, const Scenario& sc, do
   const double mu = min_inertia_along(cs.loop.plant_model, ref, 24);
   if (!(mu > 0)) return cs.rk4_dt;
   std::vector<double> q(n);
-  double v = 0;
   std::vector<double> vr(n);
   ref.eval(0.0, q.data(), vr.data(), static_cast<double*>(nullptr));
-  for (int i = 0; i < n; ++i) v = std::max(v, std::fabs(sc.qd0[i] - vr[i]));
-  if (cs.options.control_rate > 0) {
-    // sampled-data: the law runs at the samples and its torque is held between them, so RK4
-    // integrates the plant alone, whose fastest rate is its friction's, max_i (Fv_i + Fc_i/ε)/μ
-    double rate = 0;
-    const SimulationOptions& o = cs.options;
-    for (int i = 0; o.friction != FrictionMode::Off && i < n; ++i) {
-      const double fv = i < static_cast<int>(o.Fv.size()) ? o.Fv[i] : 0, fc = i < static_cast<int>(o.Fc.size()) ? o.Fc[i] : 0;
-      rate = std::max(rate, (fv + (o.friction_smoothing > 0 ? fc / o.friction_smoothing : 0)) / mu);
-    }
-    return rate > 0 ? std::min(cs.rk4_dt, reach / rate) : cs.rk4_dt;
+  double v2 = 0;  // ‖q̃̇(0)‖₂²
+  for (int i = 0; i < n; ++i) v2 += (sc.qd0[i] - vr[i]) * (sc.qd0[i] - vr[i]);
+  // the friction's damping rate (Fv_i + Fc_i/ε) · 1/μ: the viscous part, and under smoothed
+  // Coulomb friction the steepest slope of Fc tanh(q̇/ε), Fc/ε (5000 N·m·s on the paper arm at
+  // ε = 1e-3, five times its Kd); exact Coulomb friction is a located event, not a rate
+  const SimulationOptions& o = cs.options;
+  double friction = 0;
+  for (int i = 0; o.friction != FrictionMode::Off && i < n; ++i) {
+    const double fv = i < static_cast<int>(o.Fv.size()) ? o.Fv[i] : 0, fc = i < static_cast<int>(o.Fc.size()) ? o.Fc[i] : 0;
+    friction = std::max(friction, fv + (o.friction_smoothing > 0 ? fc / o.friction_smoothing : 0));
   }
+  if (o.control_rate > 0) {
+    // sampled-data: the law runs at the samples and its torque is held between them, so RK4
+    // integrates the plant alone, whose fastest rate is its friction's
+    return friction > 0 ? std::min(cs.rk4_dt, reach * mu / friction) : cs.rk4_dt;
+  }
+  // The damping's rate: along the path (λM{Kd} + φ)/μ, and at the start the largest eigenvalue of
+  // M(q0)⁻¹D0 with D0 = Kd + φ + kD1(‖q̃̇‖I + q̃̇q̃̇ᵀ/‖q̃̇‖), the Jacobian of the damping at the
+  // scenario's initial velocity error (kD1‖q̃̇‖q̃̇ adds 2kD1‖q̃̇‖ along q̃̇, kD1‖q̃̇‖ across it):
+  // exact there, where the bound (λM{Kd} + φ + 2kD1‖q̃̇‖)/μ took 1.22 times the steps on the
+  // Panda from rest (dt 3.64e-5 s against 4.44e-5).
   const double kd = *std::max_element(g.Kd.begin(), g.Kd.end()), kp = *std::max_element(g.Kp.begin(), g.Kp.end());
-  const double rho = (kd + g.kD1 * v) / mu + std::sqrt(std::max(0.0, kp) / mu) + g.N * ref.omega;
+  double damping_rate = (kd + friction) / mu;
+  if (g.kD1 > 0 && v2 > 0 && static_cast<int>(sc.q0.size()) == n) {
+    const double nrm = std::sqrt(v2);
+    Eigen::VectorXd e(n);
+    for (int i = 0; i < n; ++i) e[i] = sc.qd0[i] - vr[i];
+    Eigen::MatrixXd D = (g.kD1 / nrm) * e * e.transpose();
+    for (int i = 0; i < n; ++i) D(i, i) += g.Kd[i] + friction + g.kD1 * nrm;
+    Data data(n);
+    const std::vector<double>& Mq = mass_matrix(cs.loop.plant_model, data, sc.q0.data());
+    const Eigen::MatrixXd M = Eigen::Map<const Eigen::MatrixXd>(Mq.data(), n, n);
+    const Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> es(D, M, Eigen::EigenvaluesOnly);
+    if (es.info() == Eigen::Success) damping_rate = std::max(damping_rate, es.eigenvalues().maxCoeff());
+    else damping_rate = (kd + friction + 2 * g.kD1 * nrm) / mu;  // M(q0) not positive definite: the bound
+  }
+  const double rho = damping_rate + std::sqrt(std::max(0.0, kp) / mu) + g.N * ref.omega;
   return std::min(cs.rk4_dt, reach / rho);
 }
 

@@ -4,15 +4,16 @@
 #include <filesystem>
 #include <complex>
 #include <cstdio>
-#include <cstdio>
 #include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
+#include <Eigen/Eigenvalues>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "rcgain/control_law.hpp"
 #include "rcgain/controller.hpp"
+#include "rcgain/dynamics.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/gainset.hpp"
 #include "rcgain/io.hpp"
@@ -215,18 +216,36 @@ Gains paper_gamma_end_gains(const Case& c) {
   return g;
 }
 
+/// The damping's rate rk4_step takes, by a second algorithm: the eigenvalues of M(q0)⁻¹D0 from the
+/// general (non-symmetric) eigensolver on the product, D0 = Kd + φ + kD1(‖v‖I + vvᵀ/‖v‖) at the
+/// scenario's initial velocity error v (its Jacobian), against the path's (λM{Kd} + φ)/μ.
+double loop_damping_rate(const CaseSimulation& cs, const Gains& g, const Scenario& sc, double mu, double phi) {
+  const int n = cs.loop.plant_model.n;
+  std::vector<double> q(n), vr(n);
+  cs.loop.reference.eval(0.0, q.data(), vr.data(), static_cast<double*>(nullptr));
+  Eigen::VectorXd v(n);
+  for (int i = 0; i < n; ++i) v[i] = sc.qd0[i] - vr[i];
+  const double nrm = v.norm();
+  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(n, n);
+  for (int i = 0; i < n; ++i) D(i, i) = g.Kd[i] + phi + g.kD1 * nrm;
+  if (nrm > 0) D += (g.kD1 / nrm) * v * v.transpose();
+  Data data(n);
+  const std::vector<double>& Mq = mass_matrix(cs.loop.plant_model, data, sc.q0.data());
+  const Eigen::MatrixXd M = Eigen::Map<const Eigen::MatrixXd>(Mq.data(), n, n);
+  const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(M.inverse() * D).eigenvalues();
+  double top = 0;
+  for (int i = 0; i < n; ++i) top = std::max(top, ev[i].real());
+  return std::max(top, (*std::max_element(g.Kd.begin(), g.Kd.end()) + phi) / mu);
+}
+
 TEST(SampledData, RK4CrossCheckStepsOverThePlantAloneWhenTheControllerIsSampled) {
   Case c = test::paper_case();
   const Gains g = paper_gamma_end_gains(c);
   CaseSimulation cs = case_simulation(c);
   const Scenario& sc = cs.scenarios.front();
   const double mu = min_inertia_along(cs.loop.plant_model, cs.loop.reference, 24);
-  // continuous: the loop's rate ρ = (λM{Kd} + kD1 v)/μ + √(λM{Kp}/μ) + Nω, v = |q̇_d(0)| from rest
-  std::vector<double> q(3), v(3);
-  c.reference.eval(0.0, q.data(), v.data(), static_cast<double*>(nullptr));
-  double vmax = 0;
-  for (double x : v) vmax = std::max(vmax, std::fabs(x));
-  const double rho = (119.462 + 16.0389 * vmax) / mu + std::sqrt(2803.7 / mu) + g.N * c.reference.omega;
+  // continuous: the loop's rate ρ = max(λmax(M(q0)⁻¹D0), (λM{Kd} + Fv)/μ) + √(λM{Kp}/μ) + Nω
+  const double rho = loop_damping_rate(cs, g, sc, mu, 5) + std::sqrt(2803.7 / mu) + g.N * c.reference.omega;
   EXPECT_NEAR(rk4_step(cs, g, sc), std::min(cs.rk4_dt, 1 / rho), 1e-15);
   EXPECT_LT(rk4_step(cs, g, sc), 2e-4);
   // sampled: the torque is held, RK4 integrates the plant, whose rate is the friction's Fv/μ (5/0.137)
@@ -279,6 +298,34 @@ TEST(Verify, RetriesTheRk4CrossCheckAtTheConservativeStep) {
   EXPECT_LT(b.integrator_difference, a.integrator_difference);  // RK4's error falls with its step
   EXPECT_TRUE(verify_json(again)["scenarios"][0]["rk4_retried"].get<bool>());
   EXPECT_NE(verify_text(again).find("retried at 1/rho"), std::string::npos);
+}
+
+// Smoothed Coulomb friction under the continuous controller: its tanh's slope Fc/ε (5000 N·m·s at
+// ε = 1e-3 on the paper arm, five times its Kd) is part of the loop's rate. The RK4 step once left
+// it out (and read kD1's Jacobian as kD1‖v‖, not 2kD1‖v‖): it stepped at the 1e-4 s cap, 1.8 times
+// the friction's 2/ρ, and disagreed with the reference by 2.1e-5 rad against the 1e-5 tolerance, so
+// the paper's gains failed verify on the cross-check alone.
+TEST(Verify, SmoothedFrictionSetsTheRk4CrossChecksStep) {
+  Case c = test::paper_case();
+  c.simulation["t_end"] = 10;
+  c.simulation["friction_smoothing"] = 1e-3;
+  const CaseSimulation cs = case_simulation(c);
+  const Scenario& sc = cs.scenarios.front();
+  const double mu = min_inertia_along(cs.loop.plant_model, cs.loop.reference, 24);
+  const Gains& g = c.gains;
+  const double rho = loop_damping_rate(cs, g, sc, mu, 5 + 5 / 1e-3) + std::sqrt(g.Kp[0] / mu) + g.N * c.reference.omega;
+  EXPECT_GT(loop_damping_rate(cs, g, sc, mu, 5 + 5 / 1e-3), (g.Kd[0] + 5 / 1e-3) / mu);  // kD1's part counts
+  EXPECT_NEAR(rk4_step(cs, g, sc), 1 / rho, 1e-15);
+  EXPECT_LT(kRk4FirstReach * rk4_step(cs, g, sc), 0.6e-4);  // below the 1e-4 s cap it stepped at
+  VerifyOptions vo;
+  vo.control_rate = 0;
+  const VerifyReport r = verify(c, g, vo);
+  ASSERT_EQ(r.scenarios.size(), 1u);
+  const ScenarioVerdict& s = r.scenarios.front();
+  ASSERT_TRUE(s.agreement_checked);
+  EXPECT_NEAR(s.rk4_dt, kRk4FirstReach / rho, 1e-15);  // (the two eigensolvers differ in the last bits)
+  EXPECT_LT(s.integrator_difference, 1e-6);
+  EXPECT_TRUE(s.agreement_ok);
 }
 
 }  // namespace

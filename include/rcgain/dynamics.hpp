@@ -154,17 +154,21 @@ const std::vector<T>& crba_oriented(const ModelTpl<T>& model, DataTpl<T>& data) 
     const Vec3<T>& p = model.p[i];
     const T& m = data.mc[i];
     Vec3<T> s = E * data.hc[i];
-    Mat3<T> I = E * data.Ic[i] * transpose(E);
+    const Mat3<T> EI = E * data.Ic[i];
     T pp = dot(p, p);
     T ps2 = T(2.0) * dot(p, s);
     const T pv[3] = {p.x, p.y, p.z};
     const T sv[3] = {s.x, s.y, s.z};
     Mat3<T>& P = data.Ic[i - 1];
+    // I' is symmetric: its upper triangle, (E Ic) Eᵀ entry by entry, mirrored (an enclosure of
+    // an upper entry encloses the equal lower one)
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) {
-        T v = I.m[r][c] - m * (pv[r] * pv[c]) - sv[r] * pv[c] - pv[r] * sv[c];
+      for (int c = r; c < 3; ++c) {
+        T v = EI.m[r][0] * E.m[c][0] + EI.m[r][1] * E.m[c][1] + EI.m[r][2] * E.m[c][2] - m * (pv[r] * pv[c]) -
+              sv[r] * pv[c] - pv[r] * sv[c];
         if (r == c) v = v + m * pp + ps2;
         P.m[r][c] = P.m[r][c] + v;
+        if (c != r) P.m[c][r] = P.m[r][c];
       }
     data.mc[i - 1] = data.mc[i - 1] + m;
     data.hc[i - 1] += s + m * p;

@@ -82,12 +82,15 @@ LowestRate lowest_passing_rate(const Case& c, const Gains& gains, const VerifyOp
 nlohmann::json lowest_rate_json(const LowestRate& r, double lo, double hi, double rel_tol);
 
 /// The RK4 step of the agreement run: the case's rk4_dt, shortened to 1/ρ where ρ estimates the
-/// closed loop's fastest rate along the reference, ρ = (λM{Kd} + kD1 v)/μ + √(λM{Kp}/μ) + Nω (μ the
-/// smallest eigenvalue of M(q_d(t)) sampled over a period, v the scenario's largest initial
-/// velocity error): RK4 is stable for |λ dt| < 2.78 on the negative real axis, so dt = 1/ρ keeps
-/// every linearised mode inside it with room. With the controller sampled (a control rate), the
-/// torque is held between samples and RK4 integrates the plant alone: ρ = max_i (Fv_i + Fc_i/ε)/μ,
-/// the friction's rate (ε the smoothing; exact Coulomb friction is a located event, not a rate).
+/// closed loop's fastest rate along the reference, ρ = max(λmax(M(q0)⁻¹D0), (λM{Kd} + φ)/μ) +
+/// √(λM{Kp}/μ) + Nω. μ is the smallest eigenvalue of M(q_d(t)) sampled over a period; φ = max_i
+/// (Fv_i + Fc_i/ε) the friction's damping, ε the smoothing and Fc_i/ε the steepest slope of its
+/// tanh (exact Coulomb friction is a located event, not a rate); D0 = Kd + φ + kD1(‖v‖I + vvᵀ/‖v‖)
+/// the Jacobian of the damping at the scenario's initial state (q0, velocity error v), whose
+/// nonlinear part kD1‖q̃̇‖q̃̇ adds 2kD1‖v‖ along v. RK4 is stable for |λ dt| < 2.78 on the negative
+/// real axis, so dt = 1/ρ keeps every linearised mode inside it with room. With the controller
+/// sampled (a control rate), the torque is held between samples and RK4 integrates the plant alone:
+/// ρ = φ/μ, the friction's rate.
 /// `reach` scales the step to reach/ρ: verify first runs RK4 at kRk4FirstReach/ρ, and only when that
 /// run ends early or disagrees with the reference runs it again at 1/ρ. A coarser RK4 step can only
 /// make agreement harder (RK4 is less accurate), never easier, so the check is as strict as before.
