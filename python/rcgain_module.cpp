@@ -138,7 +138,7 @@ PYBIND11_MODULE(rcgain, m) {
         if (l2) {
           if (constants != "reported" && constants != "certified")
             throw py::value_error("constants must be 'certified' or 'reported'");
-          rcgain::CertifyOptions co;
+          rcgain::CertifyOptions co = rcgain::case_certify_options(cg.c);  // the case's bounds file, if it names one
           co.source = constants == "reported" ? rcgain::ConstantsSource::Reported : rcgain::ConstantsSource::Certified;
           rcgain::Case c = cg.c;
           c.gains = cg.gains;
@@ -227,7 +227,7 @@ PYBIND11_MODULE(rcgain, m) {
       "certify",
       [](const py::object& case_file, const std::string& constants, bool strict) {
         rcgain::Case c = read_case(case_file, strict);
-        rcgain::CertifyOptions o;
+        rcgain::CertifyOptions o = rcgain::case_certify_options(c);  // the case's bounds file, if it names one
         if (constants == "reported") o.source = rcgain::ConstantsSource::Reported;
         else if (constants != "certified") throw py::value_error("constants must be 'certified' or 'reported'");
         rcgain::Certificate cert = [&] {
@@ -337,6 +337,9 @@ PYBIND11_MODULE(rcgain, m) {
         rcgain::Case c = read_case(case_file, strict);
         rcgain::TuneOptions o;
         o.solver = solver;
+        const rcgain::CertifyOptions own = rcgain::case_certify_options(c);  // the case's bounds file, if it names one
+        o.given_bounds = own.given_bounds;
+        o.bounds_file = own.bounds_file;
         rcgain::TuneResult r = [&] {
           py::gil_scoped_release release;
           return rcgain::tune(c, o);

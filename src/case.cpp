@@ -2,6 +2,7 @@
 
 #include <filesystem>
 
+#include "rcgain/bounds_json.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/io.hpp"
 
@@ -38,7 +39,7 @@ Case case_from_json(const nlohmann::json& doc, const std::string& origin, const 
   const std::string path = (std::filesystem::path(base_dir.empty() ? "." : base_dir) / "case.json").string();
   Field root(doc, origin);
   root.allow_only({"schema_version", "description", "robot", "reference", "gains", "reported_constants", "simulation",
-                   "ct_gains", "tuning", "control"});
+                   "ct_gains", "tuning", "control", "bounds"});
   if (root.has("schema_version") && root.at("schema_version").integer() != 1)
     root.at("schema_version").fail("unsupported schema_version (this rcgain reads 1)");
 
@@ -96,6 +97,11 @@ Case case_from_json(const nlohmann::json& doc, const std::string& origin, const 
   if (auto sim = root.find("simulation")) {
     if (!sim->is_object()) sim->fail("must be an object");
     c.simulation = sim->json();
+  }
+  if (auto b = root.find("bounds")) {
+    c.bounds_file = resolve_path(path, b->string());
+    read_referenced(*b, c.bounds_file);  // a missing file is an error at /bounds
+    c.bounds = load_bounds_file(c.bounds_file, c.sha256.at("robot"));
   }
   return c;
 }

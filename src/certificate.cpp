@@ -141,6 +141,15 @@ Certificate certify_gains(std::vector<UsedConstant> constants, const GainScalars
   return cert;
 }
 
+CertifyOptions case_certify_options(const Case& c) {
+  CertifyOptions o;
+  if (c.bounds) {
+    o.given_bounds = *c.bounds;
+    o.bounds_file = c.bounds_file;
+  }
+  return o;
+}
+
 Certificate certify(const Case& c, const CertifyOptions& options) {
   SupNorm qd, qdd;
   std::vector<UsedConstant> k = design_constants(c, options, &qd, &qdd);

@@ -77,8 +77,8 @@ class SmallLdlt {
 
  private:
   // The loops over a joint count known at compile time (with_joint_count; kN = 0: n_ at run
-  // time): unrolled, the 7 × 7 factor and solve took a third of the instructions of the run-time
-  // loops (Panda, callgrind).
+  // time), unrolled: on the Panda (callgrind) the 7 × 7 solve takes 189 instructions against 484,
+  // and factor and solve together save 4 % of a right-hand side.
   template <int kN>
   void factor(const double* A) {
     const int n = kN > 0 ? kN : n_;

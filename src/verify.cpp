@@ -43,7 +43,7 @@ double rk4_step(const CaseSimulation& cs, const Gains& g, const Scenario& sc, do
   if (o.control_rate > 0) {
     // sampled-data: the law runs at the samples and its torque is held between them, so RK4
     // integrates the plant alone, whose fastest rate is its friction's
-    return friction > 0 ? std::min(cs.rk4_dt, reach * mu / friction) : cs.rk4_dt;
+    return friction > 0 ? std::min(cs.rk4_dt, reach / (friction / mu)) : cs.rk4_dt;
   }
   // The damping's rate: along the path (λM{Kd} + φ)/μ, and at the start the largest eigenvalue of
   // M(q0)⁻¹D0 with D0 = Kd + φ + kD1(‖q̃̇‖I + q̃̇q̃̇ᵀ/‖q̃̇‖), the Jacobian of the damping at the

@@ -57,6 +57,7 @@ std::string base_text(const std::string& base) {
     nlohmann::json j = nlohmann::json::parse(text);
     j["robot"] = resolve_path(test::data_path(base), j["robot"].get<std::string>());
     if (j["reference"].is_string()) j["reference"] = resolve_path(test::data_path(base), j["reference"].get<std::string>());
+    if (j.contains("bounds")) j["bounds"] = resolve_path(test::data_path(base), j["bounds"].get<std::string>());
     text = j.dump(2);
   }
   return text;

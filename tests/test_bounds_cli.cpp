@@ -84,6 +84,54 @@ TEST(BoundsCli, BoundsFileFeedsCertifyAndIsCheckedAgainstTheRobot) {
   fs::remove_all(dir);
 }
 
+// A case may name its robot's bounds file ("bounds"): certify (and verify, design, tune, pareto,
+// serve) take it when no --bounds, --tol or --max-seconds asks otherwise. The bundled arms' cases
+// do: the default search at 1e-6 runs for hours on the 7-joint Panda (killed after 13 minutes),
+// where its file answers at once.
+TEST(BoundsCli, CaseNamesItsBoundsFile) {
+  const fs::path dir = test::private_temp("bounds_cli_case");
+  fs::create_directories(dir);
+  const std::string kase = test::data_path("cases/puma560.json"), file = test::data_path("bounds/puma560.json");
+  const std::string own = (dir / "own.json").string(), given = (dir / "given.json").string(), searched = (dir / "searched.json").string();
+  const CliRun r = rcgain_cli("certify " + kase + " --json " + own, dir);
+  ASSERT_TRUE(r.code == 0 || r.code == 1) << r.err;
+  EXPECT_NE(r.err.find("certified constants from the case's bounds file " + file), std::string::npos) << r.err;
+  ASSERT_TRUE(rcgain_cli("certify " + kase + " --quiet --bounds " + file + " --json " + given, dir).code == r.code);
+  const nlohmann::json a = nlohmann::json::parse(read_file(own)), b = nlohmann::json::parse(read_file(given));
+  EXPECT_EQ(a["bounds"]["file"].get<std::string>(), file);
+  EXPECT_EQ(a["gamma"], b["gamma"]);  // the same constants as --bounds with the same file
+  EXPECT_EQ(a["constants"]["kg"]["value"], b["constants"]["kg"]["value"]);
+  ASSERT_TRUE(a["constants"]["kg"]["value"].is_number());
+  // --tol asks for a search: the case's file is not used
+  const CliRun t = rcgain_cli("certify " + kase + " --quiet --tol 1e-2 --json " + searched, dir);
+  ASSERT_TRUE(t.code == 0 || t.code == 1) << t.err;
+  const nlohmann::json c = nlohmann::json::parse(read_file(searched));
+  EXPECT_TRUE(c["bounds"]["file"].is_null());
+  EXPECT_NE(c["constants"]["kg"]["value"], a["constants"]["kg"]["value"]);  // a search at 1e-2 reaches other (looser) constants than the file's 1e-3
+  // a case naming a missing file, or another robot's: refused at /bounds, nothing written
+  nlohmann::json doc = nlohmann::json::parse(read_file(kase));
+  doc["robot"] = test::data_path("robots/puma560.json");
+  doc["bounds"] = "no-such-bounds.json";
+  const std::string bad_case = (dir / "bad_case.json").string(), out = (dir / "out.json").string();
+  std::ofstream(bad_case) << doc.dump(2);
+  const CliRun m = rcgain_cli("certify " + bad_case + " --quiet --json " + out, dir);
+  EXPECT_EQ(m.code, 2);
+  EXPECT_NE(m.err.find(bad_case + ": /bounds"), std::string::npos) << m.err;
+  EXPECT_FALSE(fs::exists(out));
+  doc["bounds"] = test::data_path("bounds/ur5.json");
+  std::ofstream(bad_case) << doc.dump(2);
+  const CliRun w = rcgain_cli("certify " + bad_case + " --quiet --json " + out, dir);
+  EXPECT_EQ(w.code, 2);
+  EXPECT_NE(w.err.find(test::data_path("bounds/ur5.json") + ": /robot/sha256"), std::string::npos) << w.err;
+  EXPECT_FALSE(fs::exists(out));
+  doc["bounds"] = 3;
+  std::ofstream(bad_case) << doc.dump(2);
+  const CliRun n = rcgain_cli("certify " + bad_case + " --quiet --json " + out, dir);
+  EXPECT_EQ(n.code, 2);
+  EXPECT_NE(n.err.find(bad_case + ": /bounds"), std::string::npos) << n.err;
+  fs::remove_all(dir);
+}
+
 TEST(BoundsCli, NewOptionsAreValidated) {
   const fs::path dir = test::private_temp("bounds_cli_options");
   fs::create_directories(dir);

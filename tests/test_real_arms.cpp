@@ -83,6 +83,7 @@ TEST(RealArms, Puma560FastReferenceDiagnosisIsRightAndItsRemedyWorks) {
   fs::create_directories(dir);
   nlohmann::json doc = nlohmann::json::parse(read_file(test::data_path("cases/puma560.json")));
   doc["robot"] = test::data_path("robots/puma560.json");
+  doc["bounds"] = test::data_path("bounds/puma560.json");
   doc["reference"]["omega"] = 1.0;
   const std::string fast = (dir / "fast.json").string();
   write_file_atomic(fast, doc.dump(2));
@@ -200,6 +201,7 @@ TEST(RealArms, Ur5AndPandaAtOneKilohertzAreDiagnosed) {
   EXPECT_GE(rate_gain_caps(rate, mu, 0.01).first, f.needed);
   nlohmann::json doc = nlohmann::json::parse(read_file(test::data_path("cases/ur5.json")));
   doc["robot"] = test::data_path("robots/ur5.urdf");
+  doc["bounds"] = test::data_path("bounds/ur5.json");
   for (const auto& [factor, feasible] : {std::pair{1.002, true}, std::pair{0.99, false}}) {
     doc["control"]["rate"] = rate * factor;
     const std::string f2 = (dir / "rate.json").string();
@@ -217,6 +219,7 @@ TEST(RealArms, ControlRateIsValidated) {
   fs::create_directories(dir);
   nlohmann::json doc = nlohmann::json::parse(read_file(test::data_path("cases/puma560.json")));
   doc["robot"] = test::data_path("robots/puma560.json");
+  doc["bounds"] = test::data_path("bounds/puma560.json");
   for (const nlohmann::json& bad : {nlohmann::json(-1.0), nlohmann::json(0.0), nlohmann::json("fast"), nlohmann::json(2e6)}) {
     doc["control"]["rate"] = bad;
     const std::string f = (dir / "bad.json").string();

@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "rcgain/bounds.hpp"
 #include "rcgain/gains.hpp"
 #include "rcgain/reference.hpp"
 #include "rcgain/robot.hpp"
@@ -39,6 +40,11 @@ struct Case {
   /// "control": {"rate": Hz}: the rate the controller runs at on the robot (0: not stated). The
   /// simulations run the controller sampled at it (simulate.hpp) and tune bounds the gains by it.
   double control_rate = 0;
+  /// "bounds": a file written by `rcgain bounds --json` for the case's robot (its SHA-256 checked
+  /// when read): the certified constants certify, verify, design, tune, pareto and serve take when
+  /// no --bounds, --tol or --max-seconds asks otherwise ("" when the case names none).
+  std::string bounds_file;
+  std::optional<BoundsReport> bounds;
   nlohmann::json simulation = nlohmann::json::object();  ///< the "simulation" object, read by simulate.hpp
   std::map<std::string, std::string> sha256;              ///< of every input file, by role
 };

@@ -67,6 +67,10 @@ struct CertifyOptions {
   std::string bounds_file;
 };
 
+/// Options that take the case's own certified constants (Case::bounds, its "bounds" file) when it
+/// names them, else a search with BoundsOptions' defaults.
+CertifyOptions case_certify_options(const Case& c);
+
 /// The constants for a case: certified by branch and bound, or as the case reports them (with c1,
 /// c2 derived from reported kg, kM, kc1, kc2 and the certified reference norms when not reported).
 std::vector<UsedConstant> design_constants(const Case& c, const CertifyOptions& options, SupNorm* qd_dot = nullptr,

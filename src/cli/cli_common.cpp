@@ -196,15 +196,28 @@ void end_progress(const BoundsOptions& o) {
 
 void add_bounds_source(CLI::App* sub, BoundsSource& s) {
   sub->add_option("--bounds", s.file, "certified constants from this rcgain bounds --json file (checked against the robot's SHA-256) instead of a new search");
-  sub->add_option("--tol", s.tol, "tolerance of the bound search done here (default 1e-6)")->check(in_range(1e-12, 1.0));
-  sub->add_option("--max-seconds", s.max_seconds, "time budget of the bound search done here (sound but looser when it runs out)")
-      ->check(positive_number());
+  s.tol_option = sub->add_option("--tol", s.tol, "tolerance of the bound search done here (default 1e-6; given, it searches even when the case names a bounds file)")
+                     ->check(in_range(1e-12, 1.0));
+  s.max_seconds_option =
+      sub->add_option("--max-seconds", s.max_seconds, "time budget of the bound search done here (sound but looser when it runs out)")
+          ->check(positive_number());
 }
 
 void apply_bounds_source(const BoundsSource& s, const Case& c, bool quiet, CertifyOptions& co) {
   if (!s.file.empty()) {
     co.given_bounds = load_bounds_file(s.file, c.sha256.at("robot"));
     co.bounds_file = s.file;
+    return;
+  }
+  if (c.bounds && !s.search_asked()) {
+    // the case's own constants (read and checked with the case): on a 7-joint arm the default
+    // search at 1e-6 runs for hours, where its bounds file answers at once
+    const CertifyOptions own = case_certify_options(c);
+    co.given_bounds = own.given_bounds;
+    co.bounds_file = own.bounds_file;
+    if (!quiet)
+      std::cerr << "rcgain: certified constants from the case's bounds file " << c.bounds_file
+                << " (tolerance " << c.bounds->tolerance << "; --tol or --max-seconds searches instead)\n";
     return;
   }
   co.bounds = bounds_progress(quiet);

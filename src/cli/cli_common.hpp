@@ -44,12 +44,19 @@ BoundsOptions bounds_progress(bool quiet);
 void end_progress(const BoundsOptions& o);
 
 /// Where certify, design and tune take their certified constants from: a bounds file
-/// (`--bounds FILE`, checked against the case's robot SHA-256) or a search here (`--tol`,
-/// `--max-seconds`, progress unless `--quiet`).
+/// (`--bounds FILE`, checked against the case's robot SHA-256), a search here (`--tol`,
+/// `--max-seconds`, progress unless `--quiet`), and when neither is asked for the case's own
+/// bounds file (its "bounds"), else a search at the defaults.
 struct BoundsSource {
   std::string file;
   double tol = 1e-6;
   double max_seconds = std::numeric_limits<double>::infinity();
+  const CLI::Option* tol_option = nullptr;          ///< --tol, to tell whether it was given
+  const CLI::Option* max_seconds_option = nullptr;  ///< --max-seconds
+  /// --tol or --max-seconds was given: a search is asked for.
+  bool search_asked() const {
+    return (tol_option && tol_option->count() > 0) || (max_seconds_option && max_seconds_option->count() > 0);
+  }
 };
 void add_bounds_source(CLI::App* sub, BoundsSource& s);
 /// Fills co.bounds (with progress unless quiet) or co.given_bounds from `s` for case `c`.
