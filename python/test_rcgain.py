@@ -30,6 +30,13 @@ for kw in ({"tol": 0.0}, {"tol": float("nan")}, {"tol": 1e-300}, {"max_seconds":
 case = os.path.join(DATA, "cases/paper.json")
 c = rcgain.certify(case, "reported")
 assert c["certified"] and abs(c["gamma"] - 0.040033) < 1e-6, c["gamma"]
+# a case that names its bounds file (the bundled arms') is certified from it, not by a new search
+cp = rcgain.certify(os.path.join(DATA, "cases/panda.json"))
+assert cp["bounds"]["file"].endswith("bounds/panda.json"), cp["bounds"]
+import json
+with open(os.path.join(DATA, "bounds/panda.json")) as f:
+    assert cp["constants"]["kg"]["value"] == json.load(f)["constants"]["kg"]["upper"], cp["constants"]["kg"]
+assert rcgain.certify(case)["bounds"]["file"] is None
 s = rcgain.simulate(case, "pid")
 assert s["status"] == "completed" and s["final_period_max_error"] > 1e-3
 s5 = rcgain.simulate(case, "pid", integrator="dopri5")
