@@ -68,7 +68,11 @@ nlohmann::json bounds_json(const Robot& robot, const std::string& robot_text, co
 }
 
 BoundsReport load_bounds_file(const std::string& path, const std::string& robot_sha256) {
-  const nlohmann::json doc = parse_json(read_file(path), path);
+  return bounds_from_text(read_file(path), path, robot_sha256);
+}
+
+BoundsReport bounds_from_text(const std::string& text, const std::string& path, const std::string& robot_sha256) {
+  const nlohmann::json doc = parse_json(text, path);
   const Field root(doc, path);
   if (!root.is_object()) root.fail("must be a JSON object (the output of rcgain bounds --json)");
   if (root.at("schema_version").integer() != 1) root.at("schema_version").fail("must be 1");

@@ -100,8 +100,8 @@ Case case_from_json(const nlohmann::json& doc, const std::string& origin, const 
   }
   if (auto b = root.find("bounds")) {
     c.bounds_file = resolve_path(path, b->string());
-    read_referenced(*b, c.bounds_file);  // a missing file is an error at /bounds
-    c.bounds = load_bounds_file(c.bounds_file, c.sha256.at("robot"));
+    // a missing file is an error at /bounds; its content's errors name the bounds file
+    c.bounds = bounds_from_text(read_referenced(*b, c.bounds_file), c.bounds_file, c.sha256.at("robot"));
   }
   return c;
 }

@@ -26,5 +26,7 @@ nlohmann::json bounds_json(const Robot& robot, const std::string& robot_text, co
 /// of another robot, or of this one before an edit, certify nothing. Throws InputError naming the
 /// file and the JSON pointer. Incomplete bounds are accepted (sound, looser); M ≻ 0 must be proven.
 BoundsReport load_bounds_file(const std::string& path, const std::string& robot_sha256);
+/// The same from the file's text, already read (`path` names it in errors).
+BoundsReport bounds_from_text(const std::string& text, const std::string& path, const std::string& robot_sha256);
 
 }  // namespace rcgain
