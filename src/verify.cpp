@@ -29,8 +29,12 @@ double rk4_step(const CaseSimulation& cs, const Gains& g, const Scenario& sc, do
   std::vector<double> q(n);
   std::vector<double> vr(n);
   ref.eval(0.0, q.data(), vr.data(), static_cast<double*>(nullptr));
-  double v2 = 0;  // ‖q̃̇(0)‖₂²
-  for (int i = 0; i < n; ++i) v2 += (sc.qd0[i] - vr[i]) * (sc.qd0[i] - vr[i]);
+  Eigen::VectorXd e(n);  // the initial velocity error q̃̇(0)
+  double v2 = 0;         // ‖q̃̇(0)‖₂²
+  for (int i = 0; i < n; ++i) {
+    e[i] = sc.qd0[i] - vr[i];
+    v2 += e[i] * e[i];
+  }
   // the friction's damping rate (Fv_i + Fc_i/ε) · 1/μ: the viscous part, and under smoothed
   // Coulomb friction the steepest slope of Fc tanh(q̇/ε), Fc/ε (5000 N·m·s on the paper arm at
   // ε = 1e-3, five times its Kd); exact Coulomb friction is a located event, not a rate
@@ -54,8 +58,6 @@ double rk4_step(const CaseSimulation& cs, const Gains& g, const Scenario& sc, do
   double damping_rate = (kd + friction) / mu;
   if (g.kD1 > 0 && v2 > 0 && static_cast<int>(sc.q0.size()) == n) {
     const double nrm = std::sqrt(v2);
-    Eigen::VectorXd e(n);
-    for (int i = 0; i < n; ++i) e[i] = sc.qd0[i] - vr[i];
     Eigen::MatrixXd D = (g.kD1 / nrm) * e * e.transpose();
     for (int i = 0; i < n; ++i) D(i, i) += g.Kd[i] + friction + g.kD1 * nrm;
     Data data(n);
