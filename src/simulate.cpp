@@ -439,6 +439,7 @@ class ClosedLoopRhs {
   /// The number of oscillators in the state (the continuous RC's bank, else 0).
   int bank_size() const { return N_; }
   double omega() const { return L_.reference.omega; }
+  const Reference& reference() const { return L_.reference; }
   int n() const { return n_; }
   std::vector<int>& modes() { return mode_; }
   /// Event-driven Coulomb friction (modes, sticking) is in force: exact sign, and not cancelled
@@ -901,6 +902,20 @@ class ClosedLoopRhs {
   std::vector<double> required_;
 };
 
+/// max over a period of |q_d,i(t)| and of |q̇_d,i(t)|, on a grid of 256 instants, as [q; q̇] (2n long).
+std::vector<double> reference_peaks(const Reference& r, int n) {
+  std::vector<double> peak(2 * n, 0.0), q(n), qd(n);
+  constexpr int kGrid = 256;
+  for (int s = 0; s < kGrid; ++s) {
+    r.eval(r.period() * s / kGrid, q.data(), qd.data(), static_cast<double*>(nullptr));
+    for (int i = 0; i < n; ++i) {
+      peak[i] = std::max(peak[i], std::fabs(q[i]));
+      peak[n + i] = std::max(peak[n + i], std::fabs(qd[i]));
+    }
+  }
+  return peak;
+}
+
 /// A step of the chosen integrator with an interpolant over it.
 class Stepper {
  public:
@@ -910,12 +925,21 @@ class Stepper {
         rw_([&f](double t, const double* x, double* dx) { f(t, x, dx); },
             WOperator{[&f](double t, const double* x, const double* dx) { f.w_point(t, x, dx); },
                       [&f](double g, const double* b, double* out) { f.w_solve(g, b, out); }},
-            f.dim(), o.rtol, o.atol) {
-    if (bank_.active())
-      rw_.set_error_scale([this](const double* y0, const double* y1, double* sc) {
-        for (int l = 0; l < bank_.begin(); ++l) sc[l] = std::max(std::fabs(y0[l]), std::fabs(y1[l]));
-        bank_.bank_scale(attempt_h_, y1, sc);
-      });
+            f.dim(), o.rtol, o.atol),
+        robot_floor_(reference_peaks(f.reference(), f.n())) {
+    // What rtol refers to, per component: q_i and q̇_i at least the reference's peak |q_d,i|,
+    // |q̇_d,i| (pointwise max(|x0|, |x1|) alone turned the relative tolerance into atol at every
+    // velocity reversal, 6 a period on the paper case, where the steps collapsed to 0.3 ms for
+    // tens of steps: 21 % fewer steps at the same accuracy, 13192 to 10410 against 4.8e-7 and
+    // 5.3e-7 rad (rtol 3e-6 without the floor: 10588 steps, 9.0e-7 rad)); the bank against its
+    // oscillators' amplitudes (FreeBank::bank_scale); z0 pointwise.
+    rw_.set_error_scale([this](const double* y0, const double* y1, double* sc) {
+      const int robot = 2 * f_.n();
+      for (int l = 0; l < robot; ++l) sc[l] = std::max({std::fabs(y0[l]), std::fabs(y1[l]), robot_floor_[l]});
+      const int end = bank_.active() ? bank_.begin() : f_.dim();
+      for (int l = robot; l < end; ++l) sc[l] = std::max(std::fabs(y0[l]), std::fabs(y1[l]));
+      if (bank_.active()) bank_.bank_scale(attempt_h_, y1, sc);
+    });
   }
 
   /// Attempts a step; on success x1, f1 hold the end state and derivative.
@@ -1012,6 +1036,9 @@ class Stepper {
   std::vector<double> scratch_, y0_, dy0_;
   double attempt_h_ = 0;
   long end_law_calls_ = -1;
+  /// The magnitudes rtol refers to for q and q̇ at least: the reference's peak |q_d,i| and |q̇_d,i|
+  /// over a period ([q; q̇], 2n long).
+  std::vector<double> robot_floor_;
 };
 
 /// Least-squares slope of ln(max error per period) against time, over the converging periods.

@@ -378,9 +378,14 @@ TEST(PaperCase, TheBanksFreeMotionIsExactAtAnyFrequencyAndBankSize) {
   ASSERT_TRUE(ref.ok() && rw.ok()) << ref.message << rw.message;
   ASSERT_EQ(ref.t.size(), rw.t.size());
   const double dq = max_position_difference(ref, rw);
-  std::printf("N = 30, omega = 2.5: max |q - q_ref| = %.2e rad in %ld steps\n", dq, rw.steps);
+  double du = 0;  // the peak torques' largest relative difference
+  for (int i = 0; i < n; ++i) du = std::max(du, std::fabs(rw.peak_torque[i] - ref.peak_torque[i]) / ref.peak_torque[i]);
+  std::printf("N = 30, omega = 2.5: max |q - q_ref| = %.2e rad, peak torques within %.2e, in %ld steps\n", dq, du, rw.steps);
   EXPECT_LT(dq, 2e-6);
-  for (int i = 0; i < n; ++i) EXPECT_NEAR(rw.peak_torque[i], ref.peak_torque[i], 1e-5 * ref.peak_torque[i]) << i;
+  // u = −Kp q̃ − Kd q̃̇ − ...: the torque's error is Kd (983 N·m·s) times q̇'s, whose tolerance
+  // rtol refers to the reference's peak velocity (simulate.cpp, Stepper): 1e-6 · 983 · |q̇_d| is
+  // about 1e-5 of the 150 N·m peak
+  for (int i = 0; i < n; ++i) EXPECT_NEAR(rw.peak_torque[i], ref.peak_torque[i], 2e-5 * ref.peak_torque[i]) << i;
 }
 
 /// The paper's claims hold under either adaptive integrator.

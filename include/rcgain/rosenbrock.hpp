@@ -11,7 +11,8 @@
 //
 // with a = αΓ⁻¹, C = diag(1/γ) − Γ⁻¹, m = bᵀΓ⁻¹ computed from the published (α, Γ, b, b̂).
 // The caller provides the solve with (I − gW) for g = hγ, and may say what rtol refers to per
-// component (set_error_scale: the simulator measures its oscillators against their amplitudes);
+// component (set_error_scale: the simulator measures q and q̇ against at least the reference's
+// peaks and its oscillators against their amplitudes);
 // the interpolant over a step is the
 // cubic Hermite one through the end values and derivatives (the end derivative is the next
 // step's first stage, so it costs nothing extra).
