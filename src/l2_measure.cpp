@@ -203,7 +203,17 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
     double lo = std::log(freqs[b == 0 ? 0 : b - 1]), hi = std::log(freqs[std::min(b + 1, freqs.size() - 1)]);
     const double phi = (std::sqrt(5.0) - 1) / 2;
     double x1 = hi - phi * (hi - lo), x2 = lo + phi * (hi - lo);
-    double f1 = sine(std::exp(x1)), f2 = sine(std::exp(x2));
+    // the first two points side by side (simulate_batch), then one new point per iteration
+    double f1 = 0, f2 = 0;
+    {
+      const std::vector<BatchJob> pair{job(false, sine_terms(std::exp(x1)), std::exp(x1)),
+                                       job(false, sine_terms(std::exp(x2)), std::exp(x2))};
+      const std::vector<SimulationResult> both = simulate_batch(loop, pair, cs.options, keep);
+      m.experiments.push_back(evaluate(sine_name(std::exp(x1)), pair[0], both[0]));
+      f1 = m.experiments.back().ratio;
+      m.experiments.push_back(evaluate(sine_name(std::exp(x2)), pair[1], both[1]));
+      f2 = m.experiments.back().ratio;
+    }
     for (int it = 0; it < 4; ++it) {
       if (f1 > f2) {
         hi = x2;
