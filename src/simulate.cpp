@@ -38,6 +38,20 @@ std::optional<Integrator> integrator_from_name(const std::string& s) {
     if (s == integrator_name(k)) return k;
   return std::nullopt;
 }
+double StepSchedule::at(double time, double cap) const {
+  if (t.empty()) return cap;
+  const std::size_t k = std::upper_bound(t.begin(), t.end(), time) - t.begin();
+  return std::min(cap, dt[k == 0 ? 0 : k - 1]);
+}
+
+double StepSchedule::steps(double t_end, double cap) const {
+  if (t.empty()) return t_end / cap;
+  double s = 0;
+  for (std::size_t k = 0; k < t.size() && t[k] < t_end; ++k)
+    s += ((k + 1 < t.size() ? std::min(t[k + 1], t_end) : t_end) - t[k]) / std::min(cap, dt[k]);
+  return s;
+}
+
 std::string timing_name(const SimulationOptions& o) {
   if (!(o.control_rate > 0)) return "continuous";
   std::ostringstream s;
@@ -1109,8 +1123,14 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       throw InputError("", "t_end", "t_end = " + g(t_end) + " s keeps " + g(samples) + " samples at " +
                                         std::to_string(o.samples_per_period) + " per period; at most " +
                                         g(double(kMaxSamples)) + ": shorten t_end or lower samples_per_period");
-    if (o.integrator == Integrator::RK4 && (!(o.dt > 0) || t_end / o.dt > double(o.max_steps)))
-      throw InputError("", "dt", "RK4 with dt = " + g(o.dt) + " s needs " + g(t_end / o.dt) + " steps for t_end = " +
+    const StepSchedule& sch = o.rk4_schedule;
+    bool schedule_ok = sch.t.size() == sch.dt.size() && (sch.t.empty() || sch.t.front() == 0);
+    for (std::size_t k = 0; schedule_ok && k < sch.t.size(); ++k)
+      schedule_ok = sch.dt[k] > 0 && std::isfinite(sch.t[k]) && (k == 0 || sch.t[k] > sch.t[k - 1]);
+    if (!schedule_ok)
+      throw InputError("", "rk4_schedule", "needs as many steps as times, times increasing from 0 and positive steps");
+    if (o.integrator == Integrator::RK4 && (!(o.dt > 0) || o.rk4_schedule.steps(t_end, o.dt) > double(o.max_steps)))
+      throw InputError("", "dt", "RK4 with dt = " + g(o.dt) + " s needs " + g(o.rk4_schedule.steps(t_end, o.dt)) + " steps for t_end = " +
                                      g(t_end) + " s; at most " + g(double(o.max_steps)));
     if (o.control_rate > 0 && t_end * o.control_rate > double(o.max_steps))
       throw InputError("", "rate", "a controller at " + g(o.control_rate) + " Hz over " + g(t_end) + " s takes " +
@@ -1396,7 +1416,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       break;
     }
     h = std::min(h, t_end - t);
-    if (o.integrator == Integrator::RK4) h = std::min(o.dt, t_end - t);
+    if (o.integrator == Integrator::RK4) h = std::min(o.rk4_schedule.at(t, o.dt), t_end - t);
     // no step across a sample instant
     const double t_next_sample = f.sampled() ? sample_index * T : std::numeric_limits<double>::infinity();
     bool to_sample = false;

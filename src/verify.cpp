@@ -21,54 +21,97 @@ bool VerifyReport::pass() const {
   return !l2 || l2->ok();
 }
 
+namespace {
+
+/// What ρ (rk4_step) needs beyond the state: μ = min over the path of λmin(M(q_d)), the friction's
+/// damping φ, and the plant's workspace for M(q).
+struct LoopRate {
+  const CaseSimulation& cs;
+  const Gains& g;
+  int n;
+  double mu, friction = 0, kd, kp;
+  Data data;
+
+  LoopRate(const CaseSimulation& c, const Gains& gains)
+      : cs(c), g(gains), n(c.loop.plant_model.n), mu(min_inertia_along(c.loop.plant_model, c.loop.reference, 24)),
+        kd(*std::max_element(gains.Kd.begin(), gains.Kd.end())), kp(*std::max_element(gains.Kp.begin(), gains.Kp.end())),
+        data(n) {
+    // the friction's damping rate (Fv_i + Fc_i/ε) · 1/μ: the viscous part, and under smoothed
+    // Coulomb friction the steepest slope of Fc tanh(q̇/ε), Fc/ε (5000 N·m·s on the paper arm at
+    // ε = 1e-3, five times its Kd); exact Coulomb friction is a located event, not a rate
+    const SimulationOptions& o = cs.options;
+    for (int i = 0; o.friction != FrictionMode::Off && i < n; ++i) {
+      const double fv = i < static_cast<int>(o.Fv.size()) ? o.Fv[i] : 0, fc = i < static_cast<int>(o.Fc.size()) ? o.Fc[i] : 0;
+      friction = std::max(friction, fv + (o.friction_smoothing > 0 ? fc / o.friction_smoothing : 0));
+    }
+  }
+  bool sampled() const { return cs.options.control_rate > 0; }
+
+  /// ρ at the state (q, velocity error e): the damping's rate, the larger of the path's
+  /// (λM{Kd} + φ)/μ and λmax(M(q)⁻¹D) with D = Kd + φ + kD1(‖e‖I + eeᵀ/‖e‖), the Jacobian of the
+  /// damping at e (kD1‖q̃̇‖q̃̇ adds 2kD1‖e‖ along e, kD1‖e‖ across it), plus √(λM{Kp}/μ) + Nω.
+  /// Under a sampled controller: φ/μ, the plant's alone.
+  double at(const double* q, const Eigen::VectorXd& e) {
+    if (sampled()) return friction / mu;
+    double damping_rate = (kd + friction) / mu;
+    const double nrm = e.norm();
+    if (g.kD1 > 0 && nrm > 0 && q) {
+      Eigen::MatrixXd D = (g.kD1 / nrm) * e * e.transpose();
+      for (int i = 0; i < n; ++i) D(i, i) += g.Kd[i] + friction + g.kD1 * nrm;
+      const std::vector<double>& Mq = mass_matrix(cs.loop.plant_model, data, q);
+      const Eigen::MatrixXd M = Eigen::Map<const Eigen::MatrixXd>(Mq.data(), n, n);
+      const Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> es(D, M, Eigen::EigenvaluesOnly);
+      if (es.info() == Eigen::Success) damping_rate = std::max(damping_rate, es.eigenvalues().maxCoeff());
+      else damping_rate = (kd + friction + 2 * g.kD1 * nrm) / mu;  // M(q) not positive definite: the bound
+    }
+    return damping_rate + std::sqrt(std::max(0.0, kp) / mu) + g.N * cs.loop.reference.omega;
+  }
+  /// The step at rate ρ: reach/ρ, at most the case's rk4_dt.
+  double step(double rho, double reach) const { return rho > 0 ? std::min(cs.rk4_dt, reach / rho) : cs.rk4_dt; }
+};
+
+}  // namespace
+
 double rk4_step(const CaseSimulation& cs, const Gains& g, const Scenario& sc, double reach) {
-  const int n = cs.loop.plant_model.n;
-  const Reference& ref = cs.loop.reference;
-  const double mu = min_inertia_along(cs.loop.plant_model, ref, 24);
-  if (!(mu > 0)) return cs.rk4_dt;
-  std::vector<double> q(n);
-  std::vector<double> vr(n);
-  ref.eval(0.0, q.data(), vr.data(), static_cast<double*>(nullptr));
-  Eigen::VectorXd e(n);  // the initial velocity error q̃̇(0)
-  double v2 = 0;         // ‖q̃̇(0)‖₂²
-  for (int i = 0; i < n; ++i) {
-    e[i] = sc.qd0[i] - vr[i];
-    v2 += e[i] * e[i];
+  LoopRate rate(cs, g);
+  if (!(rate.mu > 0)) return cs.rk4_dt;
+  const int n = rate.n;
+  std::vector<double> q(n), vr(n);
+  cs.loop.reference.eval(0.0, q.data(), vr.data(), static_cast<double*>(nullptr));
+  Eigen::VectorXd e = Eigen::VectorXd::Zero(n);  // the initial velocity error q̃̇(0)
+  for (int i = 0; i < n && i < static_cast<int>(sc.qd0.size()); ++i) e[i] = sc.qd0[i] - vr[i];
+  return rate.step(rate.at(static_cast<int>(sc.q0.size()) == n ? sc.q0.data() : nullptr, e), reach);
+}
+
+StepSchedule rk4_schedule(const CaseSimulation& cs, const Gains& g, const Scenario& sc, const SimulationResult& run,
+                          double reach) {
+  StepSchedule s;
+  LoopRate rate(cs, g);
+  const std::size_t S = run.t.size();
+  if (!(rate.mu > 0) || rate.sampled() || S < 2 || run.q.size() != S || run.error_rate.size() != S) {
+    s.t = {0.0};
+    s.dt = {rk4_step(cs, g, sc, reach)};
+    return s;
   }
-  // the friction's damping rate (Fv_i + Fc_i/ε) · 1/μ: the viscous part, and under smoothed
-  // Coulomb friction the steepest slope of Fc tanh(q̇/ε), Fc/ε (5000 N·m·s on the paper arm at
-  // ε = 1e-3, five times its Kd); exact Coulomb friction is a located event, not a rate
-  const SimulationOptions& o = cs.options;
-  double friction = 0;
-  for (int i = 0; o.friction != FrictionMode::Off && i < n; ++i) {
-    const double fv = i < static_cast<int>(o.Fv.size()) ? o.Fv[i] : 0, fc = i < static_cast<int>(o.Fc.size()) ? o.Fc[i] : 0;
-    friction = std::max(friction, fv + (o.friction_smoothing > 0 ? fc / o.friction_smoothing : 0));
+  const int n = rate.n;
+  // ρ at every sample (the first is the scenario's start, as rk4_step), then per window of
+  // kRk4ScheduleWindow samples the largest ρ over it and its two neighbours
+  std::vector<double> rho(S);
+  Eigen::VectorXd e(n);
+  for (std::size_t k = 0; k < S; ++k) {
+    for (int i = 0; i < n; ++i) e[i] = run.error_rate[k][i];
+    rho[k] = rate.at(run.q[k].data(), e);
   }
-  if (o.control_rate > 0) {
-    // sampled-data: the law runs at the samples and its torque is held between them, so RK4
-    // integrates the plant alone, whose fastest rate is its friction's
-    return friction > 0 ? std::min(cs.rk4_dt, reach / (friction / mu)) : cs.rk4_dt;
+  const std::size_t W = kRk4ScheduleWindow;
+  for (std::size_t w0 = 0; w0 < S; w0 += W) {
+    const std::size_t lo = w0 >= W ? w0 - W : 0, hi = std::min(S, w0 + 2 * W);
+    const double r = *std::max_element(rho.begin() + lo, rho.begin() + hi);
+    const double dt = rate.step(r, reach);
+    if (!s.dt.empty() && s.dt.back() == dt) continue;
+    s.t.push_back(w0 == 0 ? 0.0 : run.t[w0]);
+    s.dt.push_back(dt);
   }
-  // The damping's rate: along the path (λM{Kd} + φ)/μ, and at the start the largest eigenvalue of
-  // M(q0)⁻¹D0 with D0 = Kd + φ + kD1(‖q̃̇‖I + q̃̇q̃̇ᵀ/‖q̃̇‖), the Jacobian of the damping at the
-  // scenario's initial velocity error (kD1‖q̃̇‖q̃̇ adds 2kD1‖q̃̇‖ along q̃̇, kD1‖q̃̇‖ across it):
-  // exact there, where the bound (λM{Kd} + φ + 2kD1‖q̃̇‖)/μ took 1.22 times the steps on the
-  // Panda from rest (dt 3.64e-5 s against 4.44e-5).
-  const double kd = *std::max_element(g.Kd.begin(), g.Kd.end()), kp = *std::max_element(g.Kp.begin(), g.Kp.end());
-  double damping_rate = (kd + friction) / mu;
-  if (g.kD1 > 0 && v2 > 0 && static_cast<int>(sc.q0.size()) == n) {
-    const double nrm = std::sqrt(v2);
-    Eigen::MatrixXd D = (g.kD1 / nrm) * e * e.transpose();
-    for (int i = 0; i < n; ++i) D(i, i) += g.Kd[i] + friction + g.kD1 * nrm;
-    Data data(n);
-    const std::vector<double>& Mq = mass_matrix(cs.loop.plant_model, data, sc.q0.data());
-    const Eigen::MatrixXd M = Eigen::Map<const Eigen::MatrixXd>(Mq.data(), n, n);
-    const Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> es(D, M, Eigen::EigenvaluesOnly);
-    if (es.info() == Eigen::Success) damping_rate = std::max(damping_rate, es.eigenvalues().maxCoeff());
-    else damping_rate = (kd + friction + 2 * g.kD1 * nrm) / mu;  // M(q0) not positive definite: the bound
-  }
-  const double rho = damping_rate + std::sqrt(std::max(0.0, kp) / mu) + g.N * ref.omega;
-  return std::min(cs.rk4_dt, reach / rho);
+  return s;
 }
 
 double reference_rtol(double agreement_tolerance) { return std::min(1e-9, 1e-4 * agreement_tolerance); }
@@ -103,7 +146,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
   // references and the other both RK4 runs, the longer pair setting the wall time)
   std::vector<BatchJob> dp_jobs, rk4_jobs;
   std::vector<std::size_t> checked;  // scenario index of each reference / RK4 pair
-  std::vector<double> retry_dt;      // its RK4 step at 1/ρ, should the first reach disagree
+  std::vector<StepSchedule> retry_schedules;  // its RK4 steps at 1/ρ(t), should the first reach disagree
   for (std::size_t k = 0; k < cs.scenarios.size(); ++k) {
     const Scenario& sc = cs.scenarios[k];
     const SimulationResult& r = runs[k];
@@ -129,16 +172,22 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
       tight.atol = 1e-2 * tight.rtol;
       tight.peak_search = fixed.peak_search = false;  // compared for q alone
       fixed.integrator = Integrator::RK4;
-      fixed.dt = v.rk4_dt = rk4_step(cs, gains, sc, kRk4FirstReach);
+      // RK4 at 2/ρ(t) along the run (rk4_schedule), capped at the case's rk4_dt
+      fixed.dt = cs.rk4_dt;
+      fixed.rk4_schedule = rk4_schedule(cs, gains, sc, r, kRk4FirstReach);
+      v.rk4_dt = *std::min_element(fixed.rk4_schedule.dt.begin(), fixed.rk4_schedule.dt.end());
+      v.rk4_dt_max = *std::max_element(fixed.rk4_schedule.dt.begin(), fixed.rk4_schedule.dt.end());
       // the reference runs get a budget from the run they check: a stiff loop cannot hang them
       tight.max_wall_seconds = fixed.max_wall_seconds = std::min(vo.max_wall_seconds, std::max(30.0, 50 * r.wall_seconds));
       const double t_end = sc.t_end > 0 ? sc.t_end : o.t_end;
-      // checkable at all: at the conservative step 1/ρ the retry would take
-      const double dt1 = rk4_step(cs, gains, sc);
-      if (t_end / dt1 > double(fixed.max_steps)) {
+      // checkable at all: at the conservative step 1/ρ(t) the retry would take
+      StepSchedule retry = rk4_schedule(cs, gains, sc, r, 1.0);
+      const double retry_steps = retry.steps(t_end, cs.rk4_dt);
+      if (retry_steps > double(fixed.max_steps)) {
+        const double dt1 = *std::min_element(retry.dt.begin(), retry.dt.end());
         char buf[200];
         std::snprintf(buf, sizeof buf, "not checkable: RK4 would need dt = %.3g s (%.3g steps, at most %.3g) for gains this stiff",
-                      dt1, t_end / dt1, double(fixed.max_steps));
+                      dt1, retry_steps, double(fixed.max_steps));
         v.agreement_note = buf;
         v.agreement_checked = false;
         v.agreement_ok = false;
@@ -146,7 +195,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
         dp_jobs.push_back({std::nullopt, sc, tight});
         rk4_jobs.push_back({std::nullopt, sc, fixed});
         checked.push_back(k);
-        retry_dt.push_back(dt1);
+        retry_schedules.push_back(std::move(retry));
       }
     }
     rep.scenarios.push_back(v);
@@ -165,11 +214,13 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
     for (std::size_t k = 0; k < K; ++k) {
       const SimulationResult& a = refs[k];
       const SimulationResult& b = refs[K + k];
-      const double dt1 = retry_dt[k];
+      const StepSchedule& finer = retry_schedules[k];
+      const SimulationOptions& first = *rk4_jobs[k].options;
+      const double t_end = a.t_final;  // the reference's horizon (the retry needs a.ok())
       const bool agreed = a.ok() && b.ok() && max_position_difference(a, b) <= tol;
-      if (!agreed && a.ok() && dt1 < rk4_jobs[k].options->dt) {
+      if (!agreed && a.ok() && finer.steps(t_end, first.dt) > first.rk4_schedule.steps(t_end, first.dt)) {
         BatchJob j = rk4_jobs[k];
-        j.options->dt = dt1;
+        j.options->rk4_schedule = finer;
         retry_jobs.push_back(j);
         retried.push_back(k);
       }
@@ -180,7 +231,9 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
         const std::size_t k = retried[r];
         refs[K + k] = std::move(again[r]);
         ScenarioVerdict& v = rep.scenarios[checked[k]];
-        v.rk4_dt = retry_jobs[r].options->dt;
+        const std::vector<double>& dts = retry_jobs[r].options->rk4_schedule.dt;
+        v.rk4_dt = *std::min_element(dts.begin(), dts.end());
+        v.rk4_dt_max = *std::max_element(dts.begin(), dts.end());
         v.rk4_retried = true;
       }
     }
@@ -291,6 +344,7 @@ nlohmann::json verify_json(const VerifyReport& r) {
                   {"agreement_checked", s.agreement_checked},
                   {"agreement_note", s.agreement_note},
                   {"rk4_dt", s.rk4_dt},
+                  {"rk4_dt_max", s.rk4_dt_max},
                   {"rk4_retried", s.rk4_retried},
                   {"agreement_tolerance", s.agreement_tolerance},
                   {"agreement_ok", s.agreement_ok}});
@@ -344,8 +398,11 @@ std::string verify_text(const VerifyReport& r) {
       o << "  RK4 vs Dormand-Prince: " << s.agreement_note << " NOT MET\n";
     } else if (s.agreement_checked) {
       const double tol = s.agreement_tolerance;
-      std::snprintf(buf, sizeof buf, "  RK4 (dt %.2e s%s) vs Dormand-Prince: max difference %.3e rad (tolerance %.1e) %s\n",
-                    s.rk4_dt, s.rk4_retried ? ", retried at 1/rho" : "", s.integrator_difference, tol,
+      char steps[64];
+      if (s.rk4_dt_max > s.rk4_dt) std::snprintf(steps, sizeof steps, "dt %.2e to %.2e s", s.rk4_dt, s.rk4_dt_max);
+      else std::snprintf(steps, sizeof steps, "dt %.2e s", s.rk4_dt);
+      std::snprintf(buf, sizeof buf, "  RK4 (%s%s) vs Dormand-Prince: max difference %.3e rad (tolerance %.1e) %s\n", steps,
+                    s.rk4_retried ? ", retried at 1/rho" : "", s.integrator_difference, tol,
                     s.integrator_difference <= tol ? "ok" : "NOT MET");
       o << buf;
       std::snprintf(buf, sizeof buf, "  this run vs Dormand-Prince: max difference %.3e rad (tolerance %.1e) %s\n",

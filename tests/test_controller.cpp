@@ -219,23 +219,30 @@ Gains paper_gamma_end_gains(const Case& c) {
 /// The damping's rate rk4_step takes, by a second algorithm: the eigenvalues of M(q0)⁻¹D0 from the
 /// general (non-symmetric) eigensolver on the product, D0 = Kd + φ + kD1(‖v‖I + vvᵀ/‖v‖) at the
 /// scenario's initial velocity error v (its Jacobian), against the path's (λM{Kd} + φ)/μ.
+/// At the state (q, velocity error v).
+double loop_damping_rate_at(const CaseSimulation& cs, const Gains& g, const double* q, const Eigen::VectorXd& v, double mu,
+                            double phi) {
+  const int n = cs.loop.plant_model.n;
+  const double nrm = v.norm();
+  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(n, n);
+  for (int i = 0; i < n; ++i) D(i, i) = g.Kd[i] + phi + g.kD1 * nrm;
+  if (nrm > 0) D += (g.kD1 / nrm) * v * v.transpose();
+  Data data(n);
+  const std::vector<double>& Mq = mass_matrix(cs.loop.plant_model, data, q);
+  const Eigen::MatrixXd M = Eigen::Map<const Eigen::MatrixXd>(Mq.data(), n, n);
+  const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(M.inverse() * D).eigenvalues();
+  double top = 0;
+  for (int i = 0; i < n; ++i) top = std::max(top, ev[i].real());
+  return std::max(top, (*std::max_element(g.Kd.begin(), g.Kd.end()) + phi) / mu);
+}
+
 double loop_damping_rate(const CaseSimulation& cs, const Gains& g, const Scenario& sc, double mu, double phi) {
   const int n = cs.loop.plant_model.n;
   std::vector<double> q(n), vr(n);
   cs.loop.reference.eval(0.0, q.data(), vr.data(), static_cast<double*>(nullptr));
   Eigen::VectorXd v(n);
   for (int i = 0; i < n; ++i) v[i] = sc.qd0[i] - vr[i];
-  const double nrm = v.norm();
-  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(n, n);
-  for (int i = 0; i < n; ++i) D(i, i) = g.Kd[i] + phi + g.kD1 * nrm;
-  if (nrm > 0) D += (g.kD1 / nrm) * v * v.transpose();
-  Data data(n);
-  const std::vector<double>& Mq = mass_matrix(cs.loop.plant_model, data, sc.q0.data());
-  const Eigen::MatrixXd M = Eigen::Map<const Eigen::MatrixXd>(Mq.data(), n, n);
-  const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(M.inverse() * D).eigenvalues();
-  double top = 0;
-  for (int i = 0; i < n; ++i) top = std::max(top, ev[i].real());
-  return std::max(top, (*std::max_element(g.Kd.begin(), g.Kd.end()) + phi) / mu);
+  return loop_damping_rate_at(cs, g, sc.q0.data(), v, mu, phi);
 }
 
 TEST(SampledData, RK4CrossCheckStepsOverThePlantAloneWhenTheControllerIsSampled) {
@@ -326,6 +333,101 @@ TEST(Verify, SmoothedFrictionSetsTheRk4CrossChecksStep) {
   EXPECT_NEAR(s.rk4_dt, kRk4FirstReach / rho, 1e-15);  // (the two eigensolvers differ in the last bits)
   EXPECT_LT(s.integrator_difference, 1e-6);
   EXPECT_TRUE(s.agreement_ok);
+}
+
+TEST(StepSchedule, StepsAndLookups) {
+  StepSchedule s;
+  EXPECT_DOUBLE_EQ(s.at(3.0, 1e-3), 1e-3);  // empty: the cap throughout
+  EXPECT_DOUBLE_EQ(s.steps(2.0, 1e-3), 2000);
+  s.t = {0.0, 1.0, 1.5};
+  s.dt = {1e-3, 4e-3, 2e-3};
+  EXPECT_DOUBLE_EQ(s.at(0.0, 1.0), 1e-3);
+  EXPECT_DOUBLE_EQ(s.at(0.999, 1.0), 1e-3);
+  EXPECT_DOUBLE_EQ(s.at(1.0, 1.0), 4e-3);
+  EXPECT_DOUBLE_EQ(s.at(7.0, 1.0), 2e-3);
+  EXPECT_DOUBLE_EQ(s.at(1.2, 3e-3), 3e-3);                  // capped
+  EXPECT_NEAR(s.steps(2.0, 1.0), 1000 + 125 + 250, 1e-9);   // 1 s at 1 ms, 0.5 s at 4 ms, 0.5 s at 2 ms
+  EXPECT_NEAR(s.steps(1.25, 1.0), 1000 + 62.5, 1e-9);       // cut at t_end
+  EXPECT_NEAR(s.steps(2.0, 3e-3), 1000 + 500.0 / 3 + 250, 1e-9);
+}
+
+// An RK4 run steps by its schedule: the step count is the schedule's, the state agrees with RK4 at
+// the schedule's smallest step, and a malformed schedule is refused.
+TEST(StepSchedule, Rk4RunStepsByIt) {
+  const CaseSimulation cs = case_simulation(test::paper_case());
+  SimulationOptions o = cs.options;
+  o.t_end = 2;
+  o.integrator = Integrator::RK4;
+  o.dt = 1e-3;
+  o.friction = FrictionMode::Off;
+  o.rk4_schedule.t = {0.0, 1.0};
+  o.rk4_schedule.dt = {5e-5, 1e-4};
+  const Scenario& sc = cs.scenarios.front();
+  const SimulationResult a = simulate(cs.loop, sc, o);
+  ASSERT_TRUE(a.ok()) << a.message;
+  EXPECT_NEAR(static_cast<double>(a.steps), 20000 + 10000, 2);
+  o.rk4_schedule = {};
+  o.dt = 5e-5;
+  const SimulationResult b = simulate(cs.loop, sc, o);
+  ASSERT_TRUE(b.ok());
+  EXPECT_EQ(b.steps, 40000);
+  EXPECT_LT(max_position_difference(a, b), 1e-8);  // RK4's error at these steps is far below
+  for (const auto& bad : {StepSchedule{{0.0, 1.0}, {1e-4}}, StepSchedule{{0.5}, {1e-4}}, StepSchedule{{0.0, 1.0, 0.5}, {1e-4, 1e-4, 1e-4}},
+                          StepSchedule{{0.0}, {0.0}}}) {
+    o.rk4_schedule = bad;
+    EXPECT_THROW(simulate(cs.loop, sc, o), InputError);
+  }
+}
+
+// verify's RK4 cross-check steps at 2/ρ(t) along the run (rk4_schedule): ρ at every metric sample
+// of the run, here recomputed by the second algorithm (the general eigensolver on M(q)⁻¹D at the
+// run's q and q̃̇), each window of kRk4ScheduleWindow samples stepping at the largest ρ over it and
+// its neighbours. On the Panda from rest the kD1 term is stiff at the start only: the schedule
+// takes under 0.8 of the start's step count over the 30 s.
+TEST(Verify, Rk4ScheduleFollowsTheRunsOwnVelocityError) {
+  const Case c = load_case(test::data_path("cases/panda.json"));
+  CaseSimulation cs = case_simulation(c);
+  cs.options.control_rate = 0;
+  const Gains& g = c.gains;
+  const Scenario& sc = cs.scenarios.front();
+  ASSERT_EQ(sc.name, "rest");
+  SimulationOptions o = cs.options;
+  o.peak_search = false;
+  const SimulationResult run = simulate(cs.loop, sc, o);
+  ASSERT_TRUE(run.ok()) << run.message;
+  const StepSchedule s = rk4_schedule(cs, g, sc, run, kRk4FirstReach);
+  ASSERT_EQ(s.t.size(), s.dt.size());
+  ASSERT_GT(s.t.size(), 1u);
+  EXPECT_EQ(s.t.front(), 0.0);
+  const int n = cs.loop.plant_model.n;
+  const double mu = min_inertia_along(cs.loop.plant_model, cs.loop.reference, 24);
+  double phi = 0;
+  for (int i = 0; i < n; ++i) phi = std::max(phi, cs.options.Fv[i]);  // exact Coulomb: a located event, not a rate
+  const double stiff = std::sqrt(*std::max_element(g.Kp.begin(), g.Kp.end()) / mu) + g.N * c.reference.omega;
+  std::vector<double> rho(run.t.size());
+  Eigen::VectorXd e(n);
+  for (std::size_t k = 0; k < run.t.size(); ++k) {
+    for (int i = 0; i < n; ++i) e[i] = run.error_rate[k][i];
+    rho[k] = loop_damping_rate_at(cs, g, run.q[k].data(), e, mu, phi) + stiff;
+  }
+  const std::size_t W = kRk4ScheduleWindow;
+  for (std::size_t w0 = 0; w0 < run.t.size(); w0 += W) {
+    const std::size_t lo = w0 >= W ? w0 - W : 0, hi = std::min(run.t.size(), w0 + 2 * W);
+    const double expect = std::min(cs.rk4_dt, kRk4FirstReach / *std::max_element(rho.begin() + lo, rho.begin() + hi));
+    EXPECT_NEAR(s.at(w0 == 0 ? 0.0 : run.t[w0], cs.rk4_dt), expect, 1e-9 * expect) << "window at t = " << run.t[w0];
+  }
+  // never less cautious than the start-only step at the start; far fewer steps over the run
+  const double start = rk4_step(cs, g, sc, kRk4FirstReach);
+  EXPECT_LE(s.at(0.0, cs.rk4_dt), start * (1 + 1e-12));
+  const double t_end = cs.options.t_end;
+  std::printf("Panda rest: RK4 %.0f steps by the schedule, %.0f at the start's %.3e s\n", s.steps(t_end, cs.rk4_dt),
+              t_end / start, start);
+  EXPECT_LT(s.steps(t_end, cs.rk4_dt), 0.8 * t_end / start);
+  // under a sampled controller RK4 integrates the plant alone: one step, rk4_step's
+  cs.options.control_rate = 1000;
+  const StepSchedule sampled = rk4_schedule(cs, g, sc, run, kRk4FirstReach);
+  ASSERT_EQ(sampled.t.size(), 1u);
+  EXPECT_DOUBLE_EQ(sampled.dt.front(), rk4_step(cs, g, sc, kRk4FirstReach));
 }
 
 }  // namespace

@@ -85,7 +85,8 @@ for r in ["puma560", "ur5", "panda"]:
             use = ", ".join(f"{p:.1f}/{l:.1f}" for p, l in zip(s["peak_torque"], s["torque_limits"]))
             rc_ = json.load(open(f"{tmp}/{r}.rc.{s['name']}.json"))["final_period_max_error"]
             pid = json.load(open(f"{tmp}/{r}.pid.{s['name']}.json"))["final_period_max_error"]
-            print(f"| {s['name']} | {use} | {rc_:.3e} | {pid:.3e} | {s['rk4_dopri5_max_difference']:.1e} (dt {s['rk4_dt']:.1e} s) |")
+            dts = f"{s['rk4_dt']:.1e}" + (f"–{s['rk4_dt_max']:.1e}" if s.get("rk4_dt_max", 0) > s["rk4_dt"] else "")
+            print(f"| {s['name']} | {use} | {rc_:.3e} | {pid:.3e} | {s['rk4_dopri5_max_difference']:.1e} (dt {dts} s) |")
         print()
         d = f"{tmp}/{r}.diag/certified_gains.json"
         dsecs = float(open(f"{tmp}/{r}.diag.time").read().split()[-1])

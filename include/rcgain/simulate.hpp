@@ -53,6 +53,18 @@ struct Scenario {
   std::vector<double> z0, z, zd;
 };
 
+/// A fixed-step integrator's step that changes over a run: dt[k] from t[k] on (t increasing,
+/// t[0] = 0). verify's RK4 cross-check steps by it (rk4_schedule in verify.hpp), at the loop's
+/// fastest rate as it changes along the run.
+struct StepSchedule {
+  std::vector<double> t, dt;
+  bool empty() const { return t.empty(); }
+  /// dt[k] of the last t[k] ≤ time, at most `cap`.
+  double at(double time, double cap) const;
+  /// The steps a run of [0, t_end] takes, each at most `cap`.
+  double steps(double t_end, double cap) const;
+};
+
 struct SimulationOptions {
   ControllerKind controller = ControllerKind::RC;
   FrictionMode friction = FrictionMode::On;
@@ -64,7 +76,8 @@ struct SimulationOptions {
   /// Rosenbrock–W by default: on the stiff PD loop it is both faster and more accurate than
   /// Dormand–Prince at the same tolerances (reports/benchmarks.md).
   Integrator integrator = Integrator::RosenbrockW;
-  double dt = 1e-4;               ///< RK4 step
+  double dt = 1e-4;               ///< RK4 step (with rk4_schedule: its cap)
+  StepSchedule rk4_schedule;      ///< RK4: the step from each time on, at most dt (empty: dt throughout)
   double rtol = 1e-6, atol = 1e-8;
   double t_end = 50;
   int samples_per_period = 1000;  ///< metric grid (dense output)

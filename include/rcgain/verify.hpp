@@ -32,7 +32,8 @@ struct ScenarioVerdict {
   bool agreement_ok = false;
   bool agreement_checked = false;  ///< false with --no-agreement
   std::string agreement_note;      ///< why the agreement failed when not by the difference (a run ended early, too stiff)
-  double rk4_dt = 0;               ///< the step of the RK4 run the agreement was read from (rk4_step)
+  /// The smallest and largest step of the RK4 run the agreement was read from (rk4_schedule).
+  double rk4_dt = 0, rk4_dt_max = 0;
   /// The RK4 run at rk4_step's first reach (2/ρ) disagreed or ended early, and was retried at 1/ρ.
   bool rk4_retried = false;
   double convergence_rate = 0;
@@ -95,6 +96,19 @@ nlohmann::json lowest_rate_json(const LowestRate& r, double lo, double hi, doubl
 /// run ends early or disagrees with the reference runs it again at 1/ρ. A coarser RK4 step can only
 /// make agreement harder (RK4 is less accurate), never easier, so the check is as strict as before.
 double rk4_step(const CaseSimulation& cs, const Gains& gains, const Scenario& sc, double reach = 1);
+
+/// rk4_step along a run: the cross-check's RK4 steps at reach/ρ(t), where ρ(t) is rk4_step's
+/// rate with the kD1 term taken at the run's own state (q, q̃̇) at its metric samples instead of
+/// the start's alone. Per window of kRk4ScheduleWindow samples the step is set by the largest ρ
+/// over the window and its two neighbours. The kD1‖q̃̇‖q̃̇ damping is stiff only while q̃̇ is large:
+/// on the Panda from rest the start's 4.44e-5 s held for the whole run (709,608 steps), where the
+/// schedule keeps it for the first 0.34 s and steps at 5.8e-5 s after (544,405 steps, −23 %).
+/// Wherever the run's q̃̇ exceeds the start's (the Panda "moving": 5.50e-5 s early on, against
+/// 5.81e-5 from the start alone) the schedule is the more cautious of the two. `run` is the scenario's run with its samples (keep_samples); without
+/// them, or under a sampled controller (whose RK4 integrates the plant alone), one step: rk4_step.
+StepSchedule rk4_schedule(const CaseSimulation& cs, const Gains& gains, const Scenario& sc, const SimulationResult& run,
+                          double reach = 1);
+constexpr std::size_t kRk4ScheduleWindow = 16;
 
 /// The Dormand–Prince reference's relative tolerance (absolute: 1e-2 of it): four orders below the
 /// agreement tolerance it checks the runs against, and at most 1e-9. At 1e-9 (agreement 1e-5 rad)
