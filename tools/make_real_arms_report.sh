@@ -32,7 +32,9 @@ for r in puma560 ur5 panda; do
 import json, os, sys
 case, gs, out = sys.argv[1:4]
 c = json.load(open(case)); g = json.load(open(gs))
-c["robot"] = os.path.abspath(os.path.join(os.path.dirname(case), c["robot"]))
+for key in ("robot", "bounds"):  # the copy's relative paths, resolved from the case's directory
+    if key in c:
+        c[key] = os.path.abspath(os.path.join(os.path.dirname(case), c[key]))
 c["gains"] = dict(g["gains"], N=c["gains"]["N"])
 json.dump(c, open(out, "w"), indent=2)
 PY

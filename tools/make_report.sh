@@ -21,7 +21,9 @@ q=--quiet
 /usr/bin/python3 - "$case_file" "$w/case-derived.json" <<'PY'
 import json, os, sys
 c = json.load(open(sys.argv[1]))
-c["robot"] = os.path.abspath(os.path.join(os.path.dirname(sys.argv[1]), c["robot"]))
+for key in ("robot", "bounds"):  # the copy's relative paths, resolved from the case's directory
+    if key in c:
+        c[key] = os.path.abspath(os.path.join(os.path.dirname(sys.argv[1]), c[key]))
 for k in ("c1", "c2"):
     c["reported_constants"].pop(k, None)
 json.dump(c, open(sys.argv[2], "w"), indent=2)
