@@ -49,8 +49,17 @@ class HermiteStep {
   }
   /// Component i at t0 + θh.
   double at(double theta, int i) const { return hermite(theta, h_, x0_[i], f0_[i], x1_[i], f1_[i]); }
-  void at(double theta, double* out) const {
-    for (std::size_t i = 0; i < x0_.size(); ++i) out[i] = at(theta, static_cast<int>(i));
+  /// Every component: the basis is formed once and the pass over the state vectorises (the
+  /// simulator fills its metric samples from it: 8000 on the paper case).
+  void at(double theta, double* __restrict out) const {
+    const double t2 = theta * theta, t3 = t2 * theta;
+    const double c0 = 2 * t3 - 3 * t2 + 1, c1 = (t3 - 2 * t2 + theta) * h_, c2 = -2 * t3 + 3 * t2, c3 = (t3 - t2) * h_;
+    const double* __restrict a = x0_.data();
+    const double* __restrict b = f0_.data();
+    const double* __restrict c = x1_.data();
+    const double* __restrict d = f1_.data();
+    const std::size_t n = x0_.size();
+    for (std::size_t i = 0; i < n; ++i) out[i] = c0 * a[i] + c1 * b[i] + c2 * c[i] + c3 * d[i];
   }
 
  private:
