@@ -178,8 +178,8 @@ def simulator_section(get, extra):
             f"{ratio:.0f}× (scipy {scipy['seconds']:.1f} s, {scipy['nfev']} evaluations; its q within "
             f"{scipy['max_q_difference_vs_rcgain']:.1g} rad of rcgain's on the same smoothed problem)", ratio >= 500)
     if proc:
-        row("whole `rcgain simulate` process ≤ 50 ms", f"{proc['min_seconds'] * 1e3:.0f} ms (median "
-            f"{proc['median_seconds'] * 1e3:.0f} ms of {proc['runs']})", proc["min_seconds"] <= 0.05)
+        row("whole `rcgain simulate` process ≤ 50 ms", f"{proc['min_seconds'] * 1e3:.1f} ms (median "
+            f"{proc['median_seconds'] * 1e3:.1f} ms of {proc['runs']})", proc["min_seconds"] <= 0.05)
     if exact and smooth:
         r = ms(smooth) / ms(exact)
         row("smoothed friction ≤ 2× the exact cost at the same accuracy",
