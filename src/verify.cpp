@@ -50,6 +50,8 @@ struct LoopRate {
   /// ρ at the state (q, velocity error e): the damping's rate, the larger of the path's
   /// (λM{Kd} + φ)/μ and λmax(M(q)⁻¹D) with D = Kd + φ + kD1(‖e‖I + eeᵀ/‖e‖), the Jacobian of the
   /// damping at e (kD1‖q̃̇‖q̃̇ adds 2kD1‖e‖ along e, kD1‖e‖ across it), plus √(λM{Kp}/μ) + Nω.
+  /// The eigenvalue is exact at the state, where the bound (λM{Kd} + φ + 2kD1‖e‖)/μ took 1.22 times
+  /// the steps on the Panda from rest (dt 3.64e-5 s against 4.44e-5 at the start).
   /// Under a sampled controller: φ/μ, the plant's alone.
   double at(const double* q, const Eigen::VectorXd& e) {
     if (sampled()) return friction / mu;
