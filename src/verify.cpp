@@ -90,9 +90,10 @@ StepSchedule rk4_schedule(const CaseSimulation& cs, const Gains& g, const Scenar
   StepSchedule s;
   LoopRate rate(cs, g);
   const std::size_t S = run.t.size();
+  const double start = rk4_step(cs, g, sc, reach);  // the floor of every step
   if (!(rate.mu > 0) || rate.sampled() || S < 2 || run.q.size() != S || run.error_rate.size() != S) {
     s.t = {0.0};
-    s.dt = {rk4_step(cs, g, sc, reach)};
+    s.dt = {start};
     return s;
   }
   const int n = rate.n;
@@ -108,7 +109,7 @@ StepSchedule rk4_schedule(const CaseSimulation& cs, const Gains& g, const Scenar
   for (std::size_t w0 = 0; w0 < S; w0 += W) {
     const std::size_t lo = w0 >= W ? w0 - W : 0, hi = std::min(S, w0 + 2 * W);
     const double r = *std::max_element(rho.begin() + lo, rho.begin() + hi);
-    const double dt = rate.step(r, reach);
+    const double dt = std::max(start, rate.step(r, reach));
     if (!s.dt.empty() && s.dt.back() == dt) continue;
     s.t.push_back(w0 == 0 ? 0.0 : run.t[w0]);
     s.dt.push_back(dt);
@@ -148,7 +149,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
   // references and the other both RK4 runs, the longer pair setting the wall time)
   std::vector<BatchJob> dp_jobs, rk4_jobs;
   std::vector<std::size_t> checked;  // scenario index of each reference / RK4 pair
-  std::vector<StepSchedule> retry_schedules;  // its RK4 steps at 1/ρ(t), should the first reach disagree
+  std::vector<double> retry_dt;      // its RK4 step at 1/ρ, should the first reach disagree
   for (std::size_t k = 0; k < cs.scenarios.size(); ++k) {
     const Scenario& sc = cs.scenarios[k];
     const SimulationResult& r = runs[k];
@@ -174,7 +175,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
       tight.atol = 1e-2 * tight.rtol;
       tight.peak_search = fixed.peak_search = false;  // compared for q alone
       fixed.integrator = Integrator::RK4;
-      // RK4 at 2/ρ(t) along the run (rk4_schedule), capped at the case's rk4_dt
+      // RK4 at 2/ρ(t) along the run (rk4_schedule), never below 2/ρ of the start, capped at the case's rk4_dt
       fixed.dt = cs.rk4_dt;
       fixed.rk4_schedule = rk4_schedule(cs, gains, sc, r, kRk4FirstReach);
       v.rk4_dt = *std::min_element(fixed.rk4_schedule.dt.begin(), fixed.rk4_schedule.dt.end());
@@ -182,14 +183,12 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
       // the reference runs get a budget from the run they check: a stiff loop cannot hang them
       tight.max_wall_seconds = fixed.max_wall_seconds = std::min(vo.max_wall_seconds, std::max(30.0, 50 * r.wall_seconds));
       const double t_end = sc.t_end > 0 ? sc.t_end : o.t_end;
-      // checkable at all: at the conservative step 1/ρ(t) the retry would take
-      StepSchedule retry = rk4_schedule(cs, gains, sc, r, 1.0);
-      const double retry_steps = retry.steps(t_end, cs.rk4_dt);
-      if (retry_steps > double(fixed.max_steps)) {
-        const double dt1 = *std::min_element(retry.dt.begin(), retry.dt.end());
+      // checkable at all: at the conservative step 1/ρ the retry would take
+      const double dt1 = rk4_step(cs, gains, sc);
+      if (t_end / dt1 > double(fixed.max_steps)) {
         char buf[200];
         std::snprintf(buf, sizeof buf, "not checkable: RK4 would need dt = %.3g s (%.3g steps, at most %.3g) for gains this stiff",
-                      dt1, retry_steps, double(fixed.max_steps));
+                      dt1, t_end / dt1, double(fixed.max_steps));
         v.agreement_note = buf;
         v.agreement_checked = false;
         v.agreement_ok = false;
@@ -197,7 +196,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
         dp_jobs.push_back({std::nullopt, sc, tight});
         rk4_jobs.push_back({std::nullopt, sc, fixed});
         checked.push_back(k);
-        retry_schedules.push_back(std::move(retry));
+        retry_dt.push_back(dt1);
       }
     }
     rep.scenarios.push_back(v);
@@ -216,13 +215,13 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
     for (std::size_t k = 0; k < K; ++k) {
       const SimulationResult& a = refs[k];
       const SimulationResult& b = refs[K + k];
-      const StepSchedule& finer = retry_schedules[k];
-      const SimulationOptions& first = *rk4_jobs[k].options;
-      const double t_end = a.t_final;  // the reference's horizon (the retry needs a.ok())
+      const double dt1 = retry_dt[k];
+      const std::vector<double>& first = rk4_jobs[k].options->rk4_schedule.dt;
       const bool agreed = a.ok() && b.ok() && max_position_difference(a, b) <= tol;
-      if (!agreed && a.ok() && finer.steps(t_end, first.dt) > first.rk4_schedule.steps(t_end, first.dt)) {
+      if (!agreed && a.ok() && dt1 < *std::max_element(first.begin(), first.end())) {
         BatchJob j = rk4_jobs[k];
-        j.options->rk4_schedule = finer;
+        j.options->rk4_schedule = {};
+        j.options->dt = dt1;
         retry_jobs.push_back(j);
         retried.push_back(k);
       }
@@ -233,9 +232,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
         const std::size_t k = retried[r];
         refs[K + k] = std::move(again[r]);
         ScenarioVerdict& v = rep.scenarios[checked[k]];
-        const std::vector<double>& dts = retry_jobs[r].options->rk4_schedule.dt;
-        v.rk4_dt = *std::min_element(dts.begin(), dts.end());
-        v.rk4_dt_max = *std::max_element(dts.begin(), dts.end());
+        v.rk4_dt = v.rk4_dt_max = retry_jobs[r].options->dt;
         v.rk4_retried = true;
       }
     }

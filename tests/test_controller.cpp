@@ -382,8 +382,9 @@ TEST(StepSchedule, Rk4RunStepsByIt) {
 // verify's RK4 cross-check steps at 2/ρ(t) along the run (rk4_schedule): ρ at every metric sample
 // of the run, here recomputed by the second algorithm (the general eigensolver on M(q)⁻¹D at the
 // run's q and q̃̇), each window of kRk4ScheduleWindow samples stepping at the largest ρ over it and
-// its neighbours. On the Panda from rest the kD1 term is stiff at the start only: the schedule
-// takes under 0.8 of the start's step count over the 30 s.
+// its neighbours, never below the start's step. On the Panda from rest the kD1 term is stiff at the
+// start only: the schedule takes under 0.8 of the start's step count over the run. A run far from
+// the truth (rtol 0.3) cannot shrink the steps below the start's.
 TEST(Verify, Rk4ScheduleFollowsTheRunsOwnVelocityError) {
   const Case c = load_case(test::data_path("cases/panda.json"));
   CaseSimulation cs = case_simulation(c);
@@ -411,18 +412,27 @@ TEST(Verify, Rk4ScheduleFollowsTheRunsOwnVelocityError) {
     rho[k] = loop_damping_rate_at(cs, g, run.q[k].data(), e, mu, phi) + stiff;
   }
   const std::size_t W = kRk4ScheduleWindow;
+  const double start = rk4_step(cs, g, sc, kRk4FirstReach);
   for (std::size_t w0 = 0; w0 < run.t.size(); w0 += W) {
     const std::size_t lo = w0 >= W ? w0 - W : 0, hi = std::min(run.t.size(), w0 + 2 * W);
-    const double expect = std::min(cs.rk4_dt, kRk4FirstReach / *std::max_element(rho.begin() + lo, rho.begin() + hi));
+    const double expect =
+        std::max(start, std::min(cs.rk4_dt, kRk4FirstReach / *std::max_element(rho.begin() + lo, rho.begin() + hi)));
     EXPECT_NEAR(s.at(w0 == 0 ? 0.0 : run.t[w0], cs.rk4_dt), expect, 1e-9 * expect) << "window at t = " << run.t[w0];
   }
-  // never less cautious than the start-only step at the start; far fewer steps over the run
-  const double start = rk4_step(cs, g, sc, kRk4FirstReach);
-  EXPECT_LE(s.at(0.0, cs.rk4_dt), start * (1 + 1e-12));
+  // the start's step at the start (its window holds the start's ρ); far fewer steps over the run
+  EXPECT_NEAR(s.at(0.0, cs.rk4_dt), start, 1e-12 * start);
   const double t_end = cs.options.t_end;
   std::printf("Panda rest: RK4 %.0f steps by the schedule, %.0f at the start's %.3e s\n", s.steps(t_end, cs.rk4_dt),
               t_end / start, start);
   EXPECT_LT(s.steps(t_end, cs.rk4_dt), 0.8 * t_end / start);
+  // a run far from the truth: its q̃̇ asks for far smaller steps, the floor holds them at the start's
+  SimulationOptions loose = o;
+  loose.rtol = 0.3;
+  loose.atol = 1e-2;
+  loose.t_end = 5;
+  const SimulationResult wrong = simulate(cs.loop, sc, loose);
+  const StepSchedule w = rk4_schedule(cs, g, sc, wrong, kRk4FirstReach);
+  EXPECT_DOUBLE_EQ(*std::min_element(w.dt.begin(), w.dt.end()), start);
   // under a sampled controller RK4 integrates the plant alone: one step, rk4_step's
   cs.options.control_rate = 1000;
   const StepSchedule sampled = rk4_schedule(cs, g, sc, run, kRk4FirstReach);

@@ -98,14 +98,18 @@ nlohmann::json lowest_rate_json(const LowestRate& r, double lo, double hi, doubl
 double rk4_step(const CaseSimulation& cs, const Gains& gains, const Scenario& sc, double reach = 1);
 
 /// rk4_step along a run: the cross-check's RK4 steps at reach/ρ(t), where ρ(t) is rk4_step's
-/// rate with the kD1 term taken at the run's own state (q, q̃̇) at its metric samples instead of
-/// the start's alone. Per window of kRk4ScheduleWindow samples the step is set by the largest ρ
-/// over the window and its two neighbours. The kD1‖q̃̇‖q̃̇ damping is stiff only while q̃̇ is large:
-/// on the Panda from rest the start's 4.44e-5 s held for the whole run (709,608 steps), where the
-/// schedule keeps it for the first 0.34 s and steps at 5.8e-5 s after (544,405 steps, −23 %).
-/// Wherever the run's q̃̇ exceeds the start's (the Panda "moving": 5.50e-5 s early on, against
-/// 5.81e-5 from the start alone) the schedule is the more cautious of the two. `run` is the scenario's run with its samples (keep_samples); without
-/// them, or under a sampled controller (whose RK4 integrates the plant alone), one step: rk4_step.
+/// rate with the kD1 term taken at the run's own state (q, q̃̇) at its metric samples, and never
+/// below rk4_step's own step (the start's). Per window of kRk4ScheduleWindow samples the step is
+/// set by the largest ρ over the window and its two neighbours. The kD1‖q̃̇‖q̃̇ damping is stiff
+/// only while q̃̇ is large: on the Panda from rest the start's 4.44e-5 s held for the whole run
+/// (709,608 steps), where the schedule keeps it for the first 0.34 s and steps at 5.8e-5 s after
+/// (544,405 steps, −23 %). The floor is what keeps a wrong run from costing the check: a run far
+/// from the truth (which the check exists to catch) may show any q̃̇, and at rtol 0.3 on the paper
+/// case its samples asked for 1e-6 s steps. A step only ever grows against the start-only rule,
+/// and a coarser RK4 step can only make agreement harder, so the check is as strict as before;
+/// its retry (at 1/ρ) is rk4_step's constant step as before. `run` is the scenario's run with its
+/// samples (keep_samples); without them, or under a sampled controller (whose RK4 integrates the
+/// plant alone), one step: rk4_step.
 StepSchedule rk4_schedule(const CaseSimulation& cs, const Gains& gains, const Scenario& sc, const SimulationResult& run,
                           double reach = 1);
 constexpr std::size_t kRk4ScheduleWindow = 16;
