@@ -72,17 +72,22 @@ struct LoopRate {
   double step(double rho, double reach) const { return rho > 0 ? std::min(cs.rk4_dt, reach / rho) : cs.rk4_dt; }
 };
 
+/// rk4_step on a LoopRate already formed: ρ at the scenario's start (q0, q̇0 − q̇_d(0)).
+double start_step(LoopRate& rate, const Scenario& sc, double reach) {
+  if (!(rate.mu > 0)) return rate.cs.rk4_dt;
+  const int n = rate.n;
+  std::vector<double> q(n), vr(n);
+  rate.cs.loop.reference.eval(0.0, q.data(), vr.data(), static_cast<double*>(nullptr));
+  Eigen::VectorXd e = Eigen::VectorXd::Zero(n);  // the initial velocity error q̃̇(0)
+  for (int i = 0; i < n && i < static_cast<int>(sc.qd0.size()); ++i) e[i] = sc.qd0[i] - vr[i];
+  return rate.step(rate.at(static_cast<int>(sc.q0.size()) == n ? sc.q0.data() : nullptr, e), reach);
+}
+
 }  // namespace
 
 double rk4_step(const CaseSimulation& cs, const Gains& g, const Scenario& sc, double reach) {
   LoopRate rate(cs, g);
-  if (!(rate.mu > 0)) return cs.rk4_dt;
-  const int n = rate.n;
-  std::vector<double> q(n), vr(n);
-  cs.loop.reference.eval(0.0, q.data(), vr.data(), static_cast<double*>(nullptr));
-  Eigen::VectorXd e = Eigen::VectorXd::Zero(n);  // the initial velocity error q̃̇(0)
-  for (int i = 0; i < n && i < static_cast<int>(sc.qd0.size()); ++i) e[i] = sc.qd0[i] - vr[i];
-  return rate.step(rate.at(static_cast<int>(sc.q0.size()) == n ? sc.q0.data() : nullptr, e), reach);
+  return start_step(rate, sc, reach);
 }
 
 StepSchedule rk4_schedule(const CaseSimulation& cs, const Gains& g, const Scenario& sc, const SimulationResult& run,
@@ -90,7 +95,7 @@ StepSchedule rk4_schedule(const CaseSimulation& cs, const Gains& g, const Scenar
   StepSchedule s;
   LoopRate rate(cs, g);
   const std::size_t S = run.t.size();
-  const double start = rk4_step(cs, g, sc, reach);  // the floor of every step
+  const double start = start_step(rate, sc, reach);  // the floor of every step
   if (!(rate.mu > 0) || rate.sampled() || S < 2 || run.q.size() != S || run.error_rate.size() != S) {
     s.t = {0.0};
     s.dt = {start};
