@@ -190,11 +190,19 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
   keep.keep_samples = true;  // the norms integrate the samples
   const std::vector<SimulationResult> runs = simulate_batch(loop, jobs, cs.options, keep);
   for (std::size_t j = 0; j < jobs.size(); ++j) m.experiments.push_back(evaluate(names[j], jobs[j], runs[j]));
-  auto sine = [&](double nu) {
-    const BatchJob jb = job(false, sine_terms(nu), nu);
-    m.experiments.push_back(evaluate(sine_name(nu), jb, simulate(loop, jb.scenario, *jb.options)));
-    return m.experiments.back().ratio;
+  // sine experiments at the frequencies `nus`, side by side (simulate_batch); their ratios
+  auto sines = [&](const std::vector<double>& nus) {
+    std::vector<BatchJob> js;
+    for (double nu : nus) js.push_back(job(false, sine_terms(nu), nu));
+    const std::vector<SimulationResult> rs = simulate_batch(loop, js, cs.options, keep);
+    std::vector<double> ratios;
+    for (std::size_t j = 0; j < js.size(); ++j) {
+      m.experiments.push_back(evaluate(sine_name(nus[j]), js[j], rs[j]));
+      ratios.push_back(m.experiments.back().ratio);
+    }
+    return ratios;
   };
+  auto sine = [&](double nu) { return sines({nu}).front(); };
   std::vector<double> ratio;
   for (std::size_t k = 0; k < freqs.size(); ++k) ratio.push_back(m.experiments[1 + k].ratio);
   // around the largest ratio of the sweep, golden-section search in log ν between its neighbours
@@ -203,17 +211,9 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
     double lo = std::log(freqs[b == 0 ? 0 : b - 1]), hi = std::log(freqs[std::min(b + 1, freqs.size() - 1)]);
     const double phi = (std::sqrt(5.0) - 1) / 2;
     double x1 = hi - phi * (hi - lo), x2 = lo + phi * (hi - lo);
-    // the first two points side by side (simulate_batch), then one new point per iteration
-    double f1 = 0, f2 = 0;
-    {
-      const std::vector<BatchJob> pair{job(false, sine_terms(std::exp(x1)), std::exp(x1)),
-                                       job(false, sine_terms(std::exp(x2)), std::exp(x2))};
-      const std::vector<SimulationResult> both = simulate_batch(loop, pair, cs.options, keep);
-      m.experiments.push_back(evaluate(sine_name(std::exp(x1)), pair[0], both[0]));
-      f1 = m.experiments.back().ratio;
-      m.experiments.push_back(evaluate(sine_name(std::exp(x2)), pair[1], both[1]));
-      f2 = m.experiments.back().ratio;
-    }
+    // the first two points side by side, then one new point per iteration
+    const std::vector<double> first = sines({std::exp(x1), std::exp(x2)});
+    double f1 = first[0], f2 = first[1];
     for (int it = 0; it < 4; ++it) {
       if (f1 > f2) {
         hi = x2;
