@@ -1401,6 +1401,19 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
                                             : " (< 2; another mode or the torque limits)");
   };
   long tiny_steps = 0;  // consecutive accepted steps shorter than h_min · 1e3
+  // The first step after a friction event. The step the controller proposes then is the one from
+  // before the event, made for smooth motion; the torque's jump of 2Fc starts a fast transient
+  // (the velocity loop's Kd/M mode, about 1 ms on the paper arm) that it does not know of. On the
+  // paper case 232 of 255 such first attempts were rejected, then 2.6 more on average while the
+  // step shrank (in the stiff range the estimate falls much slower than h³). Each joint
+  // remembers the first step accepted after its last event, and the next start after one of its
+  // events is at most 1.25 times that: the same jump on the same arm starts a like transient, and
+  // the factor lets the memory grow back where it was too short. Paper case: 664 → 146 rejected,
+  // 10410 → 10535 accepted (11074 → 10681 attempts), the same error against the reference
+  // (5.34e-7 rad); PID 7315 → 7020 attempts. Acceptance stays the error test's alone.
+  constexpr double kRestartGrowth = 1.25;
+  std::vector<double> restart_h(n, 0.0);  // per joint: the first accepted step after its last event
+  int restart_joint = -1;                 // the joint whose event the next accepted step follows
   while (t < t_end) {
     if (r.steps + r.rejected >= o.max_steps) {
       r.status = "max_steps";
@@ -1454,8 +1467,13 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
         break;
       }
     }
+    if (restart_joint >= 0) {
+      restart_h[restart_joint] = h;
+      restart_joint = -1;
+    }
     double h_interp = h;  // the span of the step's interpolant
     bool event = false;
+    int event_joint = -1;
     // friction events within the step: a velocity reversal of a slipping joint, or a stuck joint
     // whose holding torque leaves [−Fc, Fc] (break-away); cut the step at the first one
     if (f.exact_coulomb()) {
@@ -1541,6 +1559,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
         h = hc;
         to_sample = false;
         event = true;
+        event_joint = joint;
         ++r.events;
         if (breakaway) {
           // slips the way the holding torque was pushing against: the friction now opposes it
@@ -1606,6 +1625,10 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       break;
     }
     h = h_next;
+    if (event_joint >= 0) {
+      if (restart_h[event_joint] > 0) h = std::min(h, kRestartGrowth * restart_h[event_joint]);
+      restart_joint = event_joint;
+    }
   }
   r.t_final = t;
   r.control_rate = o.control_rate;

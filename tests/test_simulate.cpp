@@ -440,6 +440,24 @@ TEST(PaperCase, FrictionEventsNeitherStallNorChatter) {
   EXPECT_LT(on.steps + on.rejected, 1.5 * (off.steps + off.rejected));  // and cost no step-size collapse
 }
 
+TEST(PaperCase, AfterAFrictionEventTheStepRestartsNearTheJointsLastRestart) {
+  // The step proposed before an event is one for smooth motion; the torque's jump starts a fast
+  // transient. Started from it, 232 of the 255 first steps after an event were rejected and 664
+  // steps in all (6.4 % of 10410); each joint now restarts from at most 1.25 times the first step
+  // accepted after its last event (measured: 146 rejected of 10535), at the same accuracy
+  // (PaperCase.RosenbrockWAgreesWithTightDormandPrinceInAFifthOfTheSteps).
+  Paper p;
+  SimulationResult r = p.run(ControllerKind::RC, FrictionMode::On, -1, Integrator::RosenbrockW);
+  ASSERT_TRUE(r.ok()) << r.message;
+  std::printf("%ld steps, %ld rejected, %ld events\n", r.steps, r.rejected, r.events);
+  EXPECT_GT(r.events, 200);
+  EXPECT_LT(r.rejected, 0.02 * r.steps);
+  SimulationResult pid = p.run(ControllerKind::PID, FrictionMode::On, -1, Integrator::RosenbrockW);
+  ASSERT_TRUE(pid.ok()) << pid.message;
+  std::printf("PID: %ld steps, %ld rejected, %ld events\n", pid.steps, pid.rejected, pid.events);
+  EXPECT_LT(pid.rejected, 0.03 * pid.steps);  // measured 139 of 6881 (540 of 6775 before)
+}
+
 TEST(PaperCase, StuckJointsBreakAwayAtTheInstantTheirHoldReachesFc) {
   // A stuck joint is held exactly within a step and the step is cut where the holding torque
   // reaches ±Fc (a located event, like a velocity reversal): on every sample the friction torque
@@ -459,7 +477,7 @@ TEST(PaperCase, StuckJointsBreakAwayAtTheInstantTheirHoldReachesFc) {
       }
   EXPECT_GT(stuck, 10);                   // joints do stick in this run
   EXPECT_LE(worst, Fc * (1 + 1e-9));      // and are never held with more than Fc
-  EXPECT_LT(r.rejected, 0.05 * r.steps);  // measured 576 of 18468
+  EXPECT_LT(r.rejected, 0.05 * r.steps);  // measured 576 of 18468 when break-aways were first located; 146 of 10535 now
   EXPECT_GT(r.events, 200);               // reversals and break-aways: 255
 }
 
