@@ -82,6 +82,7 @@ add_library(rcgain
   src/verify.cpp
   src/gainset.cpp
   src/optimize.cpp
+  src/module_loader.cpp
   src/tune.cpp
   src/pareto.cpp
   src/design_session.cpp
@@ -98,8 +99,25 @@ target_compile_options(rcgain PRIVATE ${RCGAIN_WARNINGS})
 target_compile_definitions(rcgain PUBLIC RCGAIN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(rcgain
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE ${urdfdom_LIBRARIES} tinyxml2::tinyxml2 NLopt::nlopt PkgConfig::IPOPT)
+  PRIVATE ${urdfdom_LIBRARIES} tinyxml2::tinyxml2 NLopt::nlopt ${CMAKE_DL_LIBS})
 target_include_directories(rcgain SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})
+
+# Run-time modules (src/module_loader.hpp): shared objects loaded on first use, beside the
+# executable in the build tree, in LIBDIR/rcgain when installed.
+include(GNUInstallDirs)
+file(RELATIVE_PATH RCGAIN_MODULE_DIR_FROM_BINDIR ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR}/rcgain)
+set_source_files_properties(src/module_loader.cpp PROPERTIES COMPILE_DEFINITIONS
+  "RCGAIN_MODULE_BUILD_DIR=\"${CMAKE_BINARY_DIR}\";RCGAIN_MODULE_INSTALL_DIR=\"${CMAKE_INSTALL_FULL_LIBDIR}/rcgain\";RCGAIN_MODULE_DIR_FROM_BINDIR=\"${RCGAIN_MODULE_DIR_FROM_BINDIR}\"")
+# Ipopt, for solve_ipopt (tune, pareto): Ipopt's chain made every process start about 3 ms
+# slower when linked into the library (src/ipopt_module.hpp)
+add_library(rcgain_ipopt MODULE src/ipopt_module.cpp)
+set_target_properties(rcgain_ipopt PROPERTIES PREFIX "" OUTPUT_NAME rcgain_ipopt
+  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR} CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+target_compile_options(rcgain_ipopt PRIVATE ${RCGAIN_WARNINGS})
+target_compile_definitions(rcgain_ipopt PRIVATE RCGAIN_VERSION="${PROJECT_VERSION}")
+target_include_directories(rcgain_ipopt PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(rcgain_ipopt PRIVATE PkgConfig::IPOPT)
+add_dependencies(rcgain rcgain_ipopt)
 
 add_executable(rcgain_cli
   src/cli/main.cpp
@@ -115,19 +133,15 @@ add_executable(rcgain_cli
 set_target_properties(rcgain_cli PROPERTIES OUTPUT_NAME rcgain)
 target_compile_options(rcgain_cli PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_cli PRIVATE rcgain CLI11::CLI11 ${CMAKE_DL_LIBS})
-# rcgain serve's HTTP transport, loaded by `rcgain serve` alone (src/cli/http_server.hpp says why):
-# beside the executable in the build tree, in LIBDIR/rcgain when installed.
-include(GNUInstallDirs)
+# rcgain serve's HTTP transport, loaded by `rcgain serve` alone (src/cli/http_server.hpp says why)
 add_library(rcgain_http MODULE src/cli/http_server.cpp)
 set_target_properties(rcgain_http PROPERTIES PREFIX "" OUTPUT_NAME rcgain_http
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR} CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_compile_options(rcgain_http PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_http PRIVATE PkgConfig::HTTPLIB Threads::Threads)
 add_dependencies(rcgain_cli rcgain_http)
-file(RELATIVE_PATH RCGAIN_HTTP_MODULE_FROM_BINDIR ${CMAKE_INSTALL_FULL_BINDIR}
-  ${CMAKE_INSTALL_FULL_LIBDIR}/rcgain/rcgain_http.so)
-target_compile_definitions(rcgain_cli PRIVATE RCGAIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  RCGAIN_HTTP_MODULE_FROM_BINDIR="${RCGAIN_HTTP_MODULE_FROM_BINDIR}")
+target_compile_definitions(rcgain_cli PRIVATE RCGAIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_include_directories(rcgain_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 
 # The embedding example: the controller in a 1 kHz loop against the simulated plant.
 add_executable(embed_controller examples/embed_controller.cpp)
@@ -164,7 +178,7 @@ install(TARGETS rcgain rcgain_cli EXPORT rcgainTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(TARGETS rcgain_http LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/rcgain)
+install(TARGETS rcgain_http rcgain_ipopt LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/rcgain)
 install(DIRECTORY include/rcgain DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 include(CMakePackageConfigHelpers)
 set(RCGAIN_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/rcgain)

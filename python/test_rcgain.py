@@ -168,6 +168,12 @@ refused(lambda: rcgain.Controller(doc, sample_time=1e-3).update([0, 0], [0, 0, 0
 refused(lambda: rcgain.dynamics(robot, [0, 0]), ["q", "3"])
 refused(lambda: rcgain.load_robot(os.path.join(DATA, "cases")), ["is a directory"])
 refused(lambda: rcgain.tune(with_("/gains/alpha", "fast")), ["/gains/alpha", "number"])
+# tune solves with Ipopt, which the library loads from its module rcgain_ipopt.so when first
+# needed (the Python module, like the rcgain executable, does not link it): a certified gain set
+# whose gamma is below the paper's own gains' (0.040033 above)
+tuned = rcgain.tune(case)
+assert tuned["solver"]["name"] == "ipopt" and tuned["solver"]["status"] == "solve succeeded", tuned["solver"]
+assert tuned["certificate"]["certified"] and tuned["certificate"]["gamma"] < 0.040033, tuned["certificate"]["gamma"]
 refused(lambda: rcgain.verify([1, 2]), ["dict"], TypeError)
 # simulate_batch: every gain set on every scenario on all cores, metrics equal to one run each
 short = with_("/simulation/t_end", 4 * math.pi)  # two periods

@@ -35,6 +35,7 @@ add_executable(rcgain_tests
   test_pareto.cpp
   test_design_session.cpp
   test_sha256.cpp
+  test_modules.cpp
 )
 target_compile_options(rcgain_tests PRIVATE ${RCGAIN_WARNINGS})
 target_link_libraries(rcgain_tests PRIVATE rcgain GTest::gtest_main OpenSSL::Crypto PkgConfig::HTTPLIB mpfr ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
@@ -43,6 +44,8 @@ target_compile_definitions(rcgain_tests PRIVATE
   RCGAIN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   RCGAIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   RCGAIN_CLI="$<TARGET_FILE:rcgain_cli>")
+# test_modules.cpp reads the library's internal module headers
+target_include_directories(rcgain_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
 add_dependencies(rcgain_tests rcgain_cli)
 # Under the sanitizers the simulations run ~12x slower: the few tests that run hundreds of them
 # (the Pareto front) run a smaller instance there and keep their structural assertions.

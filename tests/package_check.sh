@@ -20,4 +20,11 @@ for _ in $(seq 300); do grep -q "rcgain serve: http" "$tmp/serve.txt" && break; 
 kill -INT "$pid" 2>/dev/null || true
 wait "$pid" || true
 grep -q "rcgain serve: http" "$tmp/serve.txt" || { echo "package: the installed rcgain serve did not start:"; cat "$tmp/serve.txt"; exit 1; }
+# the installed rcgain tunes with Ipopt, loaded from its module in LIBDIR/rcgain (the dynamic
+# loader's file trace names the copy it mapped)
+LD_DEBUG=files "$tmp/prefix/bin/rcgain" tune "$src/data/cases/paper.json" --quiet --no-plots --out "$tmp/tune" \
+  >"$tmp/tune.txt" 2>"$tmp/tune.err" || { echo "package: the installed rcgain tune failed:"; tail -5 "$tmp/tune.txt" "$tmp/tune.err"; exit 1; }
+grep -q "verdict: PASS" "$tmp/tune.txt" || { echo "package: the installed rcgain tune did not pass:"; cat "$tmp/tune.txt"; exit 1; }
+grep -Eq "file=$tmp/prefix/lib[^ ]*/rcgain/rcgain_ipopt\.so " "$tmp/tune.err" || {
+  echo "package: the installed rcgain did not load its own rcgain_ipopt.so:"; grep "rcgain_ipopt" "$tmp/tune.err"; exit 1; }
 echo "package: consumer built against the installed rcgain::rcgain, M33 = $out"

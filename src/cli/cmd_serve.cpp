@@ -17,10 +17,9 @@
 #include <pthread.h>
 #include <stdexcept>
 
-#include <dlfcn.h>
-
 #include "cli_common.hpp"
 #include "http_server.hpp"
+#include "module_loader.hpp"
 #include "rcgain/design_session.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/io.hpp"
@@ -28,24 +27,9 @@
 namespace rcgain::cli {
 
 HttpServeFn load_http_server() {
-  // beside the executable (the build tree), or in the install tree's library directory
-  std::filesystem::path exe;
-  {
-    std::error_code ec;
-    exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  }
-  const std::filesystem::path dir = exe.parent_path();
-  const std::vector<std::filesystem::path> candidates{dir / "rcgain_http.so", dir / RCGAIN_HTTP_MODULE_FROM_BINDIR};
-  std::string tried;
-  for (const auto& c : candidates) {
-    if (void* h = ::dlopen(c.c_str(), RTLD_NOW | RTLD_LOCAL)) {
-      if (void* fn = ::dlsym(h, kHttpServeSymbol)) return reinterpret_cast<HttpServeFn>(fn);
-      tried += "\n  " + c.string() + ": no symbol " + kHttpServeSymbol;
-    } else {
-      tried += "\n  " + c.string() + ": " + ::dlerror();
-    }
-  }
-  throw std::runtime_error("rcgain serve cannot load its HTTP module rcgain_http.so (rebuild or reinstall rcgain); tried:" + tried);
+  return reinterpret_cast<HttpServeFn>(detail::load_module_symbol(
+      detail::module_candidates("rcgain_http.so", reinterpret_cast<const void*>(&load_http_server)), kHttpServeSymbol,
+      "rcgain serve's HTTP module rcgain_http.so"));
 }
 
 namespace {

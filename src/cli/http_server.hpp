@@ -43,8 +43,9 @@ struct HttpSite {
 using HttpServeFn = int (*)(const HttpSite*);
 inline constexpr const char* kHttpServeSymbol = "rcgain_http_serve";
 
-/// Loads rcgain_http.so from beside the executable or from its install directory and returns
-/// its entry point; throws std::runtime_error naming the paths tried when it cannot.
+/// Loads rcgain_http.so from beside the executable or from its install directory
+/// (module_loader.hpp) and returns its entry point; throws std::runtime_error naming the paths
+/// tried when it cannot.
 HttpServeFn load_http_server();
 
 }  // namespace rcgain::cli
