@@ -1468,7 +1468,8 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       }
     }
     if (restart_joint >= 0) {
-      restart_h[restart_joint] = h;
+      // a step cut short at a controller sample or at t_end says nothing of the transient
+      if (!to_sample && t + h < t_end) restart_h[restart_joint] = h;
       restart_joint = -1;
     }
     double h_interp = h;  // the span of the step's interpolant

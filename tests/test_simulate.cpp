@@ -456,6 +456,19 @@ TEST(PaperCase, AfterAFrictionEventTheStepRestartsNearTheJointsLastRestart) {
   ASSERT_TRUE(pid.ok()) << pid.message;
   std::printf("PID: %ld steps, %ld rejected, %ld events\n", pid.steps, pid.rejected, pid.events);
   EXPECT_LT(pid.rejected, 0.03 * pid.steps);  // measured 139 of 6881 (540 of 6775 before)
+  // Under a sampled controller the steps end at the samples; a step cut short at one is not
+  // remembered as a restart (it would hold the next restart of its joint to a sliver): measured
+  // 61 steps beyond the 40000 samples, 112 when the cut steps were remembered.
+  SimulationOptions o = p.cs.options;
+  o.integrator = Integrator::RosenbrockW;
+  o.control_rate = 4000;
+  o.t_end = 10;
+  SimulationResult s = simulate(p.cs.loop, p.cs.scenarios.front(), o);
+  ASSERT_TRUE(s.ok()) << s.message;
+  std::printf("sampled at 4 kHz: %ld steps for %ld samples, %ld rejected, %ld events\n", s.steps, s.control_samples,
+              s.rejected, s.events);
+  EXPECT_GT(s.events, 20);
+  EXPECT_LT(s.steps - s.control_samples, 2 * s.events);
 }
 
 TEST(PaperCase, StuckJointsBreakAwayAtTheInstantTheirHoldReachesFc) {
