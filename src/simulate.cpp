@@ -1473,8 +1473,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       restart_joint = -1;
     }
     double h_interp = h;  // the span of the step's interpolant
-    bool event = false;
-    int event_joint = -1;
+    int event_joint = -1;  // the joint of a friction event that ended this step, else −1
     // friction events within the step: a velocity reversal of a slipping joint, or a stuck joint
     // whose holding torque leaves [−Fc, Fc] (break-away); cut the step at the first one
     if (f.exact_coulomb()) {
@@ -1559,7 +1558,6 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
         }
         h = hc;
         to_sample = false;
-        event = true;
         event_joint = joint;
         ++r.events;
         if (breakaway) {
@@ -1575,7 +1573,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
       }
     }
     if (!f.sampled() && o.peak_search)
-      scan_step(t, h, h_interp, x.data(), x1.data(), dx.data(), f1.data(), f.has_rate() && !event);
+      scan_step(t, h, h_interp, x.data(), x1.data(), dx.data(), f1.data(), f.has_rate() && event_joint < 0);
     // samples in (t, t + h]
     while (next_sample < total_samples && next_sample * ds <= t + h * (1 + 1e-12)) {
       double ts = next_sample * ds;
@@ -1617,7 +1615,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
           std::copy(f.required_all().begin(), f.required_all().end(), required_end.begin());
         }
     // (the accepted step's end was checked above; an event may have replaced it)
-    if (event && !within_limit(x, o.divergence_limit)) {
+    if (event_joint >= 0 && !within_limit(x, o.divergence_limit)) {
       r.status = "diverged";
       std::ostringstream m;
       m << "the state left |x| <= " << o.divergence_limit << " at t = " << t << " s";

@@ -39,7 +39,9 @@ struct SolverSummary {
 
 /// NLopt: "slsqp" (uses gradients) or "cobyla" (derivative-free; gradients ignored).
 SolverSummary solve_nlopt(const SmoothProblem& p, const std::string& algorithm, double rel_tol, int max_evals);
-/// Ipopt with exact gradients and a limited-memory Hessian.
+/// Ipopt with exact gradients and a limited-memory Hessian. Ipopt is loaded on the first call, from
+/// the module rcgain_ipopt.so installed with the library (src/module_loader.hpp says where it is
+/// looked for); std::runtime_error, naming the paths tried, when it cannot be.
 SolverSummary solve_ipopt(const SmoothProblem& p, double tol, int max_iter);
 
 }  // namespace rcgain
