@@ -30,10 +30,23 @@ double hairer_initial_step(const OdeRhs& f, double t, const std::vector<double>&
                            double h_max, double rtol, double atol, int order, std::vector<double>& y,
                            std::vector<double>& fy);
 
+/// The cubic Hermite basis at θ for a step of size h: x(t0 + θh) = c0 x0 + c1 f0 + c2 x1 + c3 f1
+/// (the derivative weights carry h).
+struct HermiteBasis {
+  double c0, c1, c2, c3;
+  HermiteBasis(double theta, double h) {
+    const double t2 = theta * theta, t3 = t2 * theta;
+    c0 = 2 * t3 - 3 * t2 + 1;
+    c1 = (t3 - 2 * t2 + theta) * h;
+    c2 = -2 * t3 + 3 * t2;
+    c3 = (t3 - t2) * h;
+  }
+  double operator()(double x0, double f0, double x1, double f1) const { return c0 * x0 + c1 * f0 + c2 * x1 + c3 * f1; }
+};
+
 /// The cubic Hermite interpolant at t0 + θh through (x0, f0) at θ = 0 and (x1, f1) at θ = 1.
 inline double hermite(double theta, double h, double x0, double f0, double x1, double f1) {
-  const double t2 = theta * theta, t3 = t2 * theta;
-  return (2 * t3 - 3 * t2 + 1) * x0 + (t3 - 2 * t2 + theta) * h * f0 + (-2 * t3 + 3 * t2) * x1 + (t3 - t2) * h * f1;
+  return HermiteBasis(theta, h)(x0, f0, x1, f1);
 }
 
 /// The cubic Hermite interpolant over one accepted step, kept from its end values and derivatives.
@@ -52,8 +65,8 @@ class HermiteStep {
   /// Every component: the basis is formed once and the pass over the state vectorises (the
   /// simulator fills its metric samples from it: 8000 on the paper case).
   void at(double theta, double* __restrict out) const {
-    const double t2 = theta * theta, t3 = t2 * theta;
-    const double c0 = 2 * t3 - 3 * t2 + 1, c1 = (t3 - 2 * t2 + theta) * h_, c2 = -2 * t3 + 3 * t2, c3 = (t3 - t2) * h_;
+    const HermiteBasis basis(theta, h_);
+    const double c0 = basis.c0, c1 = basis.c1, c2 = basis.c2, c3 = basis.c3;
     const double* __restrict a = x0_.data();
     const double* __restrict b = f0_.data();
     const double* __restrict c = x1_.data();
