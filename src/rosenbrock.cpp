@@ -35,11 +35,11 @@ struct Published {
   }
 };
 
-/// The transformed coefficients a = αΓ⁻¹, c = diag(1/γ) − Γ⁻¹, m = bᵀΓ⁻¹, m̂ = b̂ᵀΓ⁻¹, and the
-/// stage abscissae α_i = Σ_j α_ij.
+/// The transformed coefficients a = αΓ⁻¹, c = diag(1/γ) − Γ⁻¹, m = bᵀΓ⁻¹, m̂ = b̂ᵀΓ⁻¹, the
+/// stage abscissae α_i = Σ_j α_ij and the weights of ∂f/∂t, γ_i = Σ_j Γ_ij.
 struct Transformed {
   Table a{}, c{};
-  std::array<double, S> m{}, e{}, abscissa{};
+  std::array<double, S> m{}, e{}, abscissa{}, gamma_sum{};
   Transformed() {
     const Published p;
     Table inv{};  // Γ⁻¹ by forward substitution (lower triangular)
@@ -58,7 +58,10 @@ struct Transformed {
         a[i][j] = s;
         c[i][j] = (i == j ? 1.0 / p.gamma[i][i] : 0.0) - inv[i][j];
       }
-      for (int k = 0; k < S; ++k) abscissa[i] += p.alpha[i][k];
+      for (int k = 0; k < S; ++k) {
+        abscissa[i] += p.alpha[i][k];
+        gamma_sum[i] += p.gamma[i][k];
+      }
     }
     for (int j = 0; j < S; ++j) {
       double s = 0, sh = 0;
@@ -80,7 +83,8 @@ const Transformed& coefficients() {
 }  // namespace
 
 RosenbrockW::RosenbrockW(OdeRhs f, WOperator w, int dim, double rtol_, double atol_)
-    : rtol(rtol_), atol(atol_), f_(std::move(f)), w_(std::move(w)), n_(dim), y_(dim), r_(dim), fy_(dim), scale_(dim) {
+    : rtol(rtol_), atol(atol_), f_(std::move(f)), w_(std::move(w)), n_(dim), y_(dim), r_(dim), fy_(dim), ft_(dim),
+      scale_(dim) {
   for (auto& u : u_) u.resize(dim);
 }
 
@@ -94,6 +98,8 @@ bool RosenbrockW::try_step(double t, const std::vector<double>& x, const std::ve
   const int n = n_;
   const double g = h * kGamma;
   w_.set_point(t, x.data(), dx.data());
+  if (!(w_.time_derivative && w_.time_derivative(ft_.data()))) std::fill(ft_.begin(), ft_.end(), 0.0);
+  const double* ft = ft_.data();
   // One pass per stage over the state for its argument and one for its right-hand side (the
   // stage count is fixed, so the sums over earlier stages are written out).
   const double* u0 = u_[0].data();
@@ -117,14 +123,15 @@ bool RosenbrockW::try_step(double t, const std::vector<double>& x, const std::ve
       fi = fy;
     }
     const double c0 = g * k.c[i][0] / h, c1 = g * k.c[i][1] / h, c2 = g * k.c[i][2] / h;
+    const double gt = g * k.gamma_sum[i] * h;  // f_t's weight (0 when there is none: ft_ holds zeros)
     if (i == 0)
-      for (int l = 0; l < n; ++l) r[l] = g * fi[l];
+      for (int l = 0; l < n; ++l) r[l] = g * fi[l] + gt * ft[l];
     else if (i == 1)
-      for (int l = 0; l < n; ++l) r[l] = g * fi[l] + c0 * u0[l];
+      for (int l = 0; l < n; ++l) r[l] = g * fi[l] + c0 * u0[l] + gt * ft[l];
     else if (i == 2)
-      for (int l = 0; l < n; ++l) r[l] = g * fi[l] + c0 * u0[l] + c1 * u1[l];
+      for (int l = 0; l < n; ++l) r[l] = g * fi[l] + c0 * u0[l] + c1 * u1[l] + gt * ft[l];
     else
-      for (int l = 0; l < n; ++l) r[l] = g * fi[l] + c0 * u0[l] + c1 * u1[l] + c2 * u2[l];
+      for (int l = 0; l < n; ++l) r[l] = g * fi[l] + c0 * u0[l] + c1 * u1[l] + c2 * u2[l] + gt * ft[l];
     w_.solve(g, r, u_[i].data());
   }
   static_assert(S == 4, "the stage sums are written out for four stages");

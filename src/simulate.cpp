@@ -264,13 +264,15 @@ bool within_limit(const std::vector<double>& x, double limit) {
 /// (ClosedLoopRhs::set_shift).
 class FreeBank {
  public:
-  FreeBank(int n, int N, double omega)
+  /// Q: the oscillator gains in the bank's layout [k·n + i] (n·N entries).
+  FreeBank(int n, int N, double omega, const std::vector<double>& Q)
       : n_(n), N_(N), nN_(n * N), omega_(omega), xb0_(2 * n * N), xb0_acc_(2 * n * N), qzd0_(n * N), qwz0_(n * N),
-        om_(N), inv_om_(N) {
+        om_(N), inv_om_(N), abs_q_(n * N), joint_peak_(n) {
     for (int k = 0; k < N; ++k) {
       om_[k] = (k + 1) * omega;
       inv_om_[k] = 1 / om_[k];
     }
+    for (int m = 0; m < nN_; ++m) abs_q_[m] = std::fabs(Q[m]);
     for (Slot& s : slots_) {
       s.c.resize(N);
       s.s.resize(N);
@@ -338,20 +340,35 @@ class FreeBank {
     const Free f = free_at(trig(theta * h_acc_), xb0_acc_, m, m / n_);
     return shifted + (i >= 3 * n_ + nN_ ? f.zd : f.z);
   }
-  /// The magnitudes rtol refers to on the bank: each oscillator's amplitude √(ż² + k²ω²z²) (over
-  /// kω for z), the larger at the two ends of the step (the full state: x_b(t0) and
-  /// e^{hA}x_b(t0) + σ(h), whose free part has x_b(t0)'s amplitude). The amplitude is what the
-  /// free motion keeps; the instantaneous values it replaces pass through zero twice a cycle,
-  /// where they had made the relative tolerance an absolute one.
+  /// The magnitudes rtol refers to on the bank. An oscillator's own is its amplitude
+  /// a = √(ż² + k²ω²z²) (over kω for z), the larger at the two ends of the step (the full state:
+  /// x_b(t0) and e^{hA}x_b(t0) + σ(h), whose free part has x_b(t0)'s amplitude): the amplitude is
+  /// what the free motion keeps, where the instantaneous values pass through zero twice a cycle.
+  /// An oscillator acts on the loop only through its joint's memory y2_i = KI z0_i + Σ_k Q_k,i ż_k,i
+  /// (11), so its ż is measured against at least the largest term of that sum over its Q:
+  ///     scale(ż_k,i) = max(a_k,i, max_j |Q_j,i| a_j,i / |Q_k,i|),
+  /// rtol relative to the memory, as q and q̇ are relative to at least the reference's peaks. Its own
+  /// amplitude alone held the harmonics the tracking error hardly contains (a of 12ω a small
+  /// fraction of 1ω's on the paper case) to errors far below what moves y2: they set 87 % of the
+  /// paper case's steps, 10335 against 5997 at 3.3e-8 and 2.0e-7 rad.
   void bank_scale(double h, const double* y1, double* sc) {
     const double* sz = y1 + 3 * n_;
     const double* szd = sz + nN_;
+    double* azd = sc + 3 * n_ + nN_;
+    std::fill(joint_peak_.begin(), joint_peak_.end(), 0.0);
     each_free(trig(h), xb0_, [&](int m, int k, const Free& f) {
       const double w = om_[k], z0 = xb0_[m], zd0 = xb0_[nN_ + m];
       const double z1 = f.z + sz[m], zd1 = f.zd + szd[m];
       const double a0 = zd0 * zd0 + w * w * z0 * z0, a1 = zd1 * zd1 + w * w * z1 * z1;
       const double a = std::sqrt(std::max(a0, a1));
-      sc[3 * n_ + nN_ + m] = a;
+      azd[m] = a;
+      const int i = m - k * n_;
+      joint_peak_[i] = std::max(joint_peak_[i], abs_q_[m] * a);
+    });
+    bank_each(n_, N_, [&](int m, int i, int k) {
+      // a gain of 0 leaves the oscillator out of y2 (and undriven): its own amplitude
+      const double a = abs_q_[m] > 0 ? std::max(azd[m], joint_peak_[i] / abs_q_[m]) : azd[m];
+      azd[m] = a;
       sc[3 * n_ + m] = a * inv_om_[k];
     });
   }
@@ -414,6 +431,8 @@ class FreeBank {
   const double* q_ = nullptr;        ///< the Q of qzd0_, qwz0_ (null: not formed for this start)
   std::vector<double> qzd0_, qwz0_;  ///< Q ż(t0) and Q kω z(t0), entry by entry
   std::vector<double> om_, inv_om_;  ///< kω (k = 1..N) and its reciprocal, by oscillator
+  std::vector<double> abs_q_;        ///< |Q_k,i| in the bank's layout
+  std::vector<double> joint_peak_;   ///< max_k |Q_k,i| a_k,i per joint (bank_scale's scratch)
   Slot slots_[kSlots];
   int next_ = 0;
 };
@@ -452,6 +471,8 @@ class ClosedLoopRhs {
   void set_shift(FreeBank* b) { shift_ = b; }
   /// The number of oscillators in the state (the continuous RC's bank, else 0).
   int bank_size() const { return N_; }
+  /// Their gains Q_k,i in the bank's layout [k·n + i].
+  const std::vector<double>& bank_gains() const { return Qf_; }
   double omega() const { return L_.reference.omega; }
   const Reference& reference() const { return L_.reference; }
   int n() const { return n_; }
@@ -661,7 +682,8 @@ class ClosedLoopRhs {
     const std::vector<double>* u = nullptr;
     if (o_.saturate) u = &control(t, x);
     else reference_at(t);
-    if (M_q_.size() == static_cast<std::size_t>(n) && std::equal(q, q + n, M_q_.begin())) {
+    w_m_is_rhs_ = M_q_.size() == static_cast<std::size_t>(n) && std::equal(q, q + n, M_q_.begin());
+    if (w_m_is_rhs_) {
       Wm_ = M_;  // the step's start is the last right-hand side's point (the previous step's end)
     } else {
       update_orientations(plant_model_, plant_, q);
@@ -711,13 +733,67 @@ class ClosedLoopRhs {
         Dq_.row(i).setZero();
         Dv_.row(i).setZero();
       }
-      if (!compensated_) Dv_(i, i) += Fv_[i];
     }
+    // ∂u/∂t at the point, before Fv joins D_v (w_time_derivative)
+    with_rate_ = integrating_ || (!sampled_ && o_.controller == ControllerKind::CT);
+    if (with_rate_) {
+      w_ut_.resize(n);
+      for (int i = 0; i < n; ++i) {
+        double s = 0;
+        for (int j = 0; j < n; ++j) s += Dq_(i, j) * vref_[j] + Dv_(i, j) * aref_[j];
+        w_ut_[i] = s;
+      }
+      for (int s : w_stuck_) w_ut_[s] = 0;
+      w_wt_.resize(n);  // ∂w/∂t of the oscillators' input w = q̃̇ + αq̃
+      const double a = integrating_ ? L_.gains.alpha : 0.0;
+      for (int i = 0; i < n; ++i) w_wt_[i] = -(aref_[i] + a * vref_[i]);
+      // M's factor from that right-hand side serves while no joint is decoupled
+      if (w_m_is_rhs_ && w_stuck_.empty()) {
+        chol_.solve(w_ut_.data());
+      } else {
+        w_ldlt_.compute(Wm_.data(), n);
+        w_ldlt_.solve(w_ut_.data());
+      }
+    }
+    if (!compensated_)
+      for (int i = 0; i < n; ++i) Dv_(i, i) += Fv_[i];
     if (smoothed_slope()) {
       w_qd_.assign(qd, qd + n);
       w_qdd_.assign(dx + n, dx + 2 * n);
     }
     w_g_ = -1;  // factor on the next solve
+  }
+
+  /// ∂f/∂t at W's point, its part through the loop's stiff linear terms (W's column for t,
+  /// rosenbrock.hpp): at a fixed state the reference moves q̃ by −q̇_d and q̃̇ by −q̈_d, so
+  ///   velocity rows  M⁻¹(D_q q̇_d + D_v q̈_d)   (∂u/∂t, with D_v without Fv; zero on saturated and
+  ///                                             stuck joints, as in W),
+  ///   z0 rows        −(q̈_d + α q̇_d)   and  ż_k rows −Q_k(q̈_d + α q̇_d)   ((12)–(13), exact),
+  ///   q and z_k rows 0.
+  /// Left out, as W leaves out the non-stiff terms: computed torque's M_c q⃛_d, disturbances, and
+  /// the free memory's rotation under the shift (FreeBank). False when the loop has no such terms.
+  ///
+  /// Why (paper case, each step redone from its start by RK4 at h/64 to measure its true local
+  /// error): without it the velocity loop's forcing Kd q̈_d + Kp q̇_d through M⁻¹ (stiff: Kd/M ≈
+  /// 10³ s⁻¹) pulled the stages off the trajectory, where C(q, q̇)q̇ and above all the nonlinear
+  /// damping kD1‖q̃̇‖q̃̇ were evaluated. The velocities' true local error was 1.1–1.4× the embedded
+  /// estimate at the median and 2.3–6.2× at the 90th percentile, of one sign over many steps, and the
+  /// integrator z0 and the bank summed it: 3.5e-6 rad at rtol 1e-6 with the bank out of the error
+  /// norm (8.2e-7 with kD1 = 0). With it the ratio is 0.4–0.6 at the median, the 90th percentile
+  /// of the true error 0.05–0.18 of the tolerance, and q within 3.3e-8 rad.
+  bool w_time_derivative(double* ft) const {
+    if (!with_rate_) return false;
+    const int n = n_, nN = n * N_;
+    std::fill(ft, ft + dim(), 0.0);
+    for (int i = 0; i < n; ++i) ft[n + i] = w_ut_[i];
+    if (integrating_) {
+      const double* wt = w_wt_.data();
+      for (int i = 0; i < n; ++i) ft[2 * n + i] = wt[i];
+      double* __restrict fzd = ft + 3 * n + nN;
+      const double* Qf = Qf_.data();
+      bank_each(n, N_, [&](int m, int i, int) { fzd[m] = Qf[m] * wt[i]; });
+    }
+    return true;
   }
 
   /// W has the smoothed Coulomb law's slope (add_friction_slope): tanh friction, not cancelled by a
@@ -906,6 +982,11 @@ class ClosedLoopRhs {
   long law_calls_ = 0;
   std::vector<double> free_memory_;
   SmallLu w_lu_;
+  SmallLdlt w_ldlt_;          ///< of W's M (stuck joints decoupled), for w_time_derivative
+  std::vector<double> w_ut_;  ///< M⁻¹ ∂u/∂t at W's point (w_time_derivative)
+  std::vector<double> w_wt_;  ///< ∂w/∂t = −(q̈_d + αq̇_d) at W's point
+  bool with_rate_ = false;
+  bool w_m_is_rhs_ = false;   ///< W's M is M_ of the last right-hand side (chol_ factors it)
   std::vector<double> sq_;
   std::vector<int> w_stuck_;
   double w_g_ = -1;
@@ -934,11 +1015,12 @@ std::vector<double> reference_peaks(const Reference& r, int n) {
 class Stepper {
  public:
   Stepper(ClosedLoopRhs& f, const SimulationOptions& o)
-      : f_(f), o_(o), bank_(f.n(), o.integrator == Integrator::RosenbrockW ? f.bank_size() : 0, f.omega()),
+      : f_(f), o_(o), bank_(f.n(), o.integrator == Integrator::RosenbrockW ? f.bank_size() : 0, f.omega(), f.bank_gains()),
         dp_([&f](double t, const double* x, double* dx) { f(t, x, dx); }, f.dim(), o.rtol, o.atol),
         rw_([&f](double t, const double* x, double* dx) { f(t, x, dx); },
             WOperator{[&f](double t, const double* x, const double* dx) { f.w_point(t, x, dx); },
-                      [&f](double g, const double* b, double* out) { f.w_solve(g, b, out); }},
+                      [&f](double g, const double* b, double* out) { f.w_solve(g, b, out); },
+                      [&f](double* ft) { return f.w_time_derivative(ft); }},
             f.dim(), o.rtol, o.atol),
         robot_floor_(reference_peaks(f.reference(), f.n())) {
     // What rtol refers to, per component: q_i and q̇_i at least the reference's peak |q_d,i|,

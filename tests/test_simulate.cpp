@@ -115,7 +115,8 @@ double rosenbrock_error(const std::function<void(const double*, double*)>& jac, 
                 const double a = 1 - g * W[0], bb = -g * W[1], c = -g * W[2], d = 1 - g * W[3], det = a * d - bb * c;
                 out[0] = (d * b[0] - bb * b[1]) / det;
                 out[1] = (a * b[1] - c * b[0]) / det;
-              }};
+              },
+              nullptr};
   RosenbrockW rw(f, w, 2, 1e10, 1e10);  // tolerances that accept every step
   x = {1.2, 0};
   f(0, x.data(), dx.data());
@@ -147,7 +148,8 @@ TEST(Ode, RosenbrockWTakesLongStepsOnAStiffProblem) {
   // h < 3.3e-6 here; the L-stable method's step follows the smooth solution.
   const double lambda = -1e6;
   OdeRhs f = [&](double t, const double* x, double* d) { d[0] = lambda * (x[0] - std::sin(t)) + std::cos(t); };
-  WOperator w{[](double, const double*, const double*) {}, [&](double g, const double* b, double* out) { out[0] = b[0] / (1 - g * lambda); }};
+  WOperator w{[](double, const double*, const double*) {}, [&](double g, const double* b, double* out) { out[0] = b[0] / (1 - g * lambda); },
+              nullptr};
   RosenbrockW rw(f, w, 1, 1e-6, 1e-8);
   std::vector<double> x{0}, dx(1), x1, f1;
   f(0, x.data(), dx.data());
@@ -172,6 +174,68 @@ TEST(Ode, RosenbrockWTakesLongStepsOnAStiffProblem) {
   EXPECT_LT(worst_dense, 1e-5);
 }
 
+/// A PD loop tracking φ(t) = sin 3t, with a non-stiff nonlinearity that vanishes on the track:
+///     q' = v,   v' = −Kp(q − φ) − Kd(v − φ') + φ'' + μ(v² − φ'²)    (exact solution q = φ),
+/// by fixed steps h over [0, 2] with W the PD part (μ's term left out, as the simulator's W leaves
+/// out C(q, q̇)q̇), with or without ∂f/∂t of W's linear part, Kp φ' + Kd φ'', given to the stepper:
+/// the largest |q − φ| at the steps.
+double tracking_error(double Kp, double Kd, double mu, double h, bool with_ft) {
+  const auto phi = [](double t) { return std::sin(3 * t); };
+  const auto d1 = [](double t) { return 3 * std::cos(3 * t); };
+  const auto d2 = [](double t) { return -9 * std::sin(3 * t); };
+  OdeRhs f = [&](double t, const double* x, double* d) {
+    d[0] = x[1];
+    d[1] = -Kp * (x[0] - phi(t)) - Kd * (x[1] - d1(t)) + d2(t) + mu * (x[1] * x[1] - d1(t) * d1(t));
+  };
+  double t_point = 0;
+  WOperator w{[&](double t, const double*, const double*) { t_point = t; },
+              [&](double g, const double* b, double* out) {  // (I − gW)⁻¹ b with W = [0 1; −Kp −Kd]
+                const double det = 1 + g * Kd + g * g * Kp;
+                out[0] = ((1 + g * Kd) * b[0] + g * b[1]) / det;
+                out[1] = (b[1] - g * Kp * b[0]) / det;
+              },
+              nullptr};
+  if (with_ft)
+    w.time_derivative = [&](double* ft) {
+      ft[0] = 0;
+      ft[1] = Kp * d1(t_point) + Kd * d2(t_point);
+      return true;
+    };
+  RosenbrockW rw(f, w, 2, 1e10, 1e10);  // every step accepted
+  std::vector<double> x{0, 3}, dx(2), x1, f1;
+  f(0, x.data(), dx.data());
+  double hn, worst = 0;
+  const long steps = std::lround(2.0 / h);
+  for (long k = 0; k < steps; ++k) {
+    EXPECT_TRUE(rw.try_step(k * h, x, dx, h, x1, f1, &hn));
+    x = x1;
+    dx = f1;
+    worst = std::max(worst, std::fabs(x[0] - phi((k + 1) * h)));
+  }
+  return worst;
+}
+
+TEST(Ode, RosenbrockWWithTheTimeDerivativeKeepsItsOrderAndTheStiffAccuracy) {
+  // Non-stiff gains: ∂f/∂t is W's column for t, so the order is 3 with it as without it.
+  for (bool ft : {false, true}) {
+    const double e1 = tracking_error(1, 1, 1, 0.02, ft), e2 = tracking_error(1, 1, 1, 0.01, ft);
+    std::printf("Kp = Kd = 1, f_t %s: error ratio h = 0.02 -> 0.01: %.3f\n", ft ? "given" : "left out", e1 / e2);
+    EXPECT_GT(e1 / e2, 6.5) << e1 << " " << e2;
+    EXPECT_LT(e1 / e2, 10.0) << e1 << " " << e2;
+  }
+  // The paper's gains (Kd/M ≈ 10³ s⁻¹, hλ ≈ −10 at h = 0.01). On the linear loop (μ = 0) f_t cancels
+  // from the result; with the nonlinearity, the stages' arguments, which the stiff loop otherwise
+  // pulls off the track, are evaluated near it: without f_t the nonlinearity cost a factor of 250
+  // in accuracy and an order (ratio 3.8 for halved steps).
+  const double lin_without = tracking_error(1200, 983, 0, 0.01, false), lin_with = tracking_error(1200, 983, 0, 0.01, true);
+  EXPECT_NEAR(lin_with, lin_without, 1e-6 * lin_without);  // to rounding (measured 1e-9 relative)
+  const double without = tracking_error(1200, 983, 10, 0.01, false), with = tracking_error(1200, 983, 10, 0.01, true);
+  std::printf("Kp = 1200, Kd = 983, mu = 10, h = 0.01: error %.3e without f_t, %.3e with it (linear loop: %.3e)\n",
+              without, with, lin_with);
+  EXPECT_LT(with, without / 100);    // measured 2.9e-7 against 6.2e-5
+  EXPECT_LT(with, 1.5 * lin_with);   // measured 2.9e-7 against 2.5e-7
+}
+
 /// An undamped oscillator p'' = −Ω²p started at amplitude A, by ROS34PW2 with its exact W, from
 /// t = 0 to 20: the accepted steps and the largest deviation of the energy amplitude from A. With
 /// `amplitude` the error norm refers rtol to the amplitude √(v² + Ω²p²) (set_error_scale).
@@ -185,7 +249,8 @@ std::pair<int, double> oscillator_run(bool amplitude) {
                 const double det = 1 + g * g * om * om;  // (I − gW)⁻¹ with W = [0 1; −Ω² 0]
                 out[0] = (b[0] + g * b[1]) / det;
                 out[1] = (b[1] - g * om * om * b[0]) / det;
-              }};
+              },
+              nullptr};
   RosenbrockW rw(f, w, 2, 1e-6, 1e-8);
   if (amplitude)
     rw.set_error_scale([&](const double* x0, const double* x1, double* sc) {
@@ -318,15 +383,22 @@ TEST(PaperCase, RosenbrockWAgreesWithTightDormandPrinceInAFifthOfTheSteps) {
   SimulationResult dp = p.run(ControllerKind::RC, FrictionMode::On, -1, Integrator::Dopri5);
   ASSERT_TRUE(ref.ok() && rw.ok() && dp.ok());
   ASSERT_EQ(ref.t.size(), rw.t.size());
-  EXPECT_LT(max_position_difference(ref, rw), 1e-6);  // measured 4.8e-7 at rtol 1e-6 (Dormand–Prince at rtol 1e-6: 1.9e-9 since break-aways are located events)
-  EXPECT_LT(7 * rw.steps, dp.steps);  // measured 13192 against 103207 (18468 before the bank's free motion was taken exactly)
+  // measured 2.0e-7 at rtol 1e-6 (5.3e-7 before ∂f/∂t joined the stages; Dormand–Prince at rtol
+  // 1e-6: 1.3e-9 since break-aways are located events)
+  EXPECT_LT(max_position_difference(ref, rw), 4e-7);
+  // measured 5997 against 103300 (10535 before ∂f/∂t and the bank's memory-relative scale, 18468
+  // before the bank's free motion was taken exactly)
+  EXPECT_LT(12 * rw.steps, dp.steps);
 }
 
 TEST(PaperCase, SmoothedFrictionCostsUnderTwiceTheExactSignAtTheSameAccuracy) {
   // Issue 16's item 2, in step attempts (each costs about the same; wall time is benchmarked):
   // tanh(q̇/ε) at ε = 1e-3 against the exact, event-driven sign, each against Dormand–Prince at
-  // rtol 1e-11 on its own friction law. W takes the tanh's slope where the step is predicted to
-  // end (add_friction_slope); at the step's start it had needed 27467 attempts (1.99×).
+  // rtol 1e-11 on its own friction law, at the same accuracy: the smoothed run's rtol is halved
+  // from the exact run's until its error is within 10 % of the exact run's (the steep tanh band
+  // costs accuracy at a given rtol: 7.1e-7 against 2.0e-7 rad at rtol 1e-6). W takes the tanh's
+  // slope where the step is predicted to end (add_friction_slope); at the step's start it had
+  // needed 1.99× the attempts.
   Paper p;
   SimulationOptions o = p.cs.options;  // rosw, rtol 1e-6, atol 1e-8
   SimulationOptions tight = o;
@@ -336,16 +408,23 @@ TEST(PaperCase, SmoothedFrictionCostsUnderTwiceTheExactSignAtTheSameAccuracy) {
   SimulationResult exact = simulate(p.cs.loop, p.cs.scenarios.front(), o);
   SimulationResult exact_ref = simulate(p.cs.loop, p.cs.scenarios.front(), tight);
   o.friction_smoothing = tight.friction_smoothing = 1e-3;
-  SimulationResult smooth = simulate(p.cs.loop, p.cs.scenarios.front(), o);
   SimulationResult smooth_ref = simulate(p.cs.loop, p.cs.scenarios.front(), tight);
-  ASSERT_TRUE(exact.ok() && exact_ref.ok() && smooth.ok() && smooth_ref.ok());
-  const double e_exact = max_position_difference(exact, exact_ref), e_smooth = max_position_difference(smooth, smooth_ref);
+  ASSERT_TRUE(exact.ok() && exact_ref.ok() && smooth_ref.ok());
+  const double e_exact = max_position_difference(exact, exact_ref);
+  SimulationResult smooth;
+  double e_smooth = 0;
+  for (int halvings = 0; halvings < 4; ++halvings, o.rtol /= 2) {
+    smooth = simulate(p.cs.loop, p.cs.scenarios.front(), o);
+    ASSERT_TRUE(smooth.ok());
+    e_smooth = max_position_difference(smooth, smooth_ref);
+    if (e_smooth < 1.1 * e_exact) break;
+  }
   const long a_exact = exact.steps + exact.rejected, a_smooth = smooth.steps + smooth.rejected;
-  std::printf("exact sign: %ld attempts, %.2e rad; tanh, eps = 1e-3: %ld attempts, %.2e rad (%.2fx)\n", a_exact, e_exact,
-              a_smooth, e_smooth, static_cast<double>(a_smooth) / a_exact);
-  EXPECT_LT(e_exact, 1e-6);                 // measured 4.8e-7
-  EXPECT_LT(e_smooth, 1.1 * e_exact);       // measured 4.7e-7
-  EXPECT_LT(a_smooth, 1.75 * a_exact);      // measured 22416 against 13786 (1.63×)
+  std::printf("exact sign: %ld attempts, %.2e rad; tanh, eps = 1e-3, rtol %.3g: %ld attempts, %.2e rad (%.2fx)\n",
+              a_exact, e_exact, o.rtol, a_smooth, e_smooth, static_cast<double>(a_smooth) / a_exact);
+  EXPECT_LT(e_exact, 1e-6);                 // measured 2.0e-7
+  EXPECT_LT(e_smooth, 1.1 * e_exact);       // measured 1.3e-7 at rtol 2.5e-7
+  EXPECT_LT(a_smooth, 1.75 * a_exact);      // measured 10118 against 6147 (1.65×)
   EXPECT_EQ(smooth.events, 0);              // no friction events under the smooth law
 }
 
@@ -443,19 +522,20 @@ TEST(PaperCase, FrictionEventsNeitherStallNorChatter) {
 TEST(PaperCase, AfterAFrictionEventTheStepRestartsNearTheJointsLastRestart) {
   // The step proposed before an event is one for smooth motion; the torque's jump starts a fast
   // transient. Started from it, 232 of the 255 first steps after an event were rejected and 664
-  // steps in all (6.4 % of 10410); each joint now restarts from at most 1.25 times the first step
-  // accepted after its last event (measured: 146 rejected of 10535), at the same accuracy
+  // steps in all (2.6 an event; with ∂f/∂t in the stages, 785 of 6667 attempts); each joint now
+  // restarts from at most 1.25 times the first step accepted after its last event (measured: 150
+  // rejected, 0.59 an event, of 6147 attempts), at the same accuracy
   // (PaperCase.RosenbrockWAgreesWithTightDormandPrinceInAFifthOfTheSteps).
   Paper p;
   SimulationResult r = p.run(ControllerKind::RC, FrictionMode::On, -1, Integrator::RosenbrockW);
   ASSERT_TRUE(r.ok()) << r.message;
   std::printf("%ld steps, %ld rejected, %ld events\n", r.steps, r.rejected, r.events);
   EXPECT_GT(r.events, 200);
-  EXPECT_LT(r.rejected, 0.02 * r.steps);
+  EXPECT_LT(r.rejected, 0.75 * r.events);
   SimulationResult pid = p.run(ControllerKind::PID, FrictionMode::On, -1, Integrator::RosenbrockW);
   ASSERT_TRUE(pid.ok()) << pid.message;
   std::printf("PID: %ld steps, %ld rejected, %ld events\n", pid.steps, pid.rejected, pid.events);
-  EXPECT_LT(pid.rejected, 0.03 * pid.steps);  // measured 139 of 6881 (540 of 6775 before)
+  EXPECT_LT(pid.rejected, 0.75 * pid.events);  // measured 139 for 255 events (868 without the restarts)
   // Under a sampled controller the steps end at the samples; a step cut short at one is not
   // remembered as a restart (it would hold the next restart of its joint to a sliver): measured
   // 61 steps beyond the 40000 samples, 112 when the cut steps were remembered.

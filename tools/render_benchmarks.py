@@ -157,13 +157,18 @@ def simulator_section(get, extra):
                     out.append(f"| paper case 50 s, {name}, {iname}, {fname} | {ms(b):.1f} ms | {b['steps']:.0f} "
                                f"({b['rejected']:.0f}) | {b['events']:.0f} | {b['max_q_error']:.2g} rad | "
                                f"{b['simulated_seconds'] / (ms(b) / 1e3):.0f}× |")
+    m = get("BM_simulate_paper_smoothed_at_exact_accuracy")
+    if m:
+        out.append(f"| paper case 50 s, repetitive controller, rosw, tanh friction, ε = 1e-3, rtol {m['rtol']:.3g} "
+                   f"(the exact law's accuracy) | {ms(m):.1f} ms | {m['steps']:.0f} ({m['rejected']:.0f}) | "
+                   f"{m['events']:.0f} | {m['max_q_error']:.2g} rad | {m['simulated_seconds'] / (ms(m) / 1e3):.0f}× |")
     p = get("BM_simulate_panda_30s")
     if p:
         out.append(f"| panda case 30 s from rest, its gains, continuous controller, rosw | {ms(p):.1f} ms | "
                    f"{p['steps']:.0f} ({p['rejected']:.0f}) | {p['events']:.0f} | {p['max_q_error']:.2g} rad | "
                    f"{p['simulated_seconds'] / (ms(p) / 1e3):.0f}× |")
     out += ["", "| target (issue 16) | measured | met |", "| --- | --- | --- |"]
-    exact, smooth = sim(0, 2, 0), sim(0, 2, 1)
+    exact = sim(0, 2, 0)
     scipy, proc = extra.get("scipy_baseline"), extra.get("process_simulate_paper")
 
     def row(what, value, ok):
@@ -180,11 +185,13 @@ def simulator_section(get, extra):
     if proc:
         row("whole `rcgain simulate` process ≤ 50 ms", f"{proc['min_seconds'] * 1e3:.1f} ms (median "
             f"{proc['median_seconds'] * 1e3:.1f} ms of {proc['runs']})", proc["min_seconds"] <= 0.05)
-    if exact and smooth:
-        r = ms(smooth) / ms(exact)
+    matched = get("BM_simulate_paper_smoothed_at_exact_accuracy")
+    if exact and matched:
+        r = ms(matched) / ms(exact)
         row("smoothed friction ≤ 2× the exact cost at the same accuracy",
-            f"{r:.2f}× ({smooth['max_q_error']:.2g} against {exact['max_q_error']:.2g} rad)",
-            r <= 2 and smooth["max_q_error"] <= 2 * exact["max_q_error"])
+            f"{r:.2f}× ({ms(matched):.1f} ms, {matched['max_q_error']:.2g} rad at rtol {matched['rtol']:.3g}, "
+            f"against {exact['max_q_error']:.2g} rad at the case's rtol)",
+            r <= 2 and matched["max_q_error"] <= 1.1 * exact["max_q_error"])
     if p:
         row("Panda 30 s ≤ 0.3 s", f"{ms(p) / 1e3:.3f} s", ms(p) <= 300 and p["completed"])
     v = get("BM_verify/panda")

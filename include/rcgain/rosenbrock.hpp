@@ -10,6 +10,15 @@
 //     x₁ = x + Σ m_i u_i,   error estimate Σ (m_i − m̂_i) u_i,
 //
 // with a = αΓ⁻¹, C = diag(1/γ) − Γ⁻¹, m = bᵀΓ⁻¹ computed from the published (α, Γ, b, b̂).
+// A non-autonomous f may come with ∂f/∂t, or an approximation f_t of it (WOperator::time_derivative):
+// each stage's right-hand side then takes hγ·γ_i h f_t, γ_i = Σ_j Γ_ij (Hairer and Wanner IV.7 (7.4'),
+// transformed as above). With t appended to the state, f_t is W's column for t, so any choice keeps
+// the W-method's order, and on a linear f it cancels from the step's result. What it changes is
+// where the stages evaluate f: in a stiff loop tracking a moving reference (x' = λ(x − φ(t)) + …,
+// hλ ≪ −1) the stage arguments are otherwise pulled off the trajectory by the forcing's −λφ', and
+// the non-stiff nonlinear terms W leaves out are evaluated there (tests/test_simulate.cpp: a PD loop
+// with a v² term, 250× the linear loop's error without f_t, 1.2× with it; the simulator's
+// velocities, simulate.cpp's w_time_derivative).
 // The caller provides the solve with (I − gW) for g = hγ, and may say what rtol refers to per
 // component (set_error_scale: the simulator measures q and q̇ against at least the reference's
 // peaks and its oscillators against their amplitudes);
@@ -32,6 +41,9 @@ struct WOperator {
   std::function<void(double t, const double* x, const double* dx)> set_point;
   /// out = (I − g W)⁻¹ b, for the point last set.
   std::function<void(double g, const double* b, double* out)> solve;
+  /// Optional: ft = ∂f/∂t at the point last set, or an approximation of it (W's column for t; any
+  /// keeps the order). Returns false when there is none (f_t = 0, the plain W-method).
+  std::function<bool(double* ft)> time_derivative;
 };
 
 class RosenbrockW {
@@ -65,7 +77,7 @@ class RosenbrockW {
   WOperator w_;
   int n_;
   HermiteStep interpolant_;
-  std::vector<double> u_[kStages], y_, r_, fy_;
+  std::vector<double> u_[kStages], y_, r_, fy_, ft_;
   ErrorScale error_scale_;
   std::vector<double> scale_;
 };

@@ -76,6 +76,25 @@ BENCHMARK(BM_simulate_paper_case)
     ->Unit(benchmark::kMillisecond)
     ->Apply(fastest_of<7>);
 
+/// Issue 16's item 2 at the same accuracy: the smoothed law's rtol halved from the case's until its
+/// error is within 10 % of the exact law's at the case's rtol (the steep tanh band costs accuracy at a
+/// given rtol), found before the timing; the rtol used is a counter.
+void BM_simulate_paper_smoothed_at_exact_accuracy(benchmark::State& st) {
+  rcgain::CaseSimulation cs = rcgain::case_simulation(load("paper"));
+  const rcgain::SimulationResult exact = rcgain::simulate(cs.loop, cs.scenarios.front(), cs.options);
+  const double e_exact = rcgain::max_position_difference(exact, reference_run(cs, cs.options, 1e-11));
+  cs.options.friction_smoothing = 1e-3;
+  const rcgain::SimulationResult& ref = reference_run(cs, cs.options, 1e-11);
+  for (int halvings = 0; halvings < 6; ++halvings, cs.options.rtol /= 2)
+    if (rcgain::max_position_difference(rcgain::simulate(cs.loop, cs.scenarios.front(), cs.options), ref) < 1.1 * e_exact)
+      break;
+  rcgain::SimulationResult r;
+  for (auto _ : st) r = rcgain::simulate(cs.loop, cs.scenarios.front(), cs.options);
+  counters(st, r, ref, cs.options.t_end);
+  st.counters["rtol"] = cs.options.rtol;
+}
+BENCHMARK(BM_simulate_paper_smoothed_at_exact_accuracy)->Unit(benchmark::kMillisecond)->Apply(fastest_of<7>);
+
 /// The Panda case's gains over 30 s from rest, the controller continuous (the theorem's loop: its
 /// gains do not hold at the case's 1 kHz, verify says so), the case's integrator and tolerances.
 void BM_simulate_panda_30s(benchmark::State& st) {
