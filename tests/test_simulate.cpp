@@ -391,6 +391,34 @@ TEST(PaperCase, RosenbrockWAgreesWithTightDormandPrinceInAFifthOfTheSteps) {
   EXPECT_LT(12 * rw.steps, dp.steps);
 }
 
+TEST(PaperCase, AnOscillatorsErrorIsMeasuredAgainstTheMemoryItMoves) {
+  // Oscillators of harmonics the tracking error hardly contains have small amplitudes; measured
+  // against them alone their errors set most of the steps (FreeBank::bank_scale), so the steps grew
+  // with the bank (N = 3 → 24: 7201 → 15476, 2.15×) while q was no better for it (N = 3 missed
+  // 1e-6 rad: 1.7e-6). Against the joint's largest memory term: 4849 → 7597 (1.57×), q within
+  // 3.0e-7 and 1.3e-7 rad of Dormand–Prince at rtol 1e-11.
+  Paper p;
+  long steps[2];
+  int at = 0;
+  for (int N : {3, 24}) {
+    SimulationResult rw = p.run(ControllerKind::RC, FrictionMode::On, N, Integrator::RosenbrockW);
+    ClosedLoop L = p.cs.loop;
+    L.gains.Q.assign(N, L.gains.Q.front());
+    L.gains.N = N;
+    SimulationOptions tight = p.cs.options;
+    tight.integrator = Integrator::Dopri5;
+    tight.rtol = 1e-11;
+    tight.atol = 1e-13;
+    SimulationResult ref = simulate(L, p.cs.scenarios.front(), tight);
+    ASSERT_TRUE(rw.ok() && ref.ok());
+    const double e = max_position_difference(rw, ref);
+    std::printf("N = %d: %ld steps, %.2e rad\n", N, rw.steps, e);
+    EXPECT_LT(e, 5e-7) << "N = " << N;
+    steps[at++] = rw.steps;
+  }
+  EXPECT_LT(steps[1], 1.8 * steps[0]);
+}
+
 TEST(PaperCase, SmoothedFrictionCostsUnderTwiceTheExactSignAtTheSameAccuracy) {
   // Issue 16's item 2, in step attempts (each costs about the same; wall time is benchmarked):
   // tanh(q̇/ε) at ε = 1e-3 against the exact, event-driven sign, each against Dormand–Prince at

@@ -73,8 +73,9 @@ struct SimulationOptions {
   bool saturate = false;          ///< clip u at the torque limits
   bool gravity = true;            ///< plant gravity (false for energy checks)
   std::vector<DisturbanceTerm> disturbance;
-  /// Rosenbrock–W by default: on the stiff PD loop it is both faster and more accurate than
-  /// Dormand–Prince at the same tolerances (reports/benchmarks.md).
+  /// Rosenbrock–W by default: on the stiff PD loop its step follows accuracy, not stability (the
+  /// paper case, 50 s at rtol 1e-6: 5997 steps and 2.0e-7 rad from a tight reference, against
+  /// Dormand–Prince's 103300 steps and 1.3e-9 rad; reports/benchmarks.md).
   Integrator integrator = Integrator::RosenbrockW;
   double dt = 1e-4;               ///< RK4 step (with rk4_schedule: its cap)
   StepSchedule rk4_schedule;      ///< RK4: the step from each time on, at most dt (empty: dt throughout)
