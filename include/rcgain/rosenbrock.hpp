@@ -21,7 +21,7 @@
 // velocities, simulate.cpp's w_time_derivative).
 // The caller provides the solve with (I − gW) for g = hγ, and may say what rtol refers to per
 // component (set_error_scale: the simulator measures q and q̇ against at least the reference's
-// peaks and its oscillators against their amplitudes);
+// peaks and its oscillators against their joint's memory, simulate.cpp's FreeBank::bank_scale);
 // the interpolant over a step is the
 // cubic Hermite one through the end values and derivatives (the end derivative is the next
 // step's first stage, so it costs nothing extra).
