@@ -347,12 +347,24 @@ struct Paper {
     o.friction = f;
     o.integrator = ig;
     o.dt = dt;
+    return simulate(loop(N), cs.scenarios.front(), o);
+  }
+  /// The case's loop with N oscillators, each with the case's first Q (N < 0: the case's own bank).
+  ClosedLoop loop(int N) const {
     ClosedLoop L = cs.loop;
     if (N >= 0) {
       L.gains.Q.assign(N, L.gains.Q.front());
       L.gains.N = N;
     }
-    return simulate(L, cs.scenarios.front(), o);
+    return L;
+  }
+  /// The case's options on Dormand–Prince at rtol 1e-11, atol 1e-13: what accuracy is measured against.
+  SimulationOptions tight() const {
+    SimulationOptions o = cs.options;
+    o.integrator = Integrator::Dopri5;
+    o.rtol = 1e-11;
+    o.atol = 1e-13;
+    return o;
   }
 };
 
@@ -374,11 +386,7 @@ TEST(PaperCase, Rk4AndDormandPrinceAgree) {
 
 TEST(PaperCase, RosenbrockWAgreesWithTightDormandPrinceInAFifthOfTheSteps) {
   Paper p;
-  SimulationOptions o = p.cs.options;
-  o.integrator = Integrator::Dopri5;
-  o.rtol = 1e-11;
-  o.atol = 1e-13;
-  SimulationResult ref = simulate(p.cs.loop, p.cs.scenarios.front(), o);
+  SimulationResult ref = simulate(p.cs.loop, p.cs.scenarios.front(), p.tight());
   SimulationResult rw = p.run(ControllerKind::RC, FrictionMode::On, -1, Integrator::RosenbrockW);
   SimulationResult dp = p.run(ControllerKind::RC, FrictionMode::On, -1, Integrator::Dopri5);
   ASSERT_TRUE(ref.ok() && rw.ok() && dp.ok());
@@ -402,14 +410,7 @@ TEST(PaperCase, AnOscillatorsErrorIsMeasuredAgainstTheMemoryItMoves) {
   int at = 0;
   for (int N : {3, 24}) {
     SimulationResult rw = p.run(ControllerKind::RC, FrictionMode::On, N, Integrator::RosenbrockW);
-    ClosedLoop L = p.cs.loop;
-    L.gains.Q.assign(N, L.gains.Q.front());
-    L.gains.N = N;
-    SimulationOptions tight = p.cs.options;
-    tight.integrator = Integrator::Dopri5;
-    tight.rtol = 1e-11;
-    tight.atol = 1e-13;
-    SimulationResult ref = simulate(L, p.cs.scenarios.front(), tight);
+    SimulationResult ref = simulate(p.loop(N), p.cs.scenarios.front(), p.tight());
     ASSERT_TRUE(rw.ok() && ref.ok());
     const double e = max_position_difference(rw, ref);
     std::printf("N = %d: %ld steps, %.2e rad\n", N, rw.steps, e);
@@ -429,10 +430,7 @@ TEST(PaperCase, SmoothedFrictionCostsUnderTwiceTheExactSignAtTheSameAccuracy) {
   // needed 1.99× the attempts.
   Paper p;
   SimulationOptions o = p.cs.options;  // rosw, rtol 1e-6, atol 1e-8
-  SimulationOptions tight = o;
-  tight.integrator = Integrator::Dopri5;
-  tight.rtol = 1e-11;
-  tight.atol = 1e-13;
+  SimulationOptions tight = p.tight();
   SimulationResult exact = simulate(p.cs.loop, p.cs.scenarios.front(), o);
   SimulationResult exact_ref = simulate(p.cs.loop, p.cs.scenarios.front(), tight);
   o.friction_smoothing = tight.friction_smoothing = 1e-3;
