@@ -69,6 +69,7 @@ add_library(rcgain
   src/rosenbrock.cpp
   src/trig_poly.cpp
   src/trig_max.cpp
+  src/sum_of_squares.cpp
   src/trig_bernstein.cpp
   src/congruence.cpp
   src/search_budget.cpp

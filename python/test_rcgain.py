@@ -12,12 +12,21 @@ d = rcgain.dynamics(robot, [0.1, 0.2, 0.3], [1.0, -1.0, 0.5])
 m3, l3, m = 4.8, 0.4331, 0.5
 assert abs(d["M"][2][2] - (m3 * l3 * l3 / 3 + m * l3 * l3)) < 1e-13, d["M"]
 assert abs(d["g"][0]) < 1e-13
-b = rcgain.bounds(robot, 1e-5, lambda_min_tol=1e-5)
+b = rcgain.bounds(robot, 1e-5, lambda_min_tol=1e-5, form="paper")
 kg = 3 * 9.8 * (17.4 * 0.4318 / 2 + 5.3 * 0.4318 + 4.8 * 0.4331 / 2 + 0.5 * 0.4331)  # closed form, test_bounds.cpp
 assert kg <= b["kg"]["upper"] <= kg * (1 + 1e-5), (kg, b["kg"])
 assert b["kg"]["upper"] >= b["kg"]["attained"]
 assert b["lambda_min_M"]["lower"] > 0
-bd = rcgain.bounds(robot, 1e-5, method="dynamics")  # the independent search agrees
+assert b["kg"]["form"] == "paper"
+bn = rcgain.bounds(robot, 1e-5)  # the norm form, the default: ||dg/dq||_F, 74.66 against the paper's 214.65
+assert bn["kg"]["form"] == "norm" and "Frobenius" in bn["kg"]["definition"]
+assert 74.6 < bn["kg"]["attained"] <= bn["kg"]["upper"] <= bn["kg"]["attained"] * (1 + 1e-5) < 0.35 * kg, bn["kg"]
+try:
+    rcgain.bounds(robot, form="spectral")
+    raise SystemExit("no error for form='spectral'")
+except ValueError as e:
+    assert "form" in str(e), str(e)
+bd = rcgain.bounds(robot, 1e-5, method="dynamics", form="paper")  # the independent search agrees
 assert kg <= bd["kg"]["upper"] <= kg * (1 + 1e-5), (kg, bd["kg"])
 # bad options are refused at once (tol = 0 or NaN used to search forever)
 for kw in ({"tol": 0.0}, {"tol": float("nan")}, {"tol": 1e-300}, {"max_seconds": float("nan")}, {"max_seconds": -1.0},

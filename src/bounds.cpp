@@ -21,6 +21,7 @@
 #include "rcgain/hull_eigen.hpp"
 #include "rcgain/interval.hpp"
 #include "rcgain/model.hpp"
+#include "rcgain/sum_of_squares.hpp"
 #include "rcgain/trig_bernstein.hpp"
 #include "rcgain/trig_max.hpp"
 #include "rcgain/trig_poly.hpp"
@@ -44,6 +45,10 @@ struct SetupDeadline {
 enum class Kind { kg, kM, kc1, kc2, lambda_max, lambda_min };
 
 bool is_eigen(Kind k) { return k == Kind::lambda_max || k == Kind::lambda_min; }
+
+/// What one search of kg, kM, kc1 or kc2 maximises over its family of entries: the largest
+/// |entry| (the paper's form) or Σ w·entry² (a squared Frobenius norm, sum_of_squares.hpp).
+enum class Aggregate { MaxAbs, SumOfSquares };
 
 Kind kind_of(const std::string& name) {
   if (name == "kg") return Kind::kg;
@@ -270,9 +275,11 @@ class QuantityEvaluator {
   using G = GradDual<Interval, N>;
 
  public:
-  QuantityEvaluator(Kind kind, const ModelTpl<I>& model, std::vector<int> free)
-      : kind_(kind), n_(model.n), free_(std::move(free)), invariant_(invariant_up_to(kind, model.n)), point_(kind, model),
-        box_(kind, model) {}
+  /// `squares`: bound Σ entry² (the squared Frobenius norm of the whole tensor: Entries gives every
+  /// entry once) instead of max |entry|.
+  QuantityEvaluator(Kind kind, const ModelTpl<I>& model, std::vector<int> free, bool squares = false)
+      : kind_(kind), n_(model.n), squares_(squares), free_(std::move(free)), invariant_(invariant_up_to(kind, model.n)),
+        point_(kind, model), box_(kind, model) {}
 
   BoxBound operator()(const std::vector<I>& box) {
     const int nf = static_cast<int>(free_.size());
@@ -299,6 +306,31 @@ class QuantityEvaluator {
 
     // Mean-value form, intersected with the natural enclosure, entry by entry.
     int best_e = -1;
+    if (squares_) {
+      // Σ mag(enclosure)² ≥ Σ entry² on the box (interval sums: rounded outward); split where the
+      // sum's enclosure is widest
+      I sum(0.0), centre(0.0);
+      std::vector<double> contrib(nf, 0.0);
+      for (std::size_t e = 0; e < fx.size(); ++e) {
+        I mvf = fm[e];
+        if (fx[e].live)
+          for (int f = 0; f < nf; ++f) mvf += fx[e].g[f] * offset[f];
+        const double m = intersect(fx[e].v, mvf).mag();
+        sum += square(I(m));
+        centre += square(I(fm[e].mid()));
+        if (fx[e].live)
+          for (int f = 0; f < nf; ++f) contrib[f] += m * fx[e].g[f].mag() * box[f].width();
+      }
+      b.upper = sum.upper();
+      b.attained = centre.mid();
+      b.split = 0;
+      for (int f = 1; f < nf; ++f)
+        if (contrib[f] > contrib[b.split]) b.split = f;
+      if (nf > 0 && contrib[b.split] == 0)
+        for (int f = 1; f < nf; ++f)
+          if (box[f].width() > box[b.split].width()) b.split = f;
+      return b;
+    }
     for (std::size_t e = 0; e < fx.size(); ++e) {
       I mvf = fm[e];
       if (fx[e].live)
@@ -380,6 +412,7 @@ class QuantityEvaluator {
 
   Kind kind_;
   int n_;
+  bool squares_ = false;
   std::vector<int> free_;
   std::vector<int> invariant_;
   Entries<I> point_;
@@ -391,17 +424,17 @@ class QuantityEvaluator {
 /// unchanged); g(q) does not either when gravity is parallel to the first joint axis, checked
 /// exactly in interval arithmetic.
 /// The evaluator for nf free variables, with gradients of exactly that length.
-BoxEvaluator make_evaluator(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free) {
+BoxEvaluator make_evaluator(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free, bool squares = false) {
   switch (free.size()) {
     case 0:
-    case 1: return QuantityEvaluator<1>(kind, model, free);
-    case 2: return QuantityEvaluator<2>(kind, model, free);
-    case 3: return QuantityEvaluator<3>(kind, model, free);
-    case 4: return QuantityEvaluator<4>(kind, model, free);
-    case 5: return QuantityEvaluator<5>(kind, model, free);
-    case 6: return QuantityEvaluator<6>(kind, model, free);
-    case 7: return QuantityEvaluator<7>(kind, model, free);
-    case 8: return QuantityEvaluator<8>(kind, model, free);
+    case 1: return QuantityEvaluator<1>(kind, model, free, squares);
+    case 2: return QuantityEvaluator<2>(kind, model, free, squares);
+    case 3: return QuantityEvaluator<3>(kind, model, free, squares);
+    case 4: return QuantityEvaluator<4>(kind, model, free, squares);
+    case 5: return QuantityEvaluator<5>(kind, model, free, squares);
+    case 6: return QuantityEvaluator<6>(kind, model, free, squares);
+    case 7: return QuantityEvaluator<7>(kind, model, free, squares);
+    case 8: return QuantityEvaluator<8>(kind, model, free, squares);
     default: throw std::invalid_argument("too many free joints for the bound search");
   }
 }
@@ -790,28 +823,49 @@ class TrigEigenEvaluator {
 /// then differentiated and combined exactly (interval coefficients).
 /// c_ijk = ½(∂M_kj/∂q_i + ∂M_ki/∂q_j − ∂M_ij/∂q_k) as in derivatives.hpp; symmetric in i, j, so
 /// only i ≤ j; likewise M_ij with i ≤ j.
+/// g(q)'s entries as trigonometric polynomials of degree ≤ 1 in the joints `free` (the others
+/// provably irrelevant, free_joints), from the interval RNEA on the 3^|free| grid.
+std::vector<TrigPoly> gravity_polys(const ModelTpl<I>& model, const std::vector<int>& free) {
+  const int n = model.n;
+  DataTpl<I> data(n);
+  std::vector<I> q(n, I(0.0));
+  std::vector<TrigPoly> g = interpolate_trig(free, 1, n, [&](const std::vector<I>& th, std::vector<I>& v) {
+    for (std::size_t l = 0; l < free.size(); ++l) q[free[l]] = th[l];
+    v = gravity_torque(model, data, q.data());
+  });
+  // the polynomials ignore the joints outside `free`, so compare with those at 0
+  check_trig_premise(g, n, [&](const std::vector<I>& qq) {
+    std::vector<I> z(n, I(0.0));
+    for (int j : free) z[j] = qq[j];
+    return gravity_torque(model, data, z.data());
+  }, "g(q) (degree <= 1 per joint)");
+  return g;
+}
+
+/// `weights` (if not null): per entry the number of places it stands in the whole tensor (2 for
+/// an entry standing for itself and its mirror under the symmetry i ↔ j, 1 otherwise), so that
+/// Σ weight·entry² is the squared Frobenius norm of the tensor.
 std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free,
-                                   const SetupDeadline& dl = {}, const std::vector<TrigPoly>* mass_polys = nullptr) {
+                                   const SetupDeadline& dl = {}, const std::vector<TrigPoly>* mass_polys = nullptr,
+                                   std::vector<double>* weights = nullptr) {
+  std::vector<double> own_weights;
+  std::vector<double>& wt = weights ? *weights : own_weights;
+  wt.clear();
   const int n = model.n;
   DataTpl<I> data(n);
   std::vector<I> q(n, I(0.0));
   std::vector<TrigPoly> out;
   if (kind == Kind::kg) {
-    std::vector<TrigPoly> g = interpolate_trig(free, 1, n, [&](const std::vector<I>& th, std::vector<I>& v) {
-      for (std::size_t l = 0; l < free.size(); ++l) q[free[l]] = th[l];
-      v = gravity_torque(model, data, q.data());
-    });
-    // the polynomials ignore the joints outside `free`, so compare with those at 0
-    check_trig_premise(g, n, [&](const std::vector<I>& qq) {
-      std::vector<I> z(n, I(0.0));
-      for (int j : free) z[j] = qq[j];
-      return gravity_torque(model, data, z.data());
-    }, "g(q) (degree <= 1 per joint)");
+    const std::vector<TrigPoly> g = gravity_polys(model, free);
     // ∂g_i/∂q_j = ∂²U/∂q_i∂q_j = ∂g_j/∂q_i: of a pair of free joints only i ≤ j is searched
     auto is_free = [&](int j) { return std::find(free.begin(), free.end(), j) != free.end(); };
+    // (an entry with i not free is 0: ∂g_i/∂q_j = ∂g_j/∂q_i; weight 2 keeps that unused argument out)
     for (int i = 0; i < n; ++i)
       for (int j : free)
-        if (!is_free(i) || i <= j) out.push_back(derivative(g[i], j));
+        if (!is_free(i) || i <= j) {
+          out.push_back(derivative(g[i], j));
+          wt.push_back(i == j ? 1.0 : 2.0);
+        }
     return out;
   }
   std::vector<int> vars;
@@ -834,7 +888,10 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
   if (kind == Kind::kM) {
     for (int k : vars)
       for (int i = 0; i < n; ++i)
-        for (int j = i; j < n; ++j) out.push_back(compact(dM[k][i * n + j]));
+        for (int j = i; j < n; ++j) {
+          out.push_back(compact(dM[k][i * n + j]));
+          wt.push_back(i == j ? 1.0 : 2.0);
+        }
     return out;
   }
   for (int i = 0; i < n; ++i)
@@ -842,9 +899,14 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
       for (int k = 0; k < n; ++k) {
         dl.check();
         TrigPoly c = compact(combine({{0.5, &dM[i][k * n + j]}, {0.5, &dM[j][k * n + i]}, {-0.5, &dM[k][i * n + j]}}));
-        if (kind == Kind::kc1) out.push_back(std::move(c));
-        else
-          for (int l : vars) out.push_back(compact(derivative(c, l)));
+        if (kind == Kind::kc1) {
+          out.push_back(std::move(c));
+          wt.push_back(i == j ? 1.0 : 2.0);
+        } else
+          for (int l : vars) {
+            out.push_back(compact(derivative(c, l)));
+            wt.push_back(i == j ? 1.0 : 2.0);
+          }
       }
   return out;
 }
@@ -873,19 +935,31 @@ BranchAndBoundSummary trig_search(const std::vector<TrigPoly>& fs, int n, const 
 
 namespace {
 
-std::string method_description(Kind kind, BoundMethod method) {
+std::string method_description(Kind kind, BoundMethod method, Aggregate agg = Aggregate::MaxAbs) {
   const bool eigen = is_eigen(kind);
   const char* domain = "best-first branch and bound over the joint torus [-pi+, pi+]^n";
-  if (method == BoundMethod::IntervalDynamics)
-    return std::string(domain) + "; the dynamics in interval-gradient arithmetic, mean-value forms" +
+  if (method == BoundMethod::IntervalDynamics) {
+    const std::string what = agg == Aggregate::SumOfSquares
+                                 ? "; the sum of squares of the entries' enclosures (squared Frobenius norm)"
+                                 : "";
+    return std::string(domain) + "; the dynamics in interval-gradient arithmetic, mean-value forms" + what +
            (eigen ? "; eigenvalues by the eigenvectors at the box centre, Ostrowski, scaled Gershgorin and Schur-complement bounds" : "");
+  }
   if (eigen)
     return std::string(domain) + "; M(q) as an exact trigonometric polynomial (interval coefficients), third-order "
            "Taylor forms and rational Bernstein enclosures of V^T M V, Ostrowski, scaled Gershgorin and Schur-complement "
            "cluster bounds";
-  return std::string(domain) + "; exact trigonometric-polynomial form of " + (kind == Kind::kg ? "g(q)" : "M(q)") +
-         " (interval coefficients), rational Bernstein enclosures and third-order Taylor boxes with a sound "
-         "fourth-order remainder";
+  const std::string poly = std::string(domain) + "; exact trigonometric-polynomial form of " + (kind == Kind::kg ? "g(q)" : "M(q)") +
+                           " (interval coefficients)";
+  switch (agg) {
+    case Aggregate::SumOfSquares:
+      return poly + "; the squared Frobenius norm sum_e w_e f_e(q)^2 of the distinct entries f_e (w_e their multiplicity) "
+             "bounded on each box by the largest squared norm of the entries' rational Bernstein ratio vectors (the entries "
+             "are one convex combination of them) and, on the narrowest boxes, by the second-order Taylor model of the sum "
+             "built from the entries' third-order Taylor forms (sound remainder); the square root rounded up";
+    case Aggregate::MaxAbs: break;
+  }
+  return poly + "; rational Bernstein enclosures and third-order Taylor boxes with a sound fourth-order remainder";
 }
 
 /// Every number of the interval model must be finite before a search starts: a NaN or ±inf
@@ -935,6 +1009,8 @@ struct PreparedSearch {
   ModelTpl<I> model;
   std::vector<int> free;
   std::vector<TrigPoly> polys;
+  Aggregate agg = Aggregate::MaxAbs;
+  std::vector<double> weights;  ///< per polynomial, for Aggregate::SumOfSquares
   Model point_model;  ///< the model in double precision (the eigenvalue searches' attained values)
   BoundMethod method = BoundMethod::Trigonometric;  ///< the method actually prepared
   bool setup_timed_out = false;  ///< the time ran out during the trigonometric set-up
@@ -957,21 +1033,44 @@ class MassPolyCache {
   std::vector<std::pair<double, std::vector<TrigPoly>>> entries_;
 };
 
-/// Sets up one search. When the trigonometric set-up would run past `deadline` it is abandoned
-/// and the search falls back to the interval dynamics (which needs no set-up), so the command's
-/// time limit holds whatever the robot's size. `cache` (may be null) shares M's polynomials.
-PreparedSearch prepare_search(const Robot& robot, Kind kind, double mass, BoundMethod method, const SetupDeadline& dl,
-                              MassPolyCache* cache = nullptr) {
-  PreparedSearch p{kind, mass, build_model<I>(robot, I(mass)), {}, {}, build_model<double>(robot, mass), method, false};
+/// How the constant `kind` in `form` is searched: the paper's form maximises |entry| (MaxAbs),
+/// the norm form a squared Frobenius norm (SumOfSquares). For kg the Frobenius norm of the
+/// symmetric ∂g/∂q bounds the spectral norm Property 2 needs: on the UR5 it is 1.5 % above it
+/// (62.95 against 62.00), and it is searched to 1e-3 in 4 s on the Panda, where the eigenvalue
+/// search of the spectral norm (∂g/∂q lacks the digit structure that M's hull bound uses) was
+/// still at a gap of 0.58 after 60 s.
+Aggregate aggregate(Kind kind, BoundForm form) {
+  return is_eigen(kind) || form == BoundForm::Paper ? Aggregate::MaxAbs : Aggregate::SumOfSquares;
+}
+
+/// Sets up the search of one constant at one payload mass. When the
+/// trigonometric set-up would run past `deadline` it is abandoned and the search falls back to the
+/// interval dynamics (which needs no set-up), so the command's time limit holds whatever the
+/// robot's size. `cache` (may be null) shares M's polynomials.
+PreparedSearch prepare_search(const Robot& robot, Kind kind, double mass, BoundMethod method, BoundForm form,
+                              const SetupDeadline& dl, MassPolyCache* cache = nullptr) {
+  PreparedSearch p{kind, mass, build_model<I>(robot, I(mass)), {}, {}, Aggregate::MaxAbs, {}, build_model<double>(robot, mass),
+                   method, false};
   check_model_finite(robot, p.model);
   p.free = free_joints(kind, p.model);
+  p.agg = aggregate(kind, form);
   if (method == BoundMethod::Trigonometric) {
     try {
       const std::vector<TrigPoly>* M = cache && kind != Kind::kg ? &cache->get(p.model, mass, dl) : nullptr;
       if (is_eigen(kind)) p.polys = M ? *M : mass_matrix_polys(p.model, dl);
-      else p.polys = trig_entries(kind, p.model, p.free, dl, M);
+      else if (p.agg == Aggregate::SumOfSquares) {
+        // equal entries (up to sign and rounding) merged, their weights added: Σ w f² is unchanged
+        // but for the hull of the merged coefficients, which encloses each member
+        std::vector<double> w;
+        const std::vector<TrigPoly> all = trig_entries(kind, p.model, p.free, dl, M, &w);
+        std::vector<int> into;
+        p.polys = merge_equal_up_to_sign(all, 1e-12, nullptr, &into);
+        p.weights.assign(p.polys.size(), 0.0);
+        for (std::size_t e = 0; e < all.size(); ++e) p.weights[static_cast<std::size_t>(into[e])] += w[e];
+      } else p.polys = trig_entries(kind, p.model, p.free, dl, M);
     } catch (const SetupTimeout&) {
       p.polys.clear();
+      p.weights.clear();
       p.method = BoundMethod::IntervalDynamics;
       p.setup_timed_out = true;
     }
@@ -983,8 +1082,16 @@ BranchAndBoundSummary run_search(const PreparedSearch& p, const BranchAndBoundOp
   const BoundMethod method = p.method;
   const std::vector<I> domain(p.free.size(), torus_interval());  // [−π⁺, π⁺] ⊇ [−π, π]
   const bool eigen = is_eigen(p.kind);
+  const bool squares = p.agg == Aggregate::SumOfSquares;
   if (method == BoundMethod::IntervalDynamics)
-    return maximize(domain, [&] { return make_evaluator(p.kind, p.model, p.free); }, bo);
+    return maximize(domain, [&] { return make_evaluator(p.kind, p.model, p.free, squares); }, bo);
+  if (squares) {
+    SumOfSquaresOptions so;
+    so.free = p.free;
+    so.n_joints = p.model.n;
+    so.tail_fraction = bo.tolerance / 4;  // at most a quarter of the gap the search is asked to close
+    return max_sum_of_squares(p.polys, p.weights, so, bo);
+  }
   if (!eigen) return trig_search(p.polys, p.model.n, bo);
   // half the circle for each joint whose half turn leaves the spectrum (nearly) unchanged
   std::vector<I> half = domain;
@@ -1077,19 +1184,22 @@ BoundConstant positivity_only(const Robot& robot, const PositivityProof& proof) 
   return c;
 }
 
-/// The options of the search of preps[m] of a constant, all but its time limit.
-BranchAndBoundOptions search_options(const std::string& name, int n, std::size_t m, std::size_t masses,
-                                     const BoundsOptions& options) {
+/// The options of the search of preps[m] of a constant, all but its time limit. A sum of squares
+/// F is searched to the relative gap 2·tol: √F's gap is then at most tol (√(1 + 2t) ≤ 1 + t).
+BranchAndBoundOptions search_options(const std::string& name, const PreparedSearch& p, int n, std::size_t m,
+                                     std::size_t count, const BoundsOptions& options) {
   const Kind kind = kind_of(name);
   BranchAndBoundOptions bo;
-  bo.tolerance = tolerance_for(kind, options);
+  const bool squares = p.agg == Aggregate::SumOfSquares;
+  bo.tolerance = tolerance_for(kind, options) * (squares ? 2 : 1);
   bo.threads = thread_count(options);
   if (options.progress) {
     // back to the constant's sign and scale
-    const double scale = std::pow(static_cast<double>(n), scale_power(kind));
-    const std::string shown = masses > 1 ? name + " [" + std::to_string(m + 1) + "/" + std::to_string(masses) + "]" : name;
-    bo.progress = [progress = options.progress, kind, scale, shown](double u, double a, std::size_t open) {
+    const double scale = options.form == BoundForm::Paper ? std::pow(static_cast<double>(n), scale_power(kind)) : 1.0;
+    const std::string shown = count > 1 ? name + " [" + std::to_string(m + 1) + "/" + std::to_string(count) + "]" : name;
+    bo.progress = [progress = options.progress, kind, scale, shown, squares](double u, double a, std::size_t open) {
       if (kind == Kind::lambda_min) progress(shown, -u, -a, open);
+      else if (squares) progress(shown, std::sqrt(std::max(u, 0.0)), std::sqrt(std::max(a, 0.0)), open);
       else progress(shown, u * scale, a * scale, open);
     };
   }
@@ -1105,12 +1215,20 @@ BoundConstant combine_searches(const Robot& robot, const std::string& name, cons
   BoundConstant out;
   out.name = name;
   out.is_lower = kind == Kind::lambda_min;
+  out.form = options.form;
   bool first = true;
   bool searches_complete = true;
-  const double scale = std::pow(static_cast<double>(n), scale_power(kind));
+  const double scale = options.form == BoundForm::Paper ? std::pow(static_cast<double>(n), scale_power(kind)) : 1.0;
   for (std::size_t m = 0; m < preps.size(); ++m) {
     const PreparedSearch& p = preps[m];
-    const BranchAndBoundSummary& s = results[m];
+    BranchAndBoundSummary s = results[m];
+    if (p.agg == Aggregate::SumOfSquares) {
+      // √ is correctly rounded: its next double up bounds √(upper); the floor scales by d√F/dF
+      const double root = std::sqrt(std::max(s.upper, 0.0));
+      s.absolute_floor = root > 0 ? s.absolute_floor / (2 * root) : 0.0;
+      s.upper = detail::next_up(root);
+      s.attained = std::sqrt(std::max(s.attained, 0.0));
+    }
     double bound = kind == Kind::lambda_min ? -s.upper : mul_up(s.upper, scale);
     if (kind == Kind::lambda_min) {
       // M = D + M_links with D = diag(Jm G²) ⪰ 0 and M_links = Σ Jᵀ (spatial inertia) J ⪰ 0 (the
@@ -1135,10 +1253,10 @@ BoundConstant combine_searches(const Robot& robot, const std::string& name, cons
     first = false;
   }
   check_finite(robot, out);
-  out.method = method_description(kind, options.method);
+  out.method = method_description(kind, options.method, preps.front().agg);
   for (const PreparedSearch& p : preps)
     if (p.setup_timed_out) {
-      out.method = method_description(kind, BoundMethod::IntervalDynamics) +
+      out.method = method_description(kind, BoundMethod::IntervalDynamics, p.agg) +
                    " (the time limit ran out while setting up the trigonometric form)";
       searches_complete = false;
     }
@@ -1161,7 +1279,7 @@ BoundConstant search_constant(const Robot& robot, const std::string& name, const
   const auto t0 = Clock::now();
   std::vector<BranchAndBoundSummary> results;
   for (std::size_t m = 0; m < preps.size(); ++m) {
-    BranchAndBoundOptions bo = search_options(name, robot.dof(), m, preps.size(), options);
+    BranchAndBoundOptions bo = search_options(name, preps[m], robot.dof(), m, preps.size(), options);
     bo.max_seconds = seconds_left(options, start) / static_cast<double>(preps.size() - m);
     results.push_back(run_search(preps[m], bo));
   }
@@ -1189,7 +1307,7 @@ std::vector<BoundConstant> search_constants(const Robot& robot, const std::vecto
     for (std::size_t m = 0; m < preps[k].size(); ++m) {
       auto job = std::make_unique<Job>();
       job->constant = k;
-      BranchAndBoundOptions bo = search_options(names[k], robot.dof(), m, preps[k].size(), options);
+      BranchAndBoundOptions bo = search_options(names[k], preps[k][m], robot.dof(), m, preps[k].size(), options);
       bo.budget = &job->budget;
       Job* j = job.get();
       const PreparedSearch* p = &preps[k][m];
@@ -1243,7 +1361,8 @@ std::vector<PreparedSearch> prepare_constant(const Robot& robot, const std::stri
   if (std::isfinite(o.max_seconds) && o.max_seconds < 1e9)
     dl.at = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.max_seconds));
   std::vector<PreparedSearch> preps;
-  for (double mass : search_masses(robot)) preps.push_back(prepare_search(robot, kind_of(name), mass, o.method, dl, cache));
+  for (double mass : search_masses(robot))
+    preps.push_back(prepare_search(robot, kind_of(name), mass, o.method, o.form, dl, cache));
   return preps;
 }
 
@@ -1257,6 +1376,28 @@ BoundConstant bound_within(const Robot& robot, const std::string& name, const Bo
 }
 
 }  // namespace
+
+const char* to_string(BoundForm form) { return form == BoundForm::Paper ? "paper" : "norm"; }
+
+BoundForm bound_form_from_string(const std::string& name) {
+  if (name == "paper") return BoundForm::Paper;
+  if (name == "norm") return BoundForm::Norm;
+  throw std::invalid_argument("unknown bound form '" + name + "' (paper or norm)");
+}
+
+std::string constant_definition(const std::string& name, BoundForm form) {
+  const Kind kind = kind_of(name);
+  const bool paper = form == BoundForm::Paper;
+  switch (kind) {
+    case Kind::kg: return paper ? "n * max over q, i, j of |dg_i/dq_j| (the paper's (8))" : "max over q of the Frobenius norm of dg/dq (an upper bound of its spectral norm, which Property 2 needs)";
+    case Kind::kM: return paper ? "n^2 * max over q, i, j, k of |dM_ij/dq_k| (the paper's (9))" : "max over q of the Frobenius norm of the tensor dM_ij/dq_k";
+    case Kind::kc1: return paper ? "n^2 * max over q, i, j, k of |c_ijk| (the paper's (9))" : "max over q of the Frobenius norm of the Christoffel symbols c_ijk";
+    case Kind::kc2: return paper ? "n^3 * max over q, i, j, k, l of |dc_ijk/dq_l| (the paper's (9))" : "max over q of the Frobenius norm of the tensor dc_ijk/dq_l";
+    case Kind::lambda_max: return "max over q of the largest eigenvalue of M(q)";
+    case Kind::lambda_min: return "min over q of the smallest eigenvalue of M(q)";
+  }
+  return "";
+}
 
 bool BoundsOptions::is_valid(std::string* why) const {
   auto fail = [&](const std::string& m) {
@@ -1335,6 +1476,8 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
   BoundsReport r;
   r.tolerance = options.tolerance;
   r.method = options.method;
+  r.form = options.form;
+  r.lambda_min_tolerance = options.lambda_min_tolerance;
   r.positivity = mass_matrix_pivots(robot);
   std::vector<std::string> names{"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"};
   r.constants.resize(names.size());
@@ -1380,6 +1523,7 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
     const std::vector<BoundConstant> found = search_constants(robot, names, preps, options, start);
     std::copy(found.begin(), found.end(), r.constants.begin());
   }
+  for (BoundConstant& c : r.constants) c.form = options.form;
   const BoundConstant& lmin = r.constants.back();
   // proven singular: some q where λmin(M) is (numerically) zero or negative
   if (!r.mass_matrix_positive() && lmin.attained <= std::max(lmin.absolute_floor, 1e-12 * r.get("lambda_max_M").attained))

@@ -11,6 +11,8 @@ nlohmann::json bound_constant_json(const BoundConstant& c) {
   j["attained"] = c.attained;
   j["at_q"] = c.at_q;
   j["gap"] = c.gap;
+  j["form"] = to_string(c.form);
+  j["definition"] = constant_definition(c.name, c.form);
   j["complete"] = c.complete;
   j["target"] = c.target;
   j["absolute_floor"] = c.absolute_floor;  // complete: |bound - attained| <= tolerance*|attained| + this
@@ -49,7 +51,10 @@ nlohmann::json bounds_json(const Robot& robot, const std::string& robot_text, co
   nlohmann::json cs = nlohmann::json::object();
   for (const auto& c : r.constants) cs[c.name] = bound_constant_json(c);
   j["constants"] = cs;
+  j["form"] = to_string(r.form);
   j["tolerance"] = r.tolerance;
+  if (r.lambda_min_tolerance) j["lambda_min_tolerance"] = *r.lambda_min_tolerance;
+  else j["lambda_min_tolerance"] = nullptr;  // not searched to a tolerance: only M(q) > 0 asked for
   j["complete"] = r.complete();
   j["incomplete"] = r.incomplete();
   nlohmann::json pd = {{"proved", r.mass_matrix_positive()}};
@@ -81,13 +86,24 @@ BoundsReport bounds_from_text(const std::string& text, const std::string& path, 
     root.at("robot").at("sha256").fail("the bounds are of another robot file (sha256 " + sha + ") than the case's robot (sha256 " +
                                        robot_sha256 + "): compute them again with rcgain bounds --robot ROBOT --json FILE");
   BoundsReport r;
+  // a file written before the norm form existed holds the paper's form
+  r.form = BoundForm::Paper;
+  if (auto f = root.find("form")) {
+    const std::string name = f->string();
+    if (name != "paper" && name != "norm") f->fail("must be \"paper\" or \"norm\"");
+    r.form = bound_form_from_string(name);
+  }
   r.tolerance = root.at("tolerance").positive();
+  if (auto t = root.find("lambda_min_tolerance"); t && !t->json().is_null()) r.lambda_min_tolerance = t->positive();
   r.seconds = root.at("seconds").nonnegative();
   const Field cs = root.at("constants");
   for (const char* name : {"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"}) {
     const Field f = cs.at(name);
     BoundConstant c;
     c.name = name;
+    c.form = r.form;
+    if (auto cf = f.find("form"); cf && cf->string() != to_string(r.form))
+      cf->fail(std::string("differs from the file's form \"") + to_string(r.form) + "\": one file holds one form");
     c.is_lower = std::string(name) == "lambda_min_M";
     c.bound = c.is_lower ? f.at("lower").number() : f.at("upper").nonnegative();
     c.attained = f.at("attained").number();

@@ -39,7 +39,7 @@ Case case_from_json(const nlohmann::json& doc, const std::string& origin, const 
   const std::string path = (std::filesystem::path(base_dir.empty() ? "." : base_dir) / "case.json").string();
   Field root(doc, origin);
   root.allow_only({"schema_version", "description", "robot", "reference", "gains", "reported_constants", "simulation",
-                   "ct_gains", "tuning", "control", "bounds"});
+                   "ct_gains", "tuning", "control", "bounds", "bounds_form"});
   if (root.has("schema_version") && root.at("schema_version").integer() != 1)
     root.at("schema_version").fail("unsupported schema_version (this rcgain reads 1)");
 
@@ -98,10 +98,19 @@ Case case_from_json(const nlohmann::json& doc, const std::string& origin, const 
     if (!sim->is_object()) sim->fail("must be an object");
     c.simulation = sim->json();
   }
+  if (auto f = root.find("bounds_form")) {
+    const std::string name = f->string();
+    if (name != "norm" && name != "paper") f->fail("must be \"norm\" or \"paper\"");
+    c.bounds_form = bound_form_from_string(name);
+  }
   if (auto b = root.find("bounds")) {
     c.bounds_file = resolve_path(path, b->string());
     // a missing file is an error at /bounds; its content's errors name the bounds file
     c.bounds = bounds_from_text(read_referenced(*b, c.bounds_file), c.bounds_file, c.sha256.at("robot"));
+    if (c.bounds->form != c.bounds_form)
+      b->fail(std::string("the bounds file holds the ") + to_string(c.bounds->form) + " form of the constants, the case asks for the " +
+              to_string(c.bounds_form) + " form (\"bounds_form\"): compute them with rcgain bounds --form " +
+              to_string(c.bounds_form));
   }
   return c;
 }

@@ -45,6 +45,12 @@ std::vector<std::string> Certificate::incomplete_bounds() const {
 
 bool Certificate::bounds_complete() const { return incomplete_bounds().empty(); }
 
+std::optional<BoundForm> Certificate::form() const {
+  for (const auto& u : constants)
+    if (u.name == "kg" && u.bound) return u.bound->form;
+  return std::nullopt;
+}
+
 DesignScalars Certificate::design() const { return {value("c1"), value("c2"), value("kc1"), value("lambda_max_M")}; }
 
 GainScalars gain_scalars(const Gains& g) { return {g.alpha, g.lambda_min_Kp(), g.lambda_min_Kd(), g.kD1}; }
@@ -56,7 +62,14 @@ std::vector<UsedConstant> design_constants(const Case& c, const CertifyOptions& 
   if (qd_ddot_out) *qd_ddot_out = qdd;
   std::vector<UsedConstant> out;
   if (options.source == ConstantsSource::Certified) {
-    const BoundsReport b = options.given_bounds ? *options.given_bounds : compute_bounds(c.robot, options.bounds);
+    const BoundForm form = options.form.value_or(c.bounds_form);
+    if (options.given_bounds && options.given_bounds->form != form)
+      throw InputError(options.bounds_file.empty() ? c.file : options.bounds_file, "/form",
+                       std::string("the bounds hold the ") + to_string(options.given_bounds->form) +
+                           " form of the constants, the certificate asks for the " + to_string(form) + " form");
+    BoundsOptions bo = options.bounds;
+    bo.form = form;
+    const BoundsReport b = options.given_bounds ? *options.given_bounds : compute_bounds(c.robot, bo);
     if (!b.mass_matrix_positive())
       throw InputError(c.robot.source, "/joints",
                        "M(q) > 0 was not proven within the time limit (its pivot bound fails for this robot): no "
@@ -143,6 +156,7 @@ Certificate certify_gains(std::vector<UsedConstant> constants, const GainScalars
 
 CertifyOptions case_certify_options(const Case& c) {
   CertifyOptions o;
+  o.bounds.form = c.bounds_form;
   if (c.bounds) {
     o.given_bounds = *c.bounds;
     o.bounds_file = c.bounds_file;
@@ -181,7 +195,9 @@ nlohmann::json certificate_json(const Case& c, const Certificate& cert) {
   }
   j["constants"] = k;
   if (cert.source == ConstantsSource::Certified) {
+    const std::optional<BoundForm> form = cert.form();
     j["bounds"] = {{"file", cert.bounds_file.empty() ? json(nullptr) : json(cert.bounds_file)},
+                   {"form", form ? json(to_string(*form)) : json(nullptr)},
                    {"complete", cert.bounds_complete()},
                    {"incomplete", cert.incomplete_bounds()},
                    {"note", "an incomplete constant stopped before its tolerance (time limit): its bound is sound "
@@ -234,6 +250,11 @@ std::string certificate_text(const Case& c, const Certificate& cert) {
   o << buf;
   if (cert.source == ConstantsSource::Certified) {
     o << "  premise    M(q) > 0 for every q (proven; lambda_min(M) enters no condition)\n";
+    if (const std::optional<BoundForm> form = cert.form())
+      o << "  form       " << to_string(*form) << ": "
+        << (*form == BoundForm::Paper ? "kg, kM, kc1, kc2 = n^k times the largest entry (the paper's (8)-(9))"
+                                      : "kg, kM, kc1, kc2 = max Frobenius norms of dg/dq, dM/dq, c, dc/dq")
+        << "\n";
     o << "  bounds     " << (cert.bounds_file.empty() ? "computed now" : "from " + cert.bounds_file);
     const auto inc = cert.incomplete_bounds();
     if (inc.empty()) o << ", complete\n";

@@ -161,8 +161,9 @@ TrigPoly compact(const TrigPoly& p) {
 }
 
 std::vector<TrigPoly> merge_equal_up_to_sign(const std::vector<TrigPoly>& family, double relative,
-                                             std::vector<int>* origin) {
+                                             std::vector<int>* origin, std::vector<int>* assignment) {
   std::vector<TrigPoly> out;
+  if (assignment) assignment->assign(family.size(), -1);
   std::vector<double> scale, sign;  // each output's largest midpoint magnitude and its sign
   if (origin) origin->clear();
   auto keep = [&](std::size_t e, double m, double sg) {
@@ -170,6 +171,7 @@ std::vector<TrigPoly> merge_equal_up_to_sign(const std::vector<TrigPoly>& family
     scale.push_back(m);
     sign.push_back(sg);
     if (origin) origin->push_back(static_cast<int>(e));
+    if (assignment) (*assignment)[e] = static_cast<int>(out.size()) - 1;
   };
   // candidates share a key: variables, degree and the coefficients' midpoints normalised by the
   // largest and its sign (that of the first coefficient above 1e-3 of it), quantised at 2^-20 (a
@@ -204,6 +206,7 @@ std::vector<TrigPoly> merge_equal_up_to_sign(const std::vector<TrigPoly>& family
       if (!same) continue;
       for (std::size_t i = 0; i < p.c.size(); ++i) q.c[i] = hull(q.c[i], s > 0 ? p.c[i] : -p.c[i]);
       scale[k] = std::max(scale[k], m);
+      if (assignment) (*assignment)[e] = static_cast<int>(k);
       merged = true;
       break;
     }

@@ -331,6 +331,7 @@ TuneSetup tune_setup(const Case& c, const TuneOptions& options) {
   CertifyOptions co;
   co.source = o.constants;
   co.bounds = o.bounds;
+  co.form = o.form;
   co.given_bounds = o.given_bounds;
   co.bounds_file = o.bounds_file;
   say(o.given_bounds ? "bound constants from " + o.bounds_file : "certifying the bound constants");

@@ -134,13 +134,17 @@ std::vector<Finding> findings_for(const CaseSimulation& cs, const DiagnosisInput
       f.text = "(40) with the margin needs lambda_min(Kd) >= " + fmt(kd_min) + " at best, above the gain box's Kd <= " +
                fmt(lim.kd_hi);
       out.push_back(f);
+      // no gain set in the box meets (38)-(40): a least start torque over that empty set (∞) says
+      // nothing; the exact-tracking torques below still do
     }
   }
+  const bool admissible = out.empty();
   const Reference ref = sc.apply(cs.loop.reference);
   std::vector<double> limit(n);
   for (int i = 0; i < n; ++i) limit[i] = (1 - in.torque_margin) * cs.loop.torque_limits[i];
   // the torque at t = 0 of every scenario
   for (const Scenario& s0 : cs.scenarios) {
+    if (!admissible) break;
     const Scenario s = s0.initial == "state" ? s0 : scenario_state(s0.name, s0.initial, ref);
     std::vector<double> qr(n), vr(n);
     ref.eval(0.0, qr.data(), vr.data(), static_cast<double*>(nullptr));

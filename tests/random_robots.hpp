@@ -15,6 +15,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
+#include "rcgain/bounds.hpp"
 #include "rcgain/derivatives.hpp"
 #include "rcgain/dynamics.hpp"
 #include "rcgain/model.hpp"
@@ -142,22 +143,35 @@ inline std::string random_urdf(std::mt19937& rng, int n, std::string* tip = null
          "</robot>\n";
 }
 
-/// max |entries| of the constant's quantity at q (double), times the scaling; for the eigenvalues
-/// λmax, and −λmin (so that every constant is a maximum).
-inline double sample(const std::string& name, const Model& model, DynamicsDerivatives<double>& der, const std::vector<double>& q) {
+/// The Frobenius norm of a whole tensor given entry by entry.
+inline double frobenius(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x * x;
+  return std::sqrt(s);
+}
+
+/// The constant's quantity at q (double), from the automatic-differentiation derivatives (not the
+/// trigonometric polynomials the searches use): in the paper's form max |entries| times n^k, in
+/// the norm form the Frobenius norm of the whole tensor; for the eigenvalues λmax, and −λmin (so
+/// that every constant is a maximum).
+inline double sample(const std::string& name, const Model& model, DynamicsDerivatives<double>& der, const std::vector<double>& q,
+                     BoundForm form = BoundForm::Paper) {
   const int n = model.n;
+  const bool norm = form == BoundForm::Norm;
   std::vector<double> M, dM, d2M, g, dg;
   if (name == "kg") {
     der.gravity_jacobian(q.data(), g, dg);
-    return n * max_abs(dg);
+    return norm ? frobenius(dg) : n * max_abs(dg);
   }
   if (name == "kM" || name == "kc1") {
     der.mass_matrix_jacobian(q.data(), M, dM);
-    return name == "kM" ? n * n * max_abs(dM) : n * n * max_abs(christoffel(n, dM));
+    const std::vector<double> t = name == "kM" ? dM : christoffel(n, dM);
+    return norm ? frobenius(t) : n * n * max_abs(t);
   }
   if (name == "kc2") {
     der.mass_matrix_hessian(q.data(), dM, d2M);
-    return n * n * n * max_abs(christoffel_derivatives(n, d2M));
+    const std::vector<double> t = christoffel_derivatives(n, d2M);
+    return norm ? frobenius(t) : n * n * n * max_abs(t);
   }
   Data data(n);
   const auto& Mq = mass_matrix(model, data, q.data());
@@ -168,7 +182,8 @@ inline double sample(const std::string& name, const Model& model, DynamicsDeriva
 
 /// Largest sampled value over `samples` random q (and both payload-mass ends), then compass
 /// search from the `refine` best.
-inline double sampled_max(const Robot& robot, const std::string& name, int samples, std::mt19937& rng, int refine = 10) {
+inline double sampled_max(const Robot& robot, const std::string& name, int samples, std::mt19937& rng, int refine = 10,
+                          BoundForm form = BoundForm::Paper) {
   double best = -1e300;
   std::vector<double> masses{robot.payload.mass_min};
   if (robot.payload.is_range()) masses.push_back(robot.payload.mass_max);
@@ -183,7 +198,7 @@ inline double sampled_max(const Robot& robot, const std::string& name, int sampl
     };
     for (int s = 0; s < samples; ++s) {
       auto q = random_vector(rng, robot.dof(), -M_PI, M_PI);
-      double v = sample(name, model, der, q);
+      double v = sample(name, model, der, q, form);
       top.emplace_back(v, q);
       if (top.size() > 5u * refine + 40) keep();
     }
@@ -196,7 +211,7 @@ inline double sampled_max(const Robot& robot, const std::string& name, int sampl
           for (double dir : {step, -step}) {
             auto qq = q;
             qq[i] += dir;
-            double w = sample(name, model, der, qq);
+            double w = sample(name, model, der, qq, form);
             if (w > v) {
               v = w;
               q = qq;

@@ -155,6 +155,7 @@ Outcome check_robot(int index, int n, const Options& o) {
       out.detail = m.str();
     }
     BoundsOptions bo;
+    bo.form = BoundForm::Paper;
     bo.tolerance = o.tol;
     bo.max_seconds = o.max_seconds;
     bo.threads = 1;

@@ -47,6 +47,7 @@ class PaperBounds : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     BoundsOptions o;
+    o.form = BoundForm::Paper;  // the paper's (8)-(9): what these tests assert
     o.tolerance = 1e-6;
     o.lambda_min_tolerance = 1e-6;
     report = new BoundsReport(compute_bounds(load_robot(test::data_path("robots/paper-3dof.json")), o));
@@ -126,6 +127,7 @@ TEST_P(RandomRobotBounds, CertifiedBoundIsNeverBelowSampledMaxima) {
   std::mt19937 rng(rc.seed);
   Robot robot = random_robot(rng, rc.n);
   BoundsOptions o;
+  o.form = BoundForm::Paper;  // the paper's (8)-(9): what these tests assert
   o.tolerance = rc.tol;
   o.lambda_min_tolerance = rc.tol;  // the λm{M} search itself is under test
   o.max_seconds = rc.max_seconds;
@@ -170,6 +172,7 @@ TEST(Bounds, PayloadRangeCoversEveryMass) {
   robot.payload.mass_min = 0.0;
   robot.payload.mass_max = 2.0;
   BoundsOptions o;
+  o.form = BoundForm::Paper;  // the paper's (8)-(9): what these tests assert
   o.tolerance = 1e-5;
   BoundsReport range = compute_bounds(robot, o);
   for (double mass : {0.0, 0.7, 2.0}) {
@@ -192,6 +195,7 @@ TEST(Bounds, TimeLimitKeepsTheBoundSound) {
   // arm's finishes within any such limit)
   Robot paper = load_robot(test::data_path("robots/paper-3dof.json"));
   BoundsOptions o;
+  o.form = BoundForm::Paper;  // the paper's (8)-(9): what these tests assert
   o.tolerance = 1e-12;
   o.max_seconds = 0.05;
   o.method = BoundMethod::IntervalDynamics;
@@ -218,6 +222,7 @@ TEST_P(MethodAgreement, TrigonometricAndIntervalDynamicsSearchesAgree) {
   std::mt19937 rng(100 + GetParam());
   Robot robot = GetParam() == 0 ? load_robot(test::data_path("robots/paper-3dof.json")) : random_robot(rng, GetParam());
   BoundsOptions o;
+  o.form = BoundForm::Paper;  // the paper's (8)-(9): what these tests assert
   o.tolerance = 1e-5;
   o.lambda_min_tolerance = 1e-5;  // both λm{M} searches, not just positivity
   for (const char* name : {"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"}) {
@@ -252,6 +257,7 @@ TEST(MassMatrixPositivity, PivotBoundProvesPositivityWithoutASearch) {
   const double rod3 = 4.8 * 0.4331 * 0.4331 / 3 + 0.5 * 0.4331 * 0.4331;
   EXPECT_NEAR(p.min_pivot, std::min({0.35, 17.4 * 0.4318 * 0.4318 / 3, rod3}), 1e-12);
   BoundsOptions o;
+  o.form = BoundForm::Paper;  // the paper's (8)-(9): what these tests assert
   o.tolerance = 1e-6;
   const BoundsReport r = compute_bounds(paper, o);
   const BoundConstant& lm = r.get("lambda_min_M");

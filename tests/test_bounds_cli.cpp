@@ -44,7 +44,8 @@ TEST(BoundsCli, BoundsFileFeedsCertifyAndIsCheckedAgainstTheRobot) {
   const fs::path dir = test::private_temp("bounds_cli_file");
   fs::create_directories(dir);
   const std::string paper_bounds = (dir / "paper.json").string(), puma_bounds = (dir / "puma.json").string();
-  ASSERT_EQ(rcgain_cli("bounds --robot " + test::data_path("robots/paper-3dof.json") + " --quiet --json " + paper_bounds, dir).code, 0);
+  // the paper case is certified in the paper's form (its "bounds_form")
+  ASSERT_EQ(rcgain_cli("bounds --robot " + test::data_path("robots/paper-3dof.json") + " --form paper --quiet --json " + paper_bounds, dir).code, 0);
   const std::string kase = test::data_path("cases/paper.json");
   const std::string direct = (dir / "direct.json").string(), viafile = (dir / "viafile.json").string();
   ASSERT_EQ(rcgain_cli("certify " + kase + " --quiet --json " + direct, dir).code, 0);

@@ -257,6 +257,7 @@ TEST(EigenAscent, ClimbsToALocalMaximumAboveDenseSampling) {
 TEST(HullEigen, SevenJointLargestEigenvalueIsSoundWhenStoppedEarly) {
   const Robot robot = load_robot(test::data_path("robots/panda.json"));
   BoundsOptions o;
+  o.form = BoundForm::Paper;  // the paper's (8)-(9): what these tests assert
   o.tolerance = 1e-3;
   o.max_seconds = 8;
   const BoundConstant c = compute_bound(robot, "lambda_max_M", o);

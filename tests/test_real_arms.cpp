@@ -24,10 +24,13 @@ namespace fs = std::filesystem;
 namespace rcgain {
 namespace {
 
-TuneOptions options_with_bounds(const Case& c, const std::string& robot) {
+/// The bundled bounds file of `robot` in `form` (data/bounds/ROBOT.json holds the norm form,
+/// ROBOT.paper.json the paper's).
+TuneOptions options_with_bounds(const Case& c, const std::string& robot, BoundForm form = BoundForm::Norm) {
   TuneOptions o;
-  o.bounds_file = test::data_path("bounds/" + robot + ".json");
+  o.bounds_file = test::data_path("bounds/" + robot + (form == BoundForm::Paper ? ".paper" : "") + ".json");
   o.given_bounds = load_bounds_file(o.bounds_file, c.sha256.at("robot"));
+  o.form = form;
   return o;
 }
 
@@ -75,20 +78,22 @@ TEST(RealArms, Puma560TunesWithinTheControlRateCaps) {
     for (std::size_t i = 0; i < s.peak_torque.size(); ++i) EXPECT_LE(s.peak_torque[i], 0.99 * s.torque_limits[i]) << s.name << i;
 }
 
-// At omega = 1 rad/s the start at rest needs about 60 N m on the wrist: the diagnosis finds it, its
-// number holds against random gain sets the certificate accepts, and the slowdown it proposes
-// makes tune succeed.
+// At omega = 1 rad/s, with the paper's form of the constants, the start at rest needs about 60 N m
+// on the wrist: the diagnosis finds it, its number holds against random gain sets the certificate
+// accepts, and the slowdown it proposes makes tune succeed. (In the norm form the case is
+// feasible at this speed: c1 = 52.4 against 571.)
 TEST(RealArms, Puma560FastReferenceDiagnosisIsRightAndItsRemedyWorks) {
   const fs::path dir = test::private_temp("real_arms_fast");
   fs::create_directories(dir);
   nlohmann::json doc = nlohmann::json::parse(read_file(test::data_path("cases/puma560.json")));
   doc["robot"] = test::data_path("robots/puma560.json");
-  doc["bounds"] = test::data_path("bounds/puma560.json");
+  doc["bounds"] = test::data_path("bounds/puma560.paper.json");
+  doc["bounds_form"] = "paper";
   doc["reference"]["omega"] = 1.0;
   const std::string fast = (dir / "fast.json").string();
   write_file_atomic(fast, doc.dump(2));
   const Case c = load_case(fast);
-  TuneOptions o = options_with_bounds(c, "puma560");
+  TuneOptions o = options_with_bounds(c, "puma560", BoundForm::Paper);
   o.max_outer = 2;  // the search cannot succeed; the diagnosis is what is tested
   const TuneResult r = tune(c, o);
   ASSERT_FALSE(r.success);
@@ -103,6 +108,7 @@ TEST(RealArms, Puma560FastReferenceDiagnosisIsRightAndItsRemedyWorks) {
   const std::vector<UsedConstant> k = design_constants(c, [&] {
     CertifyOptions co;
     co.given_bounds = o.given_bounds;
+    co.form = BoundForm::Paper;
     return co;
   }());
   const DesignScalars d = certify_gains(k, {1, 1e4, 1e4, 1e4}, ConstantsSource::Certified).design();
@@ -142,7 +148,7 @@ TEST(RealArms, Puma560FastReferenceDiagnosisIsRightAndItsRemedyWorks) {
   const std::string slowed = (dir / "slowed.json").string();
   write_file_atomic(slowed, doc.dump(2));
   const Case cs = load_case(slowed);
-  TuneOptions os = options_with_bounds(cs, "puma560");
+  TuneOptions os = options_with_bounds(cs, "puma560", BoundForm::Paper);
   os.verify_agreement = false;
   const TuneResult rs = tune(cs, os);
   EXPECT_FALSE(rs.diagnosis.infeasible());
@@ -153,16 +159,17 @@ TEST(RealArms, Puma560FastReferenceDiagnosisIsRightAndItsRemedyWorks) {
 using test::CliRun;
 using test::rcgain_cli;
 
-// UR5 (no rotor inertia in its URDF) and Panda at 1 kHz: (39) alone asks lambda_min(Kp) > c1 >= kg,
-// far above what the rate admits on their light wrists; tune exits 1 naming it, with the rate that
-// would do, and writes its diagnosis in the closest attempt's place.
-TEST(RealArms, Ur5AndPandaAtOneKilohertzAreDiagnosed) {
+// UR5 (no rotor inertia in its URDF) and Panda at 1 kHz with the paper's form of the constants:
+// (39) alone asks lambda_min(Kp) > c1 >= kg, far above what the rate admits on their light wrists;
+// tune exits 1 naming it, with the rate that would do, and writes its diagnosis in the closest
+// attempt's place.
+TEST(RealArms, Ur5AndPandaAtOneKilohertzAreDiagnosedInThePapersForm) {
   const fs::path dir = test::private_temp("real_arms_cli");
   fs::create_directories(dir);
   for (const char* robot : {"ur5", "panda"}) {
     const std::string out = (dir / robot).string();
     const CliRun r = rcgain_cli(std::string("tune ") + test::data_path(std::string("cases/") + robot + ".json") +
-                                    " --bounds " + test::data_path(std::string("bounds/") + robot + ".json") +
+                                    " --form paper --bounds " + test::data_path(std::string("bounds/") + robot + ".paper.json") +
                                     " --no-plots --quiet --out " + out,
                                 dir);
     EXPECT_EQ(r.code, 1) << robot << r.out << r.err;
@@ -182,7 +189,7 @@ TEST(RealArms, Ur5AndPandaAtOneKilohertzAreDiagnosed) {
   }
   // the numbers: Kp's bound is 1.01 c1 and the rate is where the cap reaches it
   const Case c = load_case(test::data_path("cases/ur5.json"));
-  const TuneResult r = tune(c, options_with_bounds(c, "ur5"));
+  const TuneResult r = tune(c, options_with_bounds(c, "ur5", BoundForm::Paper));
   ASSERT_FALSE(r.success);
   ASSERT_EQ(r.diagnosis.findings.size(), 1u);
   const Finding& f = r.diagnosis.findings[0];
@@ -190,7 +197,8 @@ TEST(RealArms, Ur5AndPandaAtOneKilohertzAreDiagnosed) {
   const double mu = min_inertia_along(build_model(c.robot), c.reference);
   EXPECT_NEAR(f.limit, rate_gain_caps(1000, mu, 0.01).first, 1e-9 * f.limit);
   CertifyOptions co;
-  co.given_bounds = options_with_bounds(c, "ur5").given_bounds;
+  co.given_bounds = options_with_bounds(c, "ur5", BoundForm::Paper).given_bounds;
+  co.form = BoundForm::Paper;
   const double c1 = certify_gains(design_constants(c, co), {1, 1e4, 1e4, 1e4}, ConstantsSource::Certified).design().c1;
   EXPECT_NEAR(f.needed, 1.01 * c1, 1e-9 * c1);
   double rate = 0;
@@ -201,15 +209,71 @@ TEST(RealArms, Ur5AndPandaAtOneKilohertzAreDiagnosed) {
   EXPECT_GE(rate_gain_caps(rate, mu, 0.01).first, f.needed);
   nlohmann::json doc = nlohmann::json::parse(read_file(test::data_path("cases/ur5.json")));
   doc["robot"] = test::data_path("robots/ur5.urdf");
-  doc["bounds"] = test::data_path("bounds/ur5.json");
+  doc["bounds"] = test::data_path("bounds/ur5.paper.json");
+  doc["bounds_form"] = "paper";
   for (const auto& [factor, feasible] : {std::pair{1.002, true}, std::pair{0.99, false}}) {
     doc["control"]["rate"] = rate * factor;
     const std::string f2 = (dir / "rate.json").string();
     write_file_atomic(f2, doc.dump(2));
     const Case c2 = load_case(f2);
-    TuneOptions o2 = options_with_bounds(c2, "ur5");
+    TuneOptions o2 = options_with_bounds(c2, "ur5", BoundForm::Paper);
     o2.diagnose_only = true;
     EXPECT_EQ(tune(c2, o2).diagnosis.infeasible(), !feasible) << rate * factor;
+  }
+  fs::remove_all(dir);
+}
+
+// The same arms in the norm form (the cases' default): c1 falls from 581 to 67 on the UR5 and the
+// Panda's (39) holds at its 1 kHz cap; the UR5 still fails (39) at its wrist's rate cap, the Panda
+// (40) by 8 % (Kd 9.42 needed, 8.74 allowed). The rate each diagnosis proposes, followed, removes
+// every finding; 1 % below it does not.
+TEST(RealArms, TheNormFormMovesBothArmsTowardTheirRate) {
+  const fs::path dir = test::private_temp("real_arms_norm");
+  fs::create_directories(dir);
+  for (const char* robot : {"ur5", "panda"}) {
+    const Case c = load_case(test::data_path(std::string("cases/") + robot + ".json"));
+    ASSERT_EQ(c.bounds_form, BoundForm::Norm);
+    const TuneOptions o = options_with_bounds(c, robot);
+    CertifyOptions co, cp;
+    co.given_bounds = o.given_bounds;
+    cp.given_bounds = options_with_bounds(c, robot, BoundForm::Paper).given_bounds;
+    cp.form = BoundForm::Paper;
+    const double c1 = certify_gains(design_constants(c, co), {1, 1e4, 1e4, 1e4}, ConstantsSource::Certified).design().c1;
+    const double c1p = certify_gains(design_constants(c, cp), {1, 1e4, 1e4, 1e4}, ConstantsSource::Certified).design().c1;
+    EXPECT_LT(c1, 0.15 * c1p) << robot;  // ur5 67.2 against 581; panda about 75 against 608
+    TuneOptions od = o;
+    od.diagnose_only = true;
+    const TuneResult r = tune(c, od);
+    ASSERT_TRUE(r.diagnosis.infeasible()) << robot;
+    const Finding& f = r.diagnosis.findings.front();
+    const double mu = min_inertia_along(build_model(c.robot), c.reference);
+    if (std::string(robot) == "ur5") {
+      EXPECT_EQ(f.kind, "kp-box");
+      EXPECT_NEAR(f.needed, 1.01 * c1, 1e-9 * c1);
+    } else {
+      EXPECT_EQ(f.kind, "kd-box");  // (39) holds within the cap
+      EXPECT_LT(1.01 * c1, rate_gain_caps(1000, mu, 0.01).first);
+      EXPECT_GT(f.needed, f.limit);
+      EXPECT_LT(f.needed, 1.2 * f.limit);
+    }
+    for (const Finding& g : r.diagnosis.findings) EXPECT_TRUE(std::isfinite(g.needed)) << robot << " " << g.text;
+    double rate = 0;
+    for (const Remedy& m : r.diagnosis.remedies)
+      if (m.kind == "control-rate") rate = m.value;
+    ASSERT_GT(rate, 1000) << robot;
+    nlohmann::json doc = nlohmann::json::parse(read_file(test::data_path(std::string("cases/") + robot + ".json")));
+    doc["robot"] = c.robot_file;
+    doc["bounds"] = c.bounds_file;
+    if (doc.contains("reference") && doc["reference"].is_string()) doc["reference"] = c.reference_file;
+    for (const auto& [factor, feasible] : {std::pair{1.002, true}, std::pair{0.99, false}}) {
+      doc["control"]["rate"] = rate * factor;
+      const std::string f2 = (dir / (std::string(robot) + "-rate.json")).string();
+      write_file_atomic(f2, doc.dump(2));
+      const Case c2 = load_case(f2);
+      TuneOptions o2 = options_with_bounds(c2, robot);
+      o2.diagnose_only = true;
+      EXPECT_EQ(tune(c2, o2).diagnosis.infeasible(), !feasible) << robot << " at " << rate * factor << " Hz";
+    }
   }
   fs::remove_all(dir);
 }

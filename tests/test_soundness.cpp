@@ -100,6 +100,7 @@ std::string paper_urdf_with_axes(double eps) {
 
 TEST(Soundness, AxesNearMinusZMatchKdlAndKeepTheirBounds) {
   BoundsOptions o;
+  o.form = BoundForm::Paper;  // the paper's (8)-(9): what these tests assert
   o.tolerance = 1e-6;
   const Robot exact = parse_robot_urdf(paper_urdf_with_axes(0.0), "exact.urdf");
   const BoundsReport ref = compute_bounds(exact, o);
@@ -148,6 +149,7 @@ TEST(Soundness, CadExportAxisIsFiniteAndExact) {
   for (std::size_t k; (k = text.find("<axis xyz=\"0 0 1\"/>")) != std::string::npos;)
     text.replace(k, std::string("<axis xyz=\"0 0 1\"/>").size(), "<axis xyz=\"0 -1.2246e-16 -1\"/>");
   BoundsOptions o;
+  o.form = BoundForm::Paper;  // the paper's (8)-(9): what these tests assert
   o.tolerance = 1e-6;
   o.lambda_min_tolerance = 1e-6;
   const BoundsReport b = compute_bounds(parse_robot_urdf(text, "cad.urdf"), o);
@@ -165,6 +167,7 @@ TEST(Soundness, NonFiniteModelIsAnErrorNeverABound) {
   Robot r = load_robot(test::data_path("robots/paper-3dof.json"));
   r.joints[1].link.mass = std::numeric_limits<double>::quiet_NaN();
   BoundsOptions o;
+  o.form = BoundForm::Paper;  // the paper's (8)-(9): what these tests assert
   o.tolerance = 1e-3;
   for (const char* name : {"kg", "lambda_max_M", "lambda_min_M"}) {
     try {
@@ -253,6 +256,7 @@ Robot scaled_paper_arm(double s) {
 TEST(Soundness, CompleteMeansTheRelativeToleranceIsMetAtAnyScale) {
   // scaled by 1e-10, λm was 3.3 % off at --tol 1e-3 and said complete; by 1e-160, λM 88×
   BoundsOptions o;
+  o.form = BoundForm::Paper;  // the paper's (8)-(9): what these tests assert
   o.tolerance = 1e-3;
   o.lambda_min_tolerance = 1e-3;
   const BoundsReport ref = compute_bounds(scaled_paper_arm(1.0), o);
@@ -343,7 +347,8 @@ TEST(Soundness, MaxSecondsBoundsTheWholeCall) {
   r.payload.mass_max = 2;
   r.payload.com = {0, 0, 0.1};
   BoundsOptions o;
-  o.tolerance = 1e-9;
+  o.form = BoundForm::Paper;  // the paper's (8)-(9): what these tests assert
+  o.tolerance = 1e-12;  // unreachable in the second given: the limit, not the tolerance, must end it
   o.max_seconds = 1;
   // before: 1 s per payload mass plus ~1.6 s of set-up for each, 5.2 s in all
   const BoundConstant kc2 = compute_bound(r, "kc2", o);

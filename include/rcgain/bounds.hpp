@@ -1,7 +1,12 @@
-// Certified bound constants of PAPER.md, Property 2 (expressions (8)–(9)):
-//   kg  = n  · max |∂g_i/∂q_j|,        kM  = n² · max |∂M_ij/∂q_k|,
-//   kc1 = n² · max |c_ijk|,             kc2 = n³ · max |∂c_ijk/∂q_l|,
-//   λM{M} = max λmax(M(q)),             λm{M} = min λmin(M(q)),
+// Certified bound constants of Property 2 (docs/method.md), in one of two forms (BoundForm):
+//   the paper's entrywise form, expressions (8)–(9):
+//     kg  = n  · max |∂g_i/∂q_j|,        kM  = n² · max |∂M_ij/∂q_k|,
+//     kc1 = n² · max |c_ijk|,             kc2 = n³ · max |∂c_ijk/∂q_l|,
+//   the norm form (the default; docs/soundness.md has the proof that Property 2 holds with it):
+//     kg  = sup_q ‖∂g/∂q‖_F,  kM  = sup_q ‖∂M/∂q‖_F,  kc1 = sup_q ‖c‖_F,  kc2 = sup_q ‖∂c/∂q‖_F
+//     (Frobenius norms of the 2-, 3- and 4-index tensors, each ≥ the tensor's multilinear operator
+//     norm, which is what Property 2 needs, and ≤ the paper's form),
+//   and in both  λM{M} = max λmax(M(q)),  λm{M} = min λmin(M(q)),
 // maxima over all indices and the whole torus (boxes [−π⁺, π⁺]ⁿ with π⁺ the double above π, so
 // the periodic functions are covered exactly) and over the payload-mass range.
 // Each is a branch and bound over boxes of joint angles giving a sound upper bound (a sound lower
@@ -27,6 +32,41 @@ enum class BoundMethod {
   IntervalDynamics,  ///< the dynamics in interval-gradient arithmetic, mean-value forms (the second algorithm)
 };
 
+/// Which quantity kg, kM, kc1 and kc2 bound (λM{M} and λm{M} are the same in both forms). Both
+/// satisfy Property 2, so both certify; the norm form is never larger (on the bundled 6- and 7-joint
+/// arms 5–150× smaller) and is the default everywhere but the paper's own case.
+enum class BoundForm {
+  Paper,  ///< n^k times the largest entry of the derivative tensor (the paper's (8)–(9))
+  Norm,   ///< Frobenius norms of ∂g/∂q, ∂M/∂q, c and ∂c/∂q
+};
+
+/// Why the norm form satisfies Property 2 (docs/soundness.md has the same with the paper's (8)–(9)).
+/// Property 2 asks, with Euclidean norms, for all x, y, z, v, w ∈ ℝⁿ:
+///   (a) ‖g(x) − g(y)‖ ≤ kg‖x − y‖,           (b) ‖(M(x) − M(y))z‖ ≤ kM‖x − y‖‖z‖,
+///   (c) ‖C(x, y)z‖ ≤ kc1‖y‖‖z‖,              (d) ‖C(x, z)w − C(y, v)w‖ ≤ kc1‖z − v‖‖w‖ + kc2‖z‖‖x − y‖‖w‖.
+/// For a tensor T with k indices, |Σ T_{i1…ik} u1_{i1}⋯uk_{ik}| ≤ ‖T‖_F ‖u1‖⋯‖uk‖ (Cauchy–Schwarz on
+/// T and u1 ⊗ … ⊗ uk, whose Frobenius norm is the product of the norms). Along q_s = y + s(x − y)
+/// (the functions are 2π-periodic, so their sup over ℝⁿ is the sup over the torus the searches cover):
+///   (a) g(x) − g(y) = ∫₀¹ ∂g/∂q(q_s)(x − y) ds, so kg = sup ‖∂g/∂q‖₂ serves, and ‖·‖₂ ≤ ‖·‖_F;
+///   (b) (M(x) − M(y))z = ∫₀¹ Σ_k (x − y)_k ∂_k M(q_s) z ds, and ‖·‖ = sup_{‖u‖=1} Σ u_i ∂_kM_ij z_j (x−y)_k
+///       ≤ ‖∂M(q_s)‖_F ‖x − y‖‖z‖;
+///   (c) (C(x, y)z)_k = Σ_ij c_ijk(x) y_i z_j, so ‖C(x, y)z‖ ≤ ‖c(x)‖_F ‖y‖‖z‖;
+///   (d) C(x, z)w − C(y, v)w = C(y, z − v)w + (C(x, z) − C(y, z))w; the first is (c), the second
+///       ∫₀¹ Σ_ijl ∂_l c_ijk(q_s)(x − y)_l z_i w_j ds ≤ sup ‖∂c‖_F ‖x − y‖‖z‖‖w‖.
+/// Never above the paper's form: ‖T‖_F ≤ √(entries)·max|T_…|, i.e. ≤ n^{3/2} max for ∂M and c
+/// (the paper multiplies by n²), ≤ n² max for ∂c (n³), and ≤ n max for ∂g/∂q (n).
+/// Each is affine in the payload mass, so its norm is convex in it: the maximum over a mass range
+/// is at its ends, as for the paper's form. The sums of squares are bounded soundly, rounding
+/// included (sum_of_squares.hpp), and the square root of the bound is rounded up.
+
+/// "paper" or "norm" (the names in JSON, on the command line and in Python).
+const char* to_string(BoundForm form);
+/// The form named `name`; throws std::invalid_argument for any other name.
+BoundForm bound_form_from_string(const std::string& name);
+/// The definition of constant `name` ("kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M") in
+/// `form`, in words, for reports and JSON: no number without its definition.
+std::string constant_definition(const std::string& name, BoundForm form);
+
 /// The most worker threads a search may start (more only costs memory and may fail to start).
 constexpr int kMaxThreads = 256;
 
@@ -37,6 +77,7 @@ struct BoundsOptions {
   double max_seconds = std::numeric_limits<double>::infinity();
   int threads = 0;          ///< 0: all hardware threads
   BoundMethod method = BoundMethod::Trigonometric;
+  BoundForm form = BoundForm::Norm;  ///< the quantity kg, kM, kc1, kc2 bound
   /// λm{M} enters none of (38)–(40) nor γ: the certificate needs only M(q) ≻ 0 for every q. By
   /// default (empty) that is all that is established — by the pivot bound of mass_matrix_pivots,
   /// or, where it fails, by a search stopped as soon as its lower bound is positive — and the
@@ -55,6 +96,7 @@ struct BoundsOptions {
 /// One certified constant.
 struct BoundConstant {
   std::string name;      ///< "kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"
+  BoundForm form = BoundForm::Paper;  ///< the quantity bounded (constant_definition)
   bool is_lower = false;  ///< true for lambda_min_M: `bound` is a certified lower bound
   double bound = 0;       ///< certified upper bound (lower bound when is_lower)
   double attained = 0;    ///< value attained at at_q (with the payload mass at_mass)
@@ -95,6 +137,8 @@ struct BoundsReport {
   std::vector<BoundConstant> constants;  ///< kg, kM, kc1, kc2, lambda_max_M, lambda_min_M
   double tolerance = 0;
   BoundMethod method = BoundMethod::Trigonometric;
+  BoundForm form = BoundForm::Paper;  ///< the form of kg, kM, kc1, kc2
+  std::optional<double> lambda_min_tolerance;  ///< as asked (BoundsOptions), for the record
   double seconds = 0;
   PositivityProof positivity;  ///< the pivot bound (mass_matrix_pivots)
   bool complete() const;

@@ -45,6 +45,9 @@ struct Case {
   /// no --bounds, --tol or --max-seconds asks otherwise ("" when the case names none).
   std::string bounds_file;
   std::optional<BoundsReport> bounds;
+  /// "bounds_form": "norm" (the default) or "paper": the form of kg, kM, kc1, kc2 the case is
+  /// certified with (bounds.hpp). A bounds file the case names must be in this form.
+  BoundForm bounds_form = BoundForm::Norm;
   nlohmann::json simulation = nlohmann::json::object();  ///< the "simulation" object, read by simulate.hpp
   std::map<std::string, std::string> sha256;              ///< of every input file, by role
 };

@@ -53,6 +53,8 @@ struct Certificate {
   /// Names of the certified constants that stopped before their tolerance.
   std::vector<std::string> incomplete_bounds() const;
 
+  /// The form of the certified constants kg, kM, kc1, kc2 (none for reported constants).
+  std::optional<BoundForm> form() const;
   double value(const std::string& name) const;
   const Condition& condition(const std::string& id) const;
   DesignScalars design() const;
@@ -60,7 +62,10 @@ struct Certificate {
 
 struct CertifyOptions {
   ConstantsSource source = ConstantsSource::Certified;
-  BoundsOptions bounds;  ///< for the bounds computed here (no `given_bounds`)
+  BoundsOptions bounds;  ///< for the bounds computed here (no `given_bounds`); its form is `form`'s
+  /// The form of kg, kM, kc1, kc2 (bounds.hpp); unset: the case's "bounds_form". Given bounds must
+  /// be in it.
+  std::optional<BoundForm> form;
   /// Certified constants computed before (`rcgain bounds --json`, read by load_bounds_file, which
   /// checks the robot's SHA-256); used instead of a new search. `bounds_file` names it in reports.
   std::optional<BoundsReport> given_bounds;

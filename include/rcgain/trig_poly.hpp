@@ -61,8 +61,9 @@ TrigPoly compact(const TrigPoly& p);
 /// index in `family` of output k's first member. (The bound constants' families repeat the same
 /// function under different indices, mathematically equal and differing only in rounding: kc2 of
 /// a random 7-joint robot has 798 non-zero members, 497 of them distinct.)
+/// assignment[e] (if not null): the output that family member e went into.
 std::vector<TrigPoly> merge_equal_up_to_sign(const std::vector<TrigPoly>& family, double relative,
-                                             std::vector<int>* origin = nullptr);
+                                             std::vector<int>* origin = nullptr, std::vector<int>* assignment = nullptr);
 
 /// Half-turn symmetries of the spectrum: M(q + π e_l) = D M(q) D for a sign matrix D when every
 /// entry M_ij with D_iD_j = 1 has no odd-frequency terms in joint l (cos q_l, sin q_l change sign

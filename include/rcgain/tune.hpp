@@ -53,7 +53,8 @@ struct TuneOptions {
   std::optional<double> target_gamma, kp;  ///< the paper's form: fix Kp and γ, minimise λm{Kd}
   GainBox box;
   int max_outer = 20;
-  BoundsOptions bounds;                      ///< for bounds computed here
+  BoundsOptions bounds;                      ///< for bounds computed here (its form is `form`'s)
+  std::optional<BoundForm> form;             ///< of kg, kM, kc1, kc2; unset: the case's "bounds_form"
   std::optional<BoundsReport> given_bounds;  ///< certified constants read from a bounds file instead
   std::string bounds_file;                   ///< its path (reported in the certificate)
   bool verify_agreement = true;

@@ -201,15 +201,26 @@ void add_bounds_source(CLI::App* sub, BoundsSource& s) {
   s.max_seconds_option =
       sub->add_option("--max-seconds", s.max_seconds, "time budget of the bound search done here (sound but looser when it runs out)")
           ->check(positive_number());
+  sub->add_option("--form", s.form,
+                  "form of the bound constants: norm (Frobenius norms) or paper (n^k times the largest "
+                  "entry); default: the case's \"bounds_form\", else norm")
+      ->check(CLI::IsMember({"norm", "paper"}));
 }
 
 void apply_bounds_source(const BoundsSource& s, const Case& c, bool quiet, CertifyOptions& co) {
+  const BoundForm form = s.form.empty() ? c.bounds_form : bound_form_from_string(s.form);
+  co.form = form;
   if (!s.file.empty()) {
     co.given_bounds = load_bounds_file(s.file, c.sha256.at("robot"));
     co.bounds_file = s.file;
+    if (co.given_bounds->form != form)
+      throw InputError(s.file, "/form",
+                       std::string("holds the ") + to_string(co.given_bounds->form) + " form of the constants, not the " +
+                           to_string(form) + " form asked for (--form, or the case's \"bounds_form\")");
     return;
   }
-  if (c.bounds && !s.search_asked()) {
+  // the case's bounds file serves unless a search or another form is asked for
+  if (c.bounds && !s.search_asked() && c.bounds->form == form) {
     // the case's own constants (read and checked with the case): on a 7-joint arm the default
     // search at 1e-6 runs for hours, where its bounds file answers at once
     const CertifyOptions own = case_certify_options(c);
@@ -223,6 +234,7 @@ void apply_bounds_source(const BoundsSource& s, const Case& c, bool quiet, Certi
   co.bounds = bounds_progress(quiet);
   co.bounds.tolerance = s.tol;
   co.bounds.max_seconds = s.max_seconds;
+  co.bounds.form = form;
 }
 
 void add_design_command_options(CLI::App* sub, DesignCommandOptions& o, const std::string& out_help) {
@@ -242,6 +254,7 @@ Case read_design_case(const DesignCommandOptions& o, TuneOptions& to) {
   CertifyOptions co;
   apply_bounds_source(o.bounds, c, o.quiet, co);
   to.bounds = co.bounds;
+  to.form = co.form;
   to.given_bounds = co.given_bounds;
   to.bounds_file = co.bounds_file;
   to.margin = o.margin;

@@ -51,6 +51,7 @@ struct BoundsSource {
   std::string file;
   double tol = 1e-6;
   double max_seconds = std::numeric_limits<double>::infinity();
+  std::string form;  ///< --form: "norm" or "paper" ("": the case's "bounds_form")
   const CLI::Option* tol_option = nullptr;          ///< --tol, to tell whether it was given
   const CLI::Option* max_seconds_option = nullptr;  ///< --max-seconds
   /// --tol or --max-seconds was given: a search is asked for.

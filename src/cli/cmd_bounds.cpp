@@ -1,4 +1,4 @@
-// rcgain bounds --robot FILE [--tol X] [--max-seconds S] [--threads N] [--method trig|dynamics] [--json OUT] [--quiet]
+// rcgain bounds --robot FILE [--form norm|paper] [--tol X] [--max-seconds S] [--threads N] [--method trig|dynamics] [--json OUT] [--quiet]
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -20,6 +20,7 @@ struct BoundsCliOptions {
   double max_seconds = std::numeric_limits<double>::infinity();
   int threads = 0;
   std::string method = "trig";
+  std::string form = "norm";
   double lambda_min_tol = 0;
   bool quiet = false;
 };
@@ -34,6 +35,9 @@ void print_bounds_table(const BoundsReport& r) {
     std::printf("%-14s %2s %15.9g %18.9g %10.2e %9ld %8.3f  [%s]%s\n", c.name.c_str(), c.is_lower ? ">=" : "<=", c.bound,
                 c.attained, c.gap, c.boxes, c.seconds, at.c_str(), c.complete ? "" : "  (tolerance not met)");
   }
+  std::printf("form %s: kg, kM, kc1, kc2 are %s\n", to_string(r.form),
+              r.form == BoundForm::Paper ? "n^k times the largest entry (the paper's (8)-(9))"
+                                         : "Frobenius norms ||dg/dq||_F, ||dM/dq||_F, ||c||_F, ||dc/dq||_F");
   std::printf("tolerance %.1e, %s, %.3f s\n", r.tolerance, r.complete() ? "complete" : "INCOMPLETE (tolerance not met within the time limit; bounds sound)", r.seconds);
 }
 
@@ -48,6 +52,10 @@ void add_bounds(CLI::App& app, int& exit_code) {
                   "trig (default: trigonometric-polynomial form, Taylor boxes) or dynamics (interval dynamics, mean-value "
                   "forms; slower, an independent check)")
       ->check(CLI::IsMember({"trig", "dynamics"}));
+  sub->add_option("--form", o->form,
+                  "norm (default: Frobenius norms of dg/dq, dM/dq, c, dc/dq) or paper (n^k times the "
+                  "largest entry, the paper's (8)-(9)); both satisfy Property 2, norm is never larger")
+      ->check(CLI::IsMember({"norm", "paper"}));
   sub->add_option("--lambda-min-tol", o->lambda_min_tol,
                   "search lambda_min(M) to this tolerance (default: only prove M(q) > 0, all the certificate needs)")
       ->check(in_range(1e-12, 1.0));
@@ -63,6 +71,7 @@ void add_bounds(CLI::App& app, int& exit_code) {
     bo.max_seconds = o->max_seconds;
     bo.threads = o->threads;
     bo.method = o->method == "dynamics" ? BoundMethod::IntervalDynamics : BoundMethod::Trigonometric;
+    bo.form = bound_form_from_string(o->form);
     if (o->lambda_min_tol > 0) bo.lambda_min_tolerance = o->lambda_min_tol;
     if (!o->json.empty()) check_writable(o->json);
     BoundsReport r = compute_bounds(robot, bo);

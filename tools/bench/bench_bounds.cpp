@@ -27,6 +27,7 @@ void report(benchmark::State& st, const rcgain::BoundsReport& r) {
 void BM_bounds_paper_arm(benchmark::State& st) {
   rcgain::Robot robot = load("robots/paper-3dof.json");
   rcgain::BoundsOptions o;
+  o.form = rcgain::BoundForm::Paper;
   o.tolerance = std::pow(10.0, -static_cast<double>(st.range(0)));
   rcgain::BoundsReport r;
   for (auto _ : st) r = rcgain::compute_bounds(robot, o);
@@ -37,6 +38,7 @@ BENCHMARK(BM_bounds_paper_arm)->DenseRange(2, 6)->Unit(benchmark::kMillisecond)-
 void BM_bounds_puma560(benchmark::State& st) {
   rcgain::Robot robot = load("robots/puma560.json");
   rcgain::BoundsOptions o;
+  o.form = rcgain::BoundForm::Paper;
   o.tolerance = std::pow(10.0, -static_cast<double>(st.range(0)));
   o.max_seconds = static_cast<double>(st.range(1));
   rcgain::BoundsReport r;

@@ -47,6 +47,7 @@ int main(int argc, char** argv) {
       robot = rcgain::load_robot(robot_file);
     }
     rcgain::BoundsOptions o;
+    o.form = rcgain::BoundForm::Paper;
     o.tolerance = tol;
     o.max_seconds = max_seconds;
     r = rcgain::compute_bounds(robot, o);
