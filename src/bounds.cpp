@@ -1090,7 +1090,26 @@ BranchAndBoundSummary run_search(const PreparedSearch& p, const BranchAndBoundOp
     so.free = p.free;
     so.n_joints = p.model.n;
     so.tail_fraction = bo.tolerance / 4;  // at most a quarter of the gap the search is asked to close
-    return max_sum_of_squares(p.polys, p.weights, so, bo);
+    BranchAndBoundSummary s = max_sum_of_squares(p.polys, p.weights, so, bo);
+    if (!s.complete) {
+      // A search the time limit stopped is capped by F ≤ (Σ w)·max_e f_e², the entries' largest
+      // magnitude from their own (fast) search: √(Σ w) ≤ n^{k/2} for a k-index tensor, at most the
+      // paper's factor, so the norm form stays below the paper's form of the same search. Its time:
+      // a tenth of the call's limit, at most 1 s.
+      BranchAndBoundOptions cap = bo;
+      cap.budget = nullptr;
+      cap.progress = {};
+      cap.max_seconds = std::min(1.0, std::isfinite(bo.max_seconds) ? 0.1 * bo.max_seconds : 1.0);
+      const BranchAndBoundSummary m = trig_search(p.polys, p.model.n, cap);
+      I W(0.0);
+      for (double w : p.weights) W += I(w);
+      const double capF = (W * square(I(m.upper))).upper();
+      if (capF < s.upper) {
+        s.upper = std::max(capF, s.attained);
+        s.gap = s.attained != 0 ? (s.upper - s.attained) / std::fabs(s.attained) : s.upper - s.attained;
+      }
+    }
+    return s;
   }
   if (!eigen) return trig_search(p.polys, p.model.n, bo);
   // half the circle for each joint whose half turn leaves the spectrum (nearly) unchanged

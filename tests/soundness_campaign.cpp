@@ -50,6 +50,8 @@ struct Outcome {
   double kdl_rel = 0;  ///< max relative difference of M and g against KDL
   bool kdl_ok = true;
   int violations = 0, incomplete = 0, checked = 0;
+  int above_paper = 0;  ///< complete norm-form constants above the paper form's (counted in violations too)
+  int above_paper_stopped = 0;  ///< the same where a time limit stopped either search (sound: not a violation)
   std::string detail;  ///< the first violation or error, in words
   bool error = false;
   double seconds = 0;
@@ -159,9 +161,38 @@ Outcome check_robot(int index, int n, const Options& o) {
     bo.tolerance = o.tol;
     bo.max_seconds = o.max_seconds;
     bo.threads = 1;
-    for (const char* name : {"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"}) {
+    // the paper's form (all six constants), then the norm form of kg, kM, kc1, kc2, each against
+    // its own sampled maximum, and the norm form never above the paper's
+    std::map<std::string, BoundConstant> paper_bound;
+    struct Check {
+      const char* name;
+      BoundForm form;
+    };
+    std::vector<Check> checks;
+    for (const char* name : {"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"}) checks.push_back({name, BoundForm::Paper});
+    for (const char* name : {"kg", "kM", "kc1", "kc2"}) checks.push_back({name, BoundForm::Norm});
+    for (const auto& [name, form] : checks) {
+      bo.form = form;
       const BoundConstant c = compute_bound(robot, name, bo);
-      const double s = test::sampled_max(robot, name, o.samples, rng, 5);
+      const double s = test::sampled_max(robot, name, o.samples, rng, 5, form);
+      // the norm of a tensor is at most the paper's n^k times its largest entry, so two complete
+      // searches (each within its tolerance of the truth) must keep that order; a search the time
+      // limit stopped is sound but may be looser than the other form's, and is only counted
+      if (form == BoundForm::Paper) paper_bound[name] = c;
+      else if (c.bound > paper_bound[name].bound) {
+        if (c.complete && paper_bound[name].complete) {
+          ++out.violations;
+          ++out.above_paper;
+          if (out.detail.empty()) {
+            std::ostringstream m;
+            m.precision(17);
+            m << name << ": norm form " << c.bound << " above the paper's " << paper_bound[name].bound << " (robot " << index << ")";
+            out.detail = m.str();
+          }
+        } else {
+          ++out.above_paper_stopped;
+        }
+      }
       ++out.checked;
       if (!c.complete) ++out.incomplete;
       // upper bounds: bound ≥ sampled max; λm: bound ≤ −(sampled max of −λmin)
@@ -174,7 +205,8 @@ Outcome check_robot(int index, int n, const Options& o) {
         if (out.detail.empty()) {
           std::ostringstream m;
           m.precision(17);
-          m << name << ": certified " << (c.is_lower ? "lower " : "upper ") << c.bound << ", sampled " << (c.is_lower ? -s : s)
+          m << name << " (" << to_string(form) << " form): certified " << (c.is_lower ? "lower " : "upper ") << c.bound
+            << ", sampled " << (c.is_lower ? -s : s)
             << " (robot " << index << ")";
           out.detail = m.str();
         }
@@ -259,7 +291,7 @@ int main(int argc, char** argv) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   struct Row {
-    int robots = 0, constants = 0, violations = 0, incomplete = 0, kdl_bad = 0, errors = 0;
+    int robots = 0, constants = 0, violations = 0, incomplete = 0, kdl_bad = 0, errors = 0, above_paper = 0, above_stopped = 0;
     double worst_margin = 1e300, kdl_worst = 0, seconds = 0;
   };
   std::map<std::pair<int, std::string>, Row> rows;
@@ -270,6 +302,8 @@ int main(int argc, char** argv) {
       ++w->robots;
       w->constants += r.checked;
       w->violations += r.violations;
+      w->above_paper += r.above_paper;
+      w->above_stopped += r.above_paper_stopped;
       w->incomplete += r.incomplete;
       w->kdl_bad += r.kdl_ok ? 0 : 1;
       w->errors += r.error ? 1 : 0;
@@ -282,18 +316,19 @@ int main(int argc, char** argv) {
   }
   std::ostringstream md;
   char buf[512];
-  md << "| n | robots | kind | constants checked | violations | model vs KDL, worst rel. | KDL disagreements | errors | "
+  md << "| n | robots | kind | constants checked (paper's form and norm form) | violations | of them norm form above the paper's, both complete | "
+        "norm form above the paper's, a search stopped by the time limit (sound) | model vs KDL, worst rel. | KDL disagreements | errors | "
         "incomplete (time limit) | smallest (bound − sampled)/sampled | CPU s |\n";
-  md << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& [key, w] : rows) {
-    std::snprintf(buf, sizeof buf, "| %d | %d | %s | %d | %d | %.1e | %d | %d | %d | %.2e | %.0f |\n", key.first, w.robots,
-                  key.second.c_str(), w.constants, w.violations, w.kdl_worst, w.kdl_bad, w.errors, w.incomplete,
-                  w.worst_margin, w.seconds);
+    std::snprintf(buf, sizeof buf, "| %d | %d | %s | %d | %d | %d | %d | %.1e | %d | %d | %d | %.2e | %.0f |\n", key.first, w.robots,
+                  key.second.c_str(), w.constants, w.violations, w.above_paper, w.above_stopped, w.kdl_worst, w.kdl_bad, w.errors,
+                  w.incomplete, w.worst_margin, w.seconds);
     md << buf;
   }
-  std::snprintf(buf, sizeof buf, "| all | %d | | %d | %d | %.1e | %d | %d | %d | %.2e | %.0f |\n", total.robots, total.constants,
-                total.violations, total.kdl_worst, total.kdl_bad, total.errors, total.incomplete, total.worst_margin,
-                total.seconds);
+  std::snprintf(buf, sizeof buf, "| all | %d | | %d | %d | %d | %d | %.1e | %d | %d | %d | %.2e | %.0f |\n", total.robots,
+                total.constants, total.violations, total.above_paper, total.above_stopped, total.kdl_worst, total.kdl_bad,
+                total.errors, total.incomplete, total.worst_margin, total.seconds);
   md << buf;
   std::snprintf(buf, sizeof buf,
                 "\n%d robots (%d with n = 2..4, %d with n = 5..7), seed %u, tolerance %.0e, time limit %.3g s on each robot's whole search, "

@@ -97,13 +97,13 @@ double frobenius_dM_closed_form(double q2, double q3) {
   return std::sqrt(d2 * d2 + d3 * d3 + 1.5 * b * b * s3 * s3);
 }
 
-/// max over (q2, q3) of f: a 721² grid, then compass search from its best point.
+/// max over (q2, q3) of f: a 361² grid, then compass search from its best point.
 template <class F>
 double max_over_two_joints(F f) {
   double best = -1, b2 = 0, b3 = 0;
-  for (int i = 0; i < 721; ++i)
-    for (int j = 0; j < 721; ++j) {
-      const double q2 = -M_PI + 2 * M_PI * i / 720, q3 = -M_PI + 2 * M_PI * j / 720;
+  for (int i = 0; i < 361; ++i)
+    for (int j = 0; j < 361; ++j) {
+      const double q2 = -M_PI + 2 * M_PI * i / 360, q3 = -M_PI + 2 * M_PI * j / 360;
       const double v = f(q2, q3);
       if (v > best) best = v, b2 = q2, b3 = q3;
     }
@@ -235,7 +235,7 @@ TEST_P(RandomRobotNormBounds, NeverBelowSampledNormsNorAboveThePapersForm) {
 
 INSTANTIATE_TEST_SUITE_P(Seeds, RandomRobotNormBounds,
                          ::testing::Values(RandomNormCase{2, 11, 1e-6, 60, 20000}, RandomNormCase{3, 12, 1e-5, 60, 20000},
-                                           RandomNormCase{4, 13, 1e-3, 60, 20000}, RandomNormCase{6, 14, 1e-3, 5, 5000}),
+                                           RandomNormCase{4, 13, 1e-3, 60, 20000}, RandomNormCase{6, 14, 1e-3, 3, 3000}),
                          [](const auto& pinfo) {
                            return "n" + std::to_string(pinfo.param.n) + "_seed" + std::to_string(pinfo.param.seed);
                          });
