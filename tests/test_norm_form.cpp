@@ -225,7 +225,12 @@ TEST_P(RandomRobotNormBounds, NeverBelowSampledNormsNorAboveThePapersForm) {
     const double s = sampled_max(robot, name, rc.samples, rng, 10, BoundForm::Norm);
     EXPECT_GE(k.bound, s) << name << " n=" << rc.n;
     EXPECT_GE(k.bound, k.attained) << name;
-    EXPECT_LE(k.bound, p.bound) << name << " n=" << rc.n << ": the norm form above the paper's";
+    // the norm is at most the paper's n^k times the largest entry, so two complete searches keep
+    // that order; a search the time limit stopped is sound but may be looser than the other's
+    // (the sanitizers' n = 6: kg 1838 against 1424, both stopped at 3 s)
+    if (k.complete && p.complete) {
+      EXPECT_LE(k.bound, p.bound) << name << " n=" << rc.n << ": the norm form above the paper's";
+    }
     if (rc.n <= 4) {
       EXPECT_TRUE(k.complete) << name;
       EXPECT_LE(k.gap, rc.tol) << name;

@@ -14,7 +14,11 @@ w=reports/work
 rm -rf "$w"
 mkdir -p "$w" reports/figures
 q=--quiet
-"$rc" bounds --robot data/robots/paper-3dof.json --json "$w/bounds.json" $q >/dev/null
+# the paper's own form of the constants (the case's "bounds_form"), then the norm form beside it
+"$rc" bounds --robot data/robots/paper-3dof.json --form paper --json "$w/bounds.json" $q >/dev/null
+"$rc" bounds --robot data/robots/paper-3dof.json --form norm --json "$w/bounds-norm.json" $q >/dev/null
+"$rc" certify "$case_file" --form norm --constants certified --json "$w/cert-norm.json" $q >/dev/null || true
+"$rc" tune "$case_file" --form norm --no-plots --quiet --out "$w/tuned-norm" >/dev/null || true
 "$rc" certify "$case_file" --constants reported --json "$w/cert-reported.json" $q >/dev/null || true
 "$rc" certify "$case_file" --constants certified --json "$w/cert-certified.json" $q >/dev/null || true
 # c1, c2 from the reported kg, kM, kc1, kc2 and the stand-in reference (not the reported c1, c2)

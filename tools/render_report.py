@@ -117,6 +117,8 @@ def main(w):
     ]
     out += [""] + [f"- {name}: {'reproduced' if ok else 'NOT reproduced'} ({num})." for name, ok, num in checks]
     out += sampled_section(J("verify-paper-rate.json"), J("verify-paper-rate-rest.json"), J("verify-tuned-rate.json"), tuned)
+    out += norm_section(bounds, J("bounds-norm.json"), cer, J("cert-norm.json"), tuned,
+                        J("tuned-norm/certified_gains.json") or J("tuned-norm/closest_attempt.json"))
     out += ["", "Friction model: exact Coulomb sign with sticking (event-driven); in computed torque with compensation the "
             "controller applies the plant's own friction law, so the two cancel, static part included (the paper's "
             "idealisation). With exact-sign compensation that cannot cancel stiction, computed torque would stall at "
@@ -126,6 +128,42 @@ def main(w):
             "- Fig. 2: ![](figures/fig2-tracking.png)", "- Fig. 3a: ![](figures/fig3a-compensated.png)",
             "- Fig. 3b: ![](figures/fig3b-uncompensated.png)", "- Fig. 4: ![](figures/fig4-oscillators.png)"]
     print("\n".join(out))
+
+
+def norm_section(bp, bn, cp, cn, tuned_p, tuned_n):
+    """The same arm with the norm form of the constants (Frobenius norms), beside the paper's form."""
+    if not (bn and cn):
+        return []
+    f = lambda x, p=6: "—" if x is None else f"{x:.{p}g}"  # noqa: E731
+    out = ["", "## Beyond the paper: the norm form of the constants", "",
+           "The theorem uses kg, kM, kc1, kc2 only through Property 2, which the Frobenius norms of ∂g/∂q, ∂M/∂q, c and "
+           "∂c/∂q satisfy as well (`rcgain bounds --form norm`; the proof is in the README, \"How the numbers are made "
+           "sound\"). Both columns are certified to 1e-6 by rcgain on the same model; the paper's own numbers stay in "
+           "the table above.", "",
+           "| quantity | paper's form (8)–(9) | norm form | ratio |", "| --- | --- | --- | --- |"]
+    for k, label in (("kg", "kg"), ("kM", "kM"), ("kc1", "kc1"), ("kc2", "kc2"), ("lambda_max_M", "λM{M}")):
+        a, b = bp["constants"][k]["upper"], bn["constants"][k]["upper"]
+        out.append(f"| {label} | {f(a, 8)} | {f(b, 8)} | {b / a:.3f} |")
+    for k in ("c1", "c2"):
+        out.append(f"| {k} | {f(cp[k])} | {f(cn[k])} | {cn[k] / cp[k]:.3f} |")
+    gp, gn = cp.get("gamma"), cn.get("gamma")
+    out.append(f"| γ at the paper's gains | {f(gp)} | {f(gn)} | {gn / gp:.3f} |" if gp and gn else "| γ at the paper's gains | — | — | |")
+    def tuned_gamma(t):
+        return t["certificate"]["gamma"] if t else None
+    tp, tn = tuned_gamma(tuned_p), tuned_gamma(tuned_n)
+    out.append(f"| tune's γ | {f(tp)} | {f(tn)} | {tn / tp:.3f} |" if tp and tn else f"| tune's γ | {f(tp)} | {f(tn)} | |")
+    if tuned_n:
+        v = tuned_n.get("verification") or {}
+        l2 = v.get("l2_gain_measured") or {}
+        ratio = l2.get("max_ratio") if isinstance(l2, dict) else None
+        status = "certified and verified" if tuned_n.get("status") != "failed" else "certified, but it FAILS verification"
+        out += ["", f"tune in the norm form: {status}" +
+                (f" (final-period error {v['final_period_max_error']:.3e} rad against the case's tolerance; tune minimises γ "
+                 "under (38)–(40) and the torque limits, and the smaller constants let it pick gains that meet those but not "
+                 "the tracking criterion)" if tuned_n.get("status") == "failed" and v.get("final_period_max_error") is not None else "") +
+                (f"; the L2 gain measured in simulation, largest ratio {ratio:.4g}, stays below the certified γ {tn:.4g}"
+                 if ratio and tn else "") + "."]
+    return out
 
 
 def sampled_section(paper, paper_rest, tuned_v, tuned):

@@ -1,8 +1,8 @@
-// Certified bound constants of Property 2 (docs/method.md), in one of two forms (BoundForm):
+// Certified bound constants of Property 2 (the README, "How the numbers are made sound"), in one of two forms (BoundForm):
 //   the paper's entrywise form, expressions (8)–(9):
 //     kg  = n  · max |∂g_i/∂q_j|,        kM  = n² · max |∂M_ij/∂q_k|,
 //     kc1 = n² · max |c_ijk|,             kc2 = n³ · max |∂c_ijk/∂q_l|,
-//   the norm form (the default; docs/soundness.md has the proof that Property 2 holds with it):
+//   the norm form (the default; the proof that Property 2 holds with it is below, at BoundForm):
 //     kg  = sup_q ‖∂g/∂q‖_F,  kM  = sup_q ‖∂M/∂q‖_F,  kc1 = sup_q ‖c‖_F,  kc2 = sup_q ‖∂c/∂q‖_F
 //     (Frobenius norms of the 2-, 3- and 4-index tensors, each ≥ the tensor's multilinear operator
 //     norm, which is what Property 2 needs, and ≤ the paper's form),
@@ -40,7 +40,7 @@ enum class BoundForm {
   Norm,   ///< Frobenius norms of ∂g/∂q, ∂M/∂q, c and ∂c/∂q
 };
 
-/// Why the norm form satisfies Property 2 (docs/soundness.md has the same with the paper's (8)–(9)).
+/// Why the norm form satisfies Property 2 (the README repeats it).
 /// Property 2 asks, with Euclidean norms, for all x, y, z, v, w ∈ ℝⁿ:
 ///   (a) ‖g(x) − g(y)‖ ≤ kg‖x − y‖,           (b) ‖(M(x) − M(y))z‖ ≤ kM‖x − y‖‖z‖,
 ///   (c) ‖C(x, y)z‖ ≤ kc1‖y‖‖z‖,              (d) ‖C(x, z)w − C(y, v)w‖ ≤ kc1‖z − v‖‖w‖ + kc2‖z‖‖x − y‖‖w‖.

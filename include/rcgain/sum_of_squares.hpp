@@ -1,7 +1,7 @@
 // Certified max over the torus of F(q) = Σ_e w_e f_e(q)² for a family of trigonometric polynomials
 // f_e (trig_poly.hpp) with weights w_e ≥ 0: the squared Frobenius norm of a derivative tensor whose
 // distinct entries are the f_e (w_e the number of places entry e stands in the tensor), for the
-// norm form of the bound constants (bounds.hpp, docs/soundness.md).
+// norm form of the bound constants (bounds.hpp, where the proof that they satisfy Property 2 stands).
 //
 // A best-first branch and bound (branch_and_bound.hpp) over the joints the family depends on. On a
 // box narrow enough for the rational Bernstein form (trig_bernstein.hpp) every f_e is the same
