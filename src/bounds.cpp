@@ -60,7 +60,7 @@ Kind kind_of(const std::string& name) {
   throw std::invalid_argument("unknown bound constant " + name);
 }
 
-/// The factor n^p in front of the maximum (PAPER.md (8)–(9)); 1 for the eigenvalues.
+/// The factor n^p in front of the maximum (the paper's (8)–(9)); 1 for the eigenvalues.
 int scale_power(Kind k) {
   switch (k) {
     case Kind::kg: return 1;
@@ -69,6 +69,12 @@ int scale_power(Kind k) {
     case Kind::kc2: return 3;
     default: return 0;
   }
+}
+
+/// The constant's factor on its search's maximum: n^p in the paper's form, 1 in the norm form
+/// (a norm is searched as itself).
+double form_scale(Kind kind, BoundForm form, int n) {
+  return form == BoundForm::Paper ? std::pow(static_cast<double>(n), scale_power(kind)) : 1.0;
 }
 
 /// The entries whose largest magnitude the constant is, evaluated in scalar B at q:
@@ -817,12 +823,6 @@ class TrigEigenEvaluator {
   double best_seen_ = -std::numeric_limits<double>::infinity();
 };
 
-/// The entries whose largest magnitude kg, kM, kc1 or kc2 is, as trigonometric polynomials in
-/// the joints they can depend on (trig_poly.hpp): M's entries interpolated on the 5^(n−1) grid
-/// of joints 1..n−1 (interval CRBA at interval nodes), g's on the 3^d grid of its free joints,
-/// then differentiated and combined exactly (interval coefficients).
-/// c_ijk = ½(∂M_kj/∂q_i + ∂M_ki/∂q_j − ∂M_ij/∂q_k) as in derivatives.hpp; symmetric in i, j, so
-/// only i ≤ j; likewise M_ij with i ≤ j.
 /// g(q)'s entries as trigonometric polynomials of degree ≤ 1 in the joints `free` (the others
 /// provably irrelevant, free_joints), from the interval RNEA on the 3^|free| grid.
 std::vector<TrigPoly> gravity_polys(const ModelTpl<I>& model, const std::vector<int>& free) {
@@ -842,6 +842,12 @@ std::vector<TrigPoly> gravity_polys(const ModelTpl<I>& model, const std::vector<
   return g;
 }
 
+/// The entries whose largest magnitude kg, kM, kc1 or kc2 is, as trigonometric polynomials in
+/// the joints they can depend on (trig_poly.hpp): M's entries interpolated on the 5^(n−1) grid
+/// of joints 1..n−1 (interval CRBA at interval nodes), g's on the 3^d grid of its free joints,
+/// then differentiated and combined exactly (interval coefficients).
+/// c_ijk = ½(∂M_kj/∂q_i + ∂M_ki/∂q_j − ∂M_ij/∂q_k) as in derivatives.hpp; symmetric in i, j, so
+/// only i ≤ j; likewise M_ij with i ≤ j.
 /// `weights` (if not null): per entry the number of places it stands in the whole tensor (2 for
 /// an entry standing for itself and its mirror under the symmetry i ↔ j, 1 otherwise), so that
 /// Σ weight·entry² is the squared Frobenius norm of the tensor.
@@ -851,21 +857,23 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
   std::vector<double> own_weights;
   std::vector<double>& wt = weights ? *weights : own_weights;
   wt.clear();
+  std::vector<TrigPoly> out;
+  // entry (i, j, …) stands for itself and, for i ≠ j, its mirror (j, i, …)
+  auto add = [&](TrigPoly p, int i, int j) {
+    out.push_back(std::move(p));
+    wt.push_back(i == j ? 1.0 : 2.0);
+  };
   const int n = model.n;
   DataTpl<I> data(n);
   std::vector<I> q(n, I(0.0));
-  std::vector<TrigPoly> out;
   if (kind == Kind::kg) {
     const std::vector<TrigPoly> g = gravity_polys(model, free);
     // ∂g_i/∂q_j = ∂²U/∂q_i∂q_j = ∂g_j/∂q_i: of a pair of free joints only i ≤ j is searched
     auto is_free = [&](int j) { return std::find(free.begin(), free.end(), j) != free.end(); };
-    // (an entry with i not free is 0: ∂g_i/∂q_j = ∂g_j/∂q_i; weight 2 keeps that unused argument out)
+    // (an entry with i not free is 0: ∂g_i/∂q_j = ∂g_j/∂q_i, and g does not depend on q_i)
     for (int i = 0; i < n; ++i)
       for (int j : free)
-        if (!is_free(i) || i <= j) {
-          out.push_back(derivative(g[i], j));
-          wt.push_back(i == j ? 1.0 : 2.0);
-        }
+        if (!is_free(i) || i <= j) add(derivative(g[i], j), i, j);
     return out;
   }
   std::vector<int> vars;
@@ -888,10 +896,7 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
   if (kind == Kind::kM) {
     for (int k : vars)
       for (int i = 0; i < n; ++i)
-        for (int j = i; j < n; ++j) {
-          out.push_back(compact(dM[k][i * n + j]));
-          wt.push_back(i == j ? 1.0 : 2.0);
-        }
+        for (int j = i; j < n; ++j) add(compact(dM[k][i * n + j]), i, j);
     return out;
   }
   for (int i = 0; i < n; ++i)
@@ -899,14 +904,9 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
       for (int k = 0; k < n; ++k) {
         dl.check();
         TrigPoly c = compact(combine({{0.5, &dM[i][k * n + j]}, {0.5, &dM[j][k * n + i]}, {-0.5, &dM[k][i * n + j]}}));
-        if (kind == Kind::kc1) {
-          out.push_back(std::move(c));
-          wt.push_back(i == j ? 1.0 : 2.0);
-        } else
-          for (int l : vars) {
-            out.push_back(compact(derivative(c, l)));
-            wt.push_back(i == j ? 1.0 : 2.0);
-          }
+        if (kind == Kind::kc1) add(std::move(c), i, j);
+        else
+          for (int l : vars) add(compact(derivative(c, l)), i, j);
       }
   return out;
 }
@@ -1214,7 +1214,7 @@ BranchAndBoundOptions search_options(const std::string& name, const PreparedSear
   bo.threads = thread_count(options);
   if (options.progress) {
     // back to the constant's sign and scale
-    const double scale = options.form == BoundForm::Paper ? std::pow(static_cast<double>(n), scale_power(kind)) : 1.0;
+    const double scale = form_scale(kind, options.form, n);
     const std::string shown = count > 1 ? name + " [" + std::to_string(m + 1) + "/" + std::to_string(count) + "]" : name;
     bo.progress = [progress = options.progress, kind, scale, shown, squares](double u, double a, std::size_t open) {
       if (kind == Kind::lambda_min) progress(shown, -u, -a, open);
@@ -1237,7 +1237,7 @@ BoundConstant combine_searches(const Robot& robot, const std::string& name, cons
   out.form = options.form;
   bool first = true;
   bool searches_complete = true;
-  const double scale = options.form == BoundForm::Paper ? std::pow(static_cast<double>(n), scale_power(kind)) : 1.0;
+  const double scale = form_scale(kind, options.form, n);
   for (std::size_t m = 0; m < preps.size(); ++m) {
     const PreparedSearch& p = preps[m];
     BranchAndBoundSummary s = results[m];
@@ -1402,6 +1402,11 @@ BoundForm bound_form_from_string(const std::string& name) {
   if (name == "paper") return BoundForm::Paper;
   if (name == "norm") return BoundForm::Norm;
   throw std::invalid_argument("unknown bound form '" + name + "' (paper or norm)");
+}
+
+const char* form_summary(BoundForm form) {
+  return form == BoundForm::Paper ? "n^k times the largest entry (the paper's (8)-(9))"
+                                  : "the largest Frobenius norms of dg/dq, dM/dq, c, dc/dq";
 }
 
 std::string constant_definition(const std::string& name, BoundForm form) {

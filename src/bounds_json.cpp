@@ -72,6 +72,12 @@ nlohmann::json bounds_json(const Robot& robot, const std::string& robot_text, co
   return j;
 }
 
+BoundForm bound_form_field(const Field& f) {
+  const std::string name = f.string();
+  if (name != "norm" && name != "paper") f.fail("must be \"norm\" or \"paper\"");
+  return bound_form_from_string(name);
+}
+
 BoundsReport load_bounds_file(const std::string& path, const std::string& robot_sha256) {
   return bounds_from_text(read_file(path), path, robot_sha256);
 }
@@ -88,11 +94,7 @@ BoundsReport bounds_from_text(const std::string& text, const std::string& path, 
   BoundsReport r;
   // a file written before the norm form existed holds the paper's form
   r.form = BoundForm::Paper;
-  if (auto f = root.find("form")) {
-    const std::string name = f->string();
-    if (name != "paper" && name != "norm") f->fail("must be \"paper\" or \"norm\"");
-    r.form = bound_form_from_string(name);
-  }
+  if (auto f = root.find("form")) r.form = bound_form_field(*f);
   r.tolerance = root.at("tolerance").positive();
   if (auto t = root.find("lambda_min_tolerance"); t && !t->json().is_null()) r.lambda_min_tolerance = t->positive();
   r.seconds = root.at("seconds").nonnegative();

@@ -98,11 +98,7 @@ Case case_from_json(const nlohmann::json& doc, const std::string& origin, const 
     if (!sim->is_object()) sim->fail("must be an object");
     c.simulation = sim->json();
   }
-  if (auto f = root.find("bounds_form")) {
-    const std::string name = f->string();
-    if (name != "norm" && name != "paper") f->fail("must be \"norm\" or \"paper\"");
-    c.bounds_form = bound_form_from_string(name);
-  }
+  if (auto f = root.find("bounds_form")) c.bounds_form = bound_form_field(*f);
   if (auto b = root.find("bounds")) {
     c.bounds_file = resolve_path(path, b->string());
     // a missing file is an error at /bounds; its content's errors name the bounds file

@@ -251,10 +251,7 @@ std::string certificate_text(const Case& c, const Certificate& cert) {
   if (cert.source == ConstantsSource::Certified) {
     o << "  premise    M(q) > 0 for every q (proven; lambda_min(M) enters no condition)\n";
     if (const std::optional<BoundForm> form = cert.form())
-      o << "  form       " << to_string(*form) << ": "
-        << (*form == BoundForm::Paper ? "kg, kM, kc1, kc2 = n^k times the largest entry (the paper's (8)-(9))"
-                                      : "kg, kM, kc1, kc2 = max Frobenius norms of dg/dq, dM/dq, c, dc/dq")
-        << "\n";
+      o << "  form       " << to_string(*form) << ": kg, kM, kc1, kc2 = " << form_summary(*form) << "\n";
     o << "  bounds     " << (cert.bounds_file.empty() ? "computed now" : "from " + cert.bounds_file);
     const auto inc = cert.incomplete_bounds();
     if (inc.empty()) o << ", complete\n";

@@ -82,6 +82,7 @@ class SumOfSquaresEvaluator {
       groups_[g].members.push_back(e);
     }
     constant_ = up(constant_ * (1 + 1e-12));
+    for (const Entry& e : entries_) global_ += e.weight * e.global * e.global;
     t_.resize(entries_.size());
     gamma_ = (static_cast<double>(entries_.size()) + 16) * std::ldexp(1.0, -52);
     total_.resize(static_cast<std::size_t>(G_));
@@ -101,7 +102,7 @@ class SumOfSquaresEvaluator {
     BoxBound b;
     b.split = 0;
     std::array<double, kMaxTaylorVars> split{};
-    double upper = up(up(global_sum() + f_.tail) * (1 + 1e-12));
+    double upper = up(up(global_ + f_.tail) * (1 + 1e-12));
     if (bern) upper = std::min(upper, hull_bound(c, r, split));
     if (reach <= kModelReach || d == 0) {
       const BoxModel m = model(c, r);
@@ -153,12 +154,6 @@ class SumOfSquaresEvaluator {
     std::vector<int> index;           ///< own ratio index at every index J of the box's d variables
     std::vector<double> sum;          ///< Σ_members w R² at each own index
   };
-
-  double global_sum() const {
-    double s = 0;
-    for (const Entry& e : entries_) s += e.weight * e.global * e.global;
-    return s;
-  }
 
   std::array<double, kMaxTaylorVars> own(const Entry& e, const std::array<double, kMaxTaylorVars>& x) const {
     std::array<double, kMaxTaylorVars> o{};
@@ -302,6 +297,7 @@ class SumOfSquaresEvaluator {
   std::vector<Entry> entries_;
   std::vector<Group> groups_;
   double constant_ = 0;  ///< Σ w G² of the entries on no variable
+  double global_ = 0;    ///< Σ w G² of every entry: the bound on a box too wide for the enclosures
   int P_ = 3;
   long G_ = 1;
   std::vector<double> total_, ratio_;
@@ -369,10 +365,14 @@ BranchAndBoundSummary max_sum_of_squares(const std::vector<TrigPoly>& functions,
     in_tail[e] = true;
   }
   f.tail = tail;
-  const std::vector<TrigPoly> all = own;
-  const std::vector<double> all_w = w;
+  std::vector<TrigPoly> tail_polys;  // kept for the final attained value, which takes every entry
+  std::vector<double> tail_w;
   for (std::size_t e = 0; e < own.size(); ++e) {
-    if (in_tail[e]) continue;
+    if (in_tail[e]) {
+      tail_polys.push_back(std::move(own[e]));
+      tail_w.push_back(w[e]);
+      continue;
+    }
     std::vector<int> pos;
     for (int v : own[e].vars)
       pos.push_back(static_cast<int>(std::lower_bound(f.free.begin(), f.free.end(), v) - f.free.begin()));
@@ -385,7 +385,7 @@ BranchAndBoundSummary max_sum_of_squares(const std::vector<TrigPoly>& functions,
   BranchAndBoundSummary s = maximize(domain, [&f] { return BoxEvaluator(SumOfSquaresEvaluator(f)); }, search);
   if (s.at.empty()) s.at.assign(f.n, 0.0);
   // the attained value with every entry (the search's leaves the tail out)
-  s.attained = std::max(s.attained, value_at(all, all_w, s.at));
+  s.attained = std::max(s.attained, value_at(f.polys, f.weights, s.at) + value_at(tail_polys, tail_w, s.at));
   const double excess = s.upper - s.attained;
   s.gap = s.attained != 0 ? excess / std::fabs(s.attained) : excess;
   return s;

@@ -63,6 +63,8 @@ enum class BoundForm {
 const char* to_string(BoundForm form);
 /// The form named `name`; throws std::invalid_argument for any other name.
 BoundForm bound_form_from_string(const std::string& name);
+/// What kg, kM, kc1, kc2 are in `form`, in a few words (certificates, tables).
+const char* form_summary(BoundForm form);
 /// The definition of constant `name` ("kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M") in
 /// `form`, in words, for reports and JSON: no number without its definition.
 std::string constant_definition(const std::string& name, BoundForm form);

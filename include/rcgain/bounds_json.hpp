@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "rcgain/bounds.hpp"
+#include "rcgain/json_field.hpp"
 
 namespace rcgain {
 
@@ -20,6 +21,9 @@ std::string model_statement(const Robot& robot);
 /// The whole report: schema_version, tool, robot (name, file, sha256 of robot_text), constants,
 /// tolerance, complete, incomplete (names), mass_matrix_positive (how M ≻ 0 was proven), seconds.
 nlohmann::json bounds_json(const Robot& robot, const std::string& robot_text, const BoundsReport& r);
+
+/// A form named in a JSON field ("norm" or "paper"); anything else fails naming the field.
+BoundForm bound_form_field(const Field& f);
 
 /// Reads a `rcgain bounds --json` file back for certify, design and tune (`--bounds FILE`). The
 /// file's robot SHA-256 must equal `robot_sha256` (the robot the case names, as it is now): bounds

@@ -35,9 +35,7 @@ void print_bounds_table(const BoundsReport& r) {
     std::printf("%-14s %2s %15.9g %18.9g %10.2e %9ld %8.3f  [%s]%s\n", c.name.c_str(), c.is_lower ? ">=" : "<=", c.bound,
                 c.attained, c.gap, c.boxes, c.seconds, at.c_str(), c.complete ? "" : "  (tolerance not met)");
   }
-  std::printf("form %s: kg, kM, kc1, kc2 are %s\n", to_string(r.form),
-              r.form == BoundForm::Paper ? "n^k times the largest entry (the paper's (8)-(9))"
-                                         : "Frobenius norms ||dg/dq||_F, ||dM/dq||_F, ||c||_F, ||dc/dq||_F");
+  std::printf("form %s: kg, kM, kc1, kc2 are %s\n", to_string(r.form), form_summary(r.form));
   std::printf("tolerance %.1e, %s, %.3f s\n", r.tolerance, r.complete() ? "complete" : "INCOMPLETE (tolerance not met within the time limit; bounds sound)", r.seconds);
 }
 
