@@ -60,6 +60,8 @@ add_library(rcgain
   src/bounds.cpp
   src/bounds_json.cpp
   src/reference.cpp
+  src/coordinates.cpp
+  src/coordinates_json.cpp
   src/gains.cpp
   src/case.cpp
   src/l2_gain.cpp
@@ -85,6 +87,7 @@ add_library(rcgain
   src/optimize.cpp
   src/module_loader.cpp
   src/tune.cpp
+  src/tune_coordinates.cpp
   src/pareto.cpp
   src/design_session.cpp
   src/tune_diagnosis.cpp

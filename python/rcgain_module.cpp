@@ -205,10 +205,18 @@ PYBIND11_MODULE(rcgain, m) {
   m.def(
       "bounds",
       [](const rcgain::Robot& r, double tol, double max_seconds, const std::string& method, double lambda_min_tol,
-         const std::string& form) {
+         const std::string& form, const std::vector<double>& scale) {
         rcgain::BoundsOptions o;
         if (form != "norm" && form != "paper") throw py::value_error("form must be 'norm' or 'paper'");
         o.form = rcgain::bound_form_from_string(form);
+        if (!scale.empty()) {
+          if (static_cast<int>(scale.size()) != r.dof()) throw py::value_error("scale needs one value per joint");
+          try {
+            o.coordinates = rcgain::explicit_coordinates(scale);
+          } catch (const std::invalid_argument& e) {
+            throw py::value_error(e.what());
+          }
+        }
         if (lambda_min_tol != 0) o.lambda_min_tolerance = lambda_min_tol;  // validated by compute_bounds
         if (method != "trig" && method != "dynamics") throw py::value_error("method must be 'trig' or 'dynamics'");
         o.method = method == "dynamics" ? rcgain::BoundMethod::IntervalDynamics : rcgain::BoundMethod::Trigonometric;
@@ -222,10 +230,11 @@ PYBIND11_MODULE(rcgain, m) {
         return to_python(rcgain::bounds_json(r, rcgain::read_file(r.source), rep)["constants"]);
       },
       py::arg("robot"), py::arg("tol") = 1e-6, py::arg("max_seconds") = 0.0, py::arg("method") = "trig",
-      py::arg("lambda_min_tol") = 0.0, py::arg("form") = "norm",
+      py::arg("lambda_min_tol") = 0.0, py::arg("form") = "norm", py::arg("scale") = std::vector<double>{},
       "Certified kg, kM, kc1, kc2, lambda_max_M (upper bounds) and lambda_min_M (lower bound); form 'norm' (default: "
       "Frobenius norms of dg/dq, dM/dq, c, dc/dq) or 'paper' (n^k times the largest entry, the paper's (8)-(9)), "
-      "named in each constant's 'form' and 'definition'. lambda_min_tol = 0 "
+      "named in each constant's 'form' and 'definition'; scale = [s_1, ..., s_n]: the constants of the model in "
+      "x = S^-1 q (S M S, S g; docs/coordinates.md). lambda_min_tol = 0 "
       "(default): only M(q) > 0 is proven (all the certificate needs) and lambda_min_M's lower bound is min Jm G^2; "
       "> 0: lambda_min_M searched to that tolerance.");
   m.def(

@@ -18,6 +18,10 @@ assert kg <= b["kg"]["upper"] <= kg * (1 + 1e-5), (kg, b["kg"])
 assert b["kg"]["upper"] >= b["kg"]["attained"]
 assert b["lambda_min_M"]["lower"] > 0
 assert b["kg"]["form"] == "paper"
+# the same robot in x = S^-1 q with S = 2 I: kg (two indices) is four times, kM (three) eight times
+b2 = rcgain.bounds(robot, 1e-5, form="paper", scale=[2.0, 2.0, 2.0])
+assert abs(b2["kg"]["upper"] - 4 * b["kg"]["upper"]) < 1e-9 * b2["kg"]["upper"], (b2["kg"], b["kg"])
+assert abs(b2["kM"]["upper"] - 8 * b["kM"]["upper"]) < 1e-9 * b2["kM"]["upper"], (b2["kM"], b["kM"])
 bn = rcgain.bounds(robot, 1e-5)  # the norm form, the default: ||dg/dq||_F, 74.66 against the paper's 214.65
 assert bn["kg"]["form"] == "norm" and "Frobenius" in bn["kg"]["definition"]
 assert 74.6 < bn["kg"]["attained"] <= bn["kg"]["upper"] <= bn["kg"]["attained"] * (1 + 1e-5) < 0.35 * kg, bn["kg"]
@@ -111,6 +115,16 @@ for i in range(3):
     want = -g["Kp"] * (0 - qd0[i]) - g["Kd"] * (0 - vd0[i]) - g["kD1"] * nu * (0 - vd0[i])
     assert abs(u[i] - want) < 1e-9 * abs(want), (u, want)
 assert len(u) == 3 and ctl.samples == 1 and abs(ctl.time - 1e-3) < 1e-18
+# the same case in coordinates x = S^-1 q with the gains written in x: the joint-space torque is
+# u_i = -(Kp_x e_i + Kd_x ed_i + kD1 |S^-1 ed| ed_i) / s_i^2 at rest (docs/coordinates.md)
+scale = [0.5, 2.0, 8.0]
+sdoc = dict(doc, coordinates={"scale": scale}, gains=dict(doc["gains"], frame="x"))
+sctl = rcgain.Controller(sdoc, sample_time=1e-3)
+su = sctl.update([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+nu_x = math.sqrt(sum((v / s) ** 2 for v, s in zip(vd0, scale)))
+for i in range(3):
+    want = (-g["Kp"] * (0 - qd0[i]) - g["Kd"] * (0 - vd0[i]) - g["kD1"] * nu_x * (0 - vd0[i])) / scale[i] ** 2
+    assert abs(su[i] - want) < 1e-9 * abs(want), (su, want)
 try:
     rcgain.Controller(doc)  # the paper case names no rate
     raise SystemExit("a controller without a rate")

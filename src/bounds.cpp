@@ -79,11 +79,27 @@ double form_scale(Kind kind, BoundForm form, int n) {
 
 /// The entries whose largest magnitude the constant is, evaluated in scalar B at q:
 /// ∂g_i/∂q_j (kg), ∂M_ij/∂q_k (kM), c_ijk (kc1), ∂c_ijk/∂q_l (kc2), M_ij (eigenvalues).
+/// The rank of the tensor whose entries the constant bounds (kg: ∂g_i/∂q_j, 2; kM, kc1: 3; kc2: 4;
+/// the eigenvalues: M_ij, 2): each entry's chain-rule weight in x = S⁻¹q is the product of s over
+/// that many indices (coordinates.hpp).
+int tensor_rank(Kind k) {
+  switch (k) {
+    case Kind::kM:
+    case Kind::kc1: return 3;
+    case Kind::kc2: return 4;
+    default: return 2;
+  }
+}
+
 template <class B>
 class Entries {
  public:
-  Entries(Kind kind, const ModelTpl<I>& model)
-      : kind_(kind), n_(model.n), model_(model.template cast<B>()), der_(model_), data_(model.n) {}
+  /// With a scale (S ≠ I or given as ones), every entry is multiplied by its weight
+  /// (tensor_weights), so the entries are those of the scaled model.
+  Entries(Kind kind, const ModelTpl<I>& model, const Coordinates& coords)
+      : kind_(kind), n_(model.n), model_(model.template cast<B>()), der_(model_), data_(model.n) {
+    if (!coords.scale.empty()) weights_ = tensor_weights(coords, model.n, tensor_rank(kind));
+  }
 
   std::vector<B>& operator()(const B* q) {
     switch (kind_) {
@@ -100,6 +116,7 @@ class Entries {
       case Kind::lambda_max:
       case Kind::lambda_min: out_ = mass_matrix(model_, data_, q); break;
     }
+    for (std::size_t e = 0; e < weights_.size(); ++e) out_[e] = out_[e] * B(weights_[e]);
     return out_;
   }
 
@@ -110,6 +127,7 @@ class Entries {
   DynamicsDerivatives<B> der_;
   DataTpl<B> data_;
   std::vector<B> M_, dM_, d2M_, g_, out_;
+  std::vector<I> weights_;
 };
 
 /// Scaled Gershgorin bound on the top (upper = true) or bottom eigenvalue of a symmetric
@@ -283,9 +301,10 @@ class QuantityEvaluator {
  public:
   /// `squares`: bound Σ entry² (the squared Frobenius norm of the whole tensor: Entries gives every
   /// entry once) instead of max |entry|.
-  QuantityEvaluator(Kind kind, const ModelTpl<I>& model, std::vector<int> free, bool squares = false)
+  QuantityEvaluator(Kind kind, const ModelTpl<I>& model, std::vector<int> free, const Coordinates& coords,
+                    bool squares = false)
       : kind_(kind), n_(model.n), squares_(squares), free_(std::move(free)), invariant_(invariant_up_to(kind, model.n)),
-        point_(kind, model), box_(kind, model) {}
+        point_(kind, model, coords), box_(kind, model, coords) {}
 
   BoxBound operator()(const std::vector<I>& box) {
     const int nf = static_cast<int>(free_.size());
@@ -430,17 +449,18 @@ class QuantityEvaluator {
 /// unchanged); g(q) does not either when gravity is parallel to the first joint axis, checked
 /// exactly in interval arithmetic.
 /// The evaluator for nf free variables, with gradients of exactly that length.
-BoxEvaluator make_evaluator(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free, bool squares = false) {
+BoxEvaluator make_evaluator(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free, const Coordinates& coords,
+                            bool squares = false) {
   switch (free.size()) {
     case 0:
-    case 1: return QuantityEvaluator<1>(kind, model, free, squares);
-    case 2: return QuantityEvaluator<2>(kind, model, free, squares);
-    case 3: return QuantityEvaluator<3>(kind, model, free, squares);
-    case 4: return QuantityEvaluator<4>(kind, model, free, squares);
-    case 5: return QuantityEvaluator<5>(kind, model, free, squares);
-    case 6: return QuantityEvaluator<6>(kind, model, free, squares);
-    case 7: return QuantityEvaluator<7>(kind, model, free, squares);
-    case 8: return QuantityEvaluator<8>(kind, model, free, squares);
+    case 1: return QuantityEvaluator<1>(kind, model, free, coords, squares);
+    case 2: return QuantityEvaluator<2>(kind, model, free, coords, squares);
+    case 3: return QuantityEvaluator<3>(kind, model, free, coords, squares);
+    case 4: return QuantityEvaluator<4>(kind, model, free, coords, squares);
+    case 5: return QuantityEvaluator<5>(kind, model, free, coords, squares);
+    case 6: return QuantityEvaluator<6>(kind, model, free, coords, squares);
+    case 7: return QuantityEvaluator<7>(kind, model, free, coords, squares);
+    case 8: return QuantityEvaluator<8>(kind, model, free, coords, squares);
     default: throw std::invalid_argument("too many free joints for the bound search");
   }
 }
@@ -480,7 +500,15 @@ void check_trig_premise(const std::vector<TrigPoly>& polys, int n,
 /// M(q)'s entries as trigonometric polynomials of degree ≤ 2 in joints 1..n−1 (row-major),
 /// from the interval CRBA on the 5^(n−1) grid; M_ij's coefficients that vary with a joint
 /// ≤ min(i, j) are exactly 0 (invariant_up_to).
-std::vector<TrigPoly> mass_matrix_polys(const ModelTpl<I>& model, const SetupDeadline& dl = {}) {
+/// p times the enclosure w, coefficient by coefficient (interval products: sound).
+void scale_poly(TrigPoly& p, const I& w) {
+  for (I& c : p.c) c = c * w;
+}
+
+/// M's entries as trigonometric polynomials, each times s_i s_j when `coords` has a scale (the
+/// entries of S M S), after the premise check (which compares with M itself).
+std::vector<TrigPoly> mass_matrix_polys(const ModelTpl<I>& model, const SetupDeadline& dl = {},
+                                        const Coordinates& coords = {}) {
   const int n = model.n;
   DataTpl<I> data(n);
   std::vector<I> q(n, I(0.0));
@@ -499,6 +527,10 @@ std::vector<TrigPoly> mass_matrix_polys(const ModelTpl<I>& model, const SetupDea
     }
   check_trig_premise(M, n, [&](const std::vector<I>& qq) { return mass_matrix(model, data, qq.data()); },
                      "M(q) (degree <= 2 per joint)");
+  if (!coords.scale.empty()) {
+    const std::vector<I> w = tensor_weights(coords, n, 2);
+    for (std::size_t e = 0; e < M.size(); ++e) scale_poly(M[e], w[e]);
+  }
   return M;
 }
 
@@ -514,8 +546,11 @@ class TrigEigenEvaluator {
   /// the full tensor's.
   /// `point`: the robot's model in double precision, for the climb of the attained value
   /// (eigen_ascent.hpp); without it the attained value is the best box centre's.
-  TrigEigenEvaluator(const std::vector<TrigPoly>& M, int n, bool top, const Model* point = nullptr)
-      : n_(n), top_(top), point_(point ? *point : Model{}), has_point_(point != nullptr), point_data_(point ? n : 1) {
+  /// `scale`: the S of the polynomials' S M S (for the climb on the point model).
+  TrigEigenEvaluator(const std::vector<TrigPoly>& M, int n, bool top, const Model* point = nullptr,
+                     std::vector<double> scale = {})
+      : n_(n), top_(top), point_(point ? *point : Model{}), has_point_(point != nullptr), point_data_(point ? n : 1),
+        scale_(std::move(scale)) {
     for (int i = 0; i < n; ++i)
       for (int j = i; j < n; ++j) {
         const TrigPoly& full = M[i * n + j];
@@ -583,7 +618,7 @@ class TrigEigenEvaluator {
     BoxBound b = evaluate(box);
     if (has_point_ && b.attained > best_seen_ && static_cast<int>(b.at.size()) == n_) {
       std::vector<double> q = b.at;
-      const double v = climb_extreme_eigenvalue(point_, point_data_, q, top_);
+      const double v = climb_extreme_eigenvalue(point_, point_data_, q, top_, scale_);
       if (v > b.attained) {
         b.attained = v;
         b.at = q;  // (maybe outside the box: the search's attained value is global, the box's bound stays its own)
@@ -820,12 +855,14 @@ class TrigEigenEvaluator {
   Model point_;
   bool has_point_;
   DataTpl<double> point_data_;
+  std::vector<double> scale_;
   double best_seen_ = -std::numeric_limits<double>::infinity();
 };
 
 /// g(q)'s entries as trigonometric polynomials of degree ≤ 1 in the joints `free` (the others
 /// provably irrelevant, free_joints), from the interval RNEA on the 3^|free| grid.
-std::vector<TrigPoly> gravity_polys(const ModelTpl<I>& model, const std::vector<int>& free) {
+/// With a scale in `coords`, g_i is multiplied by s_i (g_x = S g) after the premise check.
+std::vector<TrigPoly> gravity_polys(const ModelTpl<I>& model, const std::vector<int>& free, const Coordinates& coords = {}) {
   const int n = model.n;
   DataTpl<I> data(n);
   std::vector<I> q(n, I(0.0));
@@ -839,6 +876,8 @@ std::vector<TrigPoly> gravity_polys(const ModelTpl<I>& model, const std::vector<
     for (int j : free) z[j] = qq[j];
     return gravity_torque(model, data, z.data());
   }, "g(q) (degree <= 1 per joint)");
+  if (!coords.scale.empty())
+    for (int i = 0; i < n; ++i) scale_poly(g[i], I(coords.s(i)));
   return g;
 }
 
@@ -851,9 +890,12 @@ std::vector<TrigPoly> gravity_polys(const ModelTpl<I>& model, const std::vector<
 /// `weights` (if not null): per entry the number of places it stands in the whole tensor (2 for
 /// an entry standing for itself and its mirror under the symmetry i ↔ j, 1 otherwise), so that
 /// Σ weight·entry² is the squared Frobenius norm of the tensor.
+/// With a scale in `coords` the entries are the scaled model's (coordinates.hpp): g and M scaled
+/// (gravity_polys, mass_matrix_polys; `mass_polys` must be S M S then) and each derivative in
+/// q_k times s_k, so every entry carries the product of s over its indices.
 std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const std::vector<int>& free,
                                    const SetupDeadline& dl = {}, const std::vector<TrigPoly>* mass_polys = nullptr,
-                                   std::vector<double>* weights = nullptr) {
+                                   std::vector<double>* weights = nullptr, const Coordinates& coords = {}) {
   std::vector<double> own_weights;
   std::vector<double>& wt = weights ? *weights : own_weights;
   wt.clear();
@@ -866,8 +908,14 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
   const int n = model.n;
   DataTpl<I> data(n);
   std::vector<I> q(n, I(0.0));
+  // ∂/∂x_k = s_k ∂/∂q_k
+  auto derivative = [&](const TrigPoly& p, int k) {
+    TrigPoly d = rcgain::derivative(p, k);
+    if (!coords.scale.empty()) scale_poly(d, I(coords.s(k)));
+    return d;
+  };
   if (kind == Kind::kg) {
-    const std::vector<TrigPoly> g = gravity_polys(model, free);
+    const std::vector<TrigPoly> g = gravity_polys(model, free, coords);
     // ∂g_i/∂q_j = ∂²U/∂q_i∂q_j = ∂g_j/∂q_i: of a pair of free joints only i ≤ j is searched
     auto is_free = [&](int j) { return std::find(free.begin(), free.end(), j) != free.end(); };
     // (an entry with i not free is 0: ∂g_i/∂q_j = ∂g_j/∂q_i, and g does not depend on q_i)
@@ -879,7 +927,7 @@ std::vector<TrigPoly> trig_entries(Kind kind, const ModelTpl<I>& model, const st
   std::vector<int> vars;
   for (int j = 1; j < n; ++j) vars.push_back(j);
   std::vector<TrigPoly> own;
-  if (!mass_polys) own = mass_matrix_polys(model, dl);
+  if (!mass_polys) own = mass_matrix_polys(model, dl, coords);
   const std::vector<TrigPoly>& M = mass_polys ? *mass_polys : own;
   auto m = [&](int i, int j) -> const TrigPoly& { return M[i * n + j]; };
   // dM[k][i n + j] = ∂M_ij/∂q_k
@@ -1014,6 +1062,7 @@ struct PreparedSearch {
   Model point_model;  ///< the model in double precision (the eigenvalue searches' attained values)
   BoundMethod method = BoundMethod::Trigonometric;  ///< the method actually prepared
   bool setup_timed_out = false;  ///< the time ran out during the trigonometric set-up
+  Coordinates coords;            ///< whose model's entries (S M S, S g: coordinates.hpp)
 };
 
 /// M(q)'s entry polynomials per payload mass, interpolated once and shared by the set-ups of kM,
@@ -1022,14 +1071,17 @@ struct PreparedSearch {
 /// and it was repeated for every constant. Not thread-safe: one per sequential set-up.
 class MassPolyCache {
  public:
+  /// The polynomials of S M S for the S of `coords` (one S per cache).
+  explicit MassPolyCache(Coordinates coords = {}) : coords_(std::move(coords)) {}
   const std::vector<TrigPoly>& get(const ModelTpl<I>& model, double mass, const SetupDeadline& dl) {
     for (const auto& [m, polys] : entries_)
       if (m == mass) return polys;
-    entries_.emplace_back(mass, mass_matrix_polys(model, dl));  // a SetupTimeout leaves no entry
+    entries_.emplace_back(mass, mass_matrix_polys(model, dl, coords_));  // a SetupTimeout leaves no entry
     return entries_.back().second;
   }
 
  private:
+  Coordinates coords_;
   std::vector<std::pair<double, std::vector<TrigPoly>>> entries_;
 };
 
@@ -1048,26 +1100,26 @@ Aggregate aggregate(Kind kind, BoundForm form) {
 /// interval dynamics (which needs no set-up), so the command's time limit holds whatever the
 /// robot's size. `cache` (may be null) shares M's polynomials.
 PreparedSearch prepare_search(const Robot& robot, Kind kind, double mass, BoundMethod method, BoundForm form,
-                              const SetupDeadline& dl, MassPolyCache* cache = nullptr) {
+                              const Coordinates& coords, const SetupDeadline& dl, MassPolyCache* cache = nullptr) {
   PreparedSearch p{kind, mass, build_model<I>(robot, I(mass)), {}, {}, Aggregate::MaxAbs, {}, build_model<double>(robot, mass),
-                   method, false};
+                   method, false, coords};
   check_model_finite(robot, p.model);
   p.free = free_joints(kind, p.model);
   p.agg = aggregate(kind, form);
   if (method == BoundMethod::Trigonometric) {
     try {
       const std::vector<TrigPoly>* M = cache && kind != Kind::kg ? &cache->get(p.model, mass, dl) : nullptr;
-      if (is_eigen(kind)) p.polys = M ? *M : mass_matrix_polys(p.model, dl);
+      if (is_eigen(kind)) p.polys = M ? *M : mass_matrix_polys(p.model, dl, coords);
       else if (p.agg == Aggregate::SumOfSquares) {
         // equal entries (up to sign and rounding) merged, their weights added: Σ w f² is unchanged
         // but for the hull of the merged coefficients, which encloses each member
         std::vector<double> w;
-        const std::vector<TrigPoly> all = trig_entries(kind, p.model, p.free, dl, M, &w);
+        const std::vector<TrigPoly> all = trig_entries(kind, p.model, p.free, dl, M, &w, coords);
         std::vector<int> into;
         p.polys = merge_equal_up_to_sign(all, 1e-12, nullptr, &into);
         p.weights.assign(p.polys.size(), 0.0);
         for (std::size_t e = 0; e < all.size(); ++e) p.weights[static_cast<std::size_t>(into[e])] += w[e];
-      } else p.polys = trig_entries(kind, p.model, p.free, dl, M);
+      } else p.polys = trig_entries(kind, p.model, p.free, dl, M, nullptr, coords);
     } catch (const SetupTimeout&) {
       p.polys.clear();
       p.weights.clear();
@@ -1084,7 +1136,7 @@ BranchAndBoundSummary run_search(const PreparedSearch& p, const BranchAndBoundOp
   const bool eigen = is_eigen(p.kind);
   const bool squares = p.agg == Aggregate::SumOfSquares;
   if (method == BoundMethod::IntervalDynamics)
-    return maximize(domain, [&] { return make_evaluator(p.kind, p.model, p.free, squares); }, bo);
+    return maximize(domain, [&] { return make_evaluator(p.kind, p.model, p.free, p.coords, squares); }, bo);
   if (squares) {
     SumOfSquaresOptions so;
     so.free = p.free;
@@ -1122,7 +1174,9 @@ BranchAndBoundSummary run_search(const PreparedSearch& p, const BranchAndBoundOp
     slack += I(h.slack);
   }
   BranchAndBoundSummary s =
-      maximize(half, [&] { return BoxEvaluator(TrigEigenEvaluator(p.polys, p.model.n, p.kind == Kind::lambda_max, &p.point_model)); }, bo);
+      maximize(half, [&] {
+        return BoxEvaluator(TrigEigenEvaluator(p.polys, p.model.n, p.kind == Kind::lambda_max, &p.point_model, p.coords.scale));
+      }, bo);
   if (slack.upper() > 0) {
     s.upper = (I(s.upper) + slack).upper();
     s.gap = s.attained != 0 ? (s.upper - s.attained) / std::fabs(s.attained) : s.upper - s.attained;
@@ -1160,7 +1214,7 @@ double tolerance_for(Kind kind, const BoundsOptions& o) {
 /// λm{M} when only M ≻ 0 is asked for and the pivot bound proves it: no search. The certified
 /// lower bound is M ⪰ diag(Jm G²) (the links' part is positive semidefinite); the attained value is
 /// the smallest λmin(M(q)) over q = 0 and a fixed quasi-random set of 64 points (double precision).
-BoundConstant positivity_only(const Robot& robot, const PositivityProof& proof) {
+BoundConstant positivity_only(const Robot& robot, const PositivityProof& proof, const Coordinates& coords) {
   const int n = robot.dof();
   BoundConstant c;
   c.name = "lambda_min_M";
@@ -1168,8 +1222,9 @@ BoundConstant positivity_only(const Robot& robot, const PositivityProof& proof) 
   c.target = "positivity";
   const Model model = build_model<double>(robot, robot.payload.present ? robot.payload.mass_min : 0.0);
   const ModelTpl<I> im = build_model<I>(robot, I(robot.payload.present ? robot.payload.mass_min : 0.0));
+  // S M S ⪰ S diag(Jm G²) S
   double floor = std::numeric_limits<double>::infinity();
-  for (int i = 0; i < n; ++i) floor = std::min(floor, im.armature[i].lower());
+  for (int i = 0; i < n; ++i) floor = std::min(floor, (square(I(coords.s(i))) * im.armature[i]).lower());
   c.bound = std::max(0.0, floor);
   DataTpl<double> data(n);
   std::vector<double> q(n, 0.0);
@@ -1185,7 +1240,7 @@ BoundConstant positivity_only(const Robot& robot, const PositivityProof& proof) 
     const std::vector<double>& M = mass_matrix(model, data, q.data());
     Eigen::MatrixXd A(n, n);
     for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j) A(i, j) = M[i * n + j];
+      for (int j = 0; j < n; ++j) A(i, j) = coords.s(i) * M[i * n + j] * coords.s(j);
     const double lmin = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(A, Eigen::EigenvaluesOnly).eigenvalues()(0);
     if (lmin < c.attained) {
       c.attained = lmin;
@@ -1252,8 +1307,9 @@ BoundConstant combine_searches(const Robot& robot, const std::string& name, cons
     if (kind == Kind::lambda_min) {
       // M = D + M_links with D = diag(Jm G²) ⪰ 0 and M_links = Σ Jᵀ (spatial inertia) J ⪰ 0 (the
       // inertias are validated physical), so λmin(M) ≥ min_i D_ii: a floor the search may not reach.
+      // (in coordinates x: S M S ⪰ S D S)
       double floor = std::numeric_limits<double>::infinity();
-      for (int i = 0; i < n; ++i) floor = std::min(floor, p.model.armature[i].lower());
+      for (int i = 0; i < n; ++i) floor = std::min(floor, (square(I(p.coords.s(i))) * p.model.armature[i]).lower());
       bound = std::max(bound, floor);
     }
     double attained = kind == Kind::lambda_min ? -s.attained : s.attained * scale;
@@ -1369,9 +1425,12 @@ std::vector<BoundConstant> search_constants(const Robot& robot, const std::vecto
   return out;
 }
 
-void check_dof(const Robot& robot) {
+void check_dof(const Robot& robot, const BoundsOptions& o) {
   if (robot.dof() > kMaxGradient)
     throw InputError(robot.source, "/joints", "bounds support at most " + std::to_string(kMaxGradient) + " joints");
+  if (!o.coordinates.scale.empty() && static_cast<int>(o.coordinates.scale.size()) != robot.dof())
+    throw std::invalid_argument("bounds options: the coordinates' scale has " + std::to_string(o.coordinates.scale.size()) +
+                                " entries for a robot of " + std::to_string(robot.dof()) + " joints");
 }
 
 std::vector<PreparedSearch> prepare_constant(const Robot& robot, const std::string& name, const BoundsOptions& o,
@@ -1381,7 +1440,7 @@ std::vector<PreparedSearch> prepare_constant(const Robot& robot, const std::stri
     dl.at = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.max_seconds));
   std::vector<PreparedSearch> preps;
   for (double mass : search_masses(robot))
-    preps.push_back(prepare_search(robot, kind_of(name), mass, o.method, o.form, dl, cache));
+    preps.push_back(prepare_search(robot, kind_of(name), mass, o.method, o.form, o.coordinates, dl, cache));
   return preps;
 }
 
@@ -1447,7 +1506,7 @@ void check_options(const BoundsOptions& o) {
 BoundConstant compute_bound(const Robot& robot, const std::string& name, const BoundsOptions& options) {
   const auto start = Clock::now();
   check_options(options);
-  check_dof(robot);
+  check_dof(robot, options);
   return bound_within(robot, name, options, start);
 }
 
@@ -1496,11 +1555,12 @@ const BoundConstant& BoundsReport::get(const std::string& name) const {
 BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
   const auto start = Clock::now();
   check_options(options);
-  check_dof(robot);
+  check_dof(robot, options);
   BoundsReport r;
   r.tolerance = options.tolerance;
   r.method = options.method;
   r.form = options.form;
+  r.coordinates = options.coordinates;
   r.lambda_min_tolerance = options.lambda_min_tolerance;
   r.positivity = mass_matrix_pivots(robot);
   std::vector<std::string> names{"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"};
@@ -1508,7 +1568,7 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
   // λm{M} needs no search when only positivity is asked for and the pivots prove it
   const bool skip_lambda_min = !options.lambda_min_tolerance && r.positivity.proved;
   if (skip_lambda_min) {
-    r.constants.back() = positivity_only(robot, r.positivity);
+    r.constants.back() = positivity_only(robot, r.positivity, options.coordinates);
     names.pop_back();
   }
   const int threads = thread_count(options);
@@ -1541,7 +1601,7 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
     // in parallel, the time shared as search_constants says.
     std::vector<std::vector<PreparedSearch>> preps;
     {
-      MassPolyCache cache;  // released before the searches
+      MassPolyCache cache(options.coordinates);  // released before the searches
       for (const auto& name : names) preps.push_back(prepare_constant(robot, name, options, start, &cache));
     }
     const std::vector<BoundConstant> found = search_constants(robot, names, preps, options, start);

@@ -1,5 +1,6 @@
 #include "rcgain/bounds_json.hpp"
 
+#include "rcgain/coordinates_json.hpp"
 #include "rcgain/io.hpp"
 #include "rcgain/json_field.hpp"
 
@@ -52,6 +53,7 @@ nlohmann::json bounds_json(const Robot& robot, const std::string& robot_text, co
   for (const auto& c : r.constants) cs[c.name] = bound_constant_json(c);
   j["constants"] = cs;
   j["form"] = to_string(r.form);
+  j["coordinates"] = coordinates_json(r.coordinates);
   j["tolerance"] = r.tolerance;
   if (r.lambda_min_tolerance) j["lambda_min_tolerance"] = *r.lambda_min_tolerance;
   else j["lambda_min_tolerance"] = nullptr;  // not searched to a tolerance: only M(q) > 0 asked for
@@ -120,6 +122,9 @@ BoundsReport bounds_from_text(const std::string& text, const std::string& path, 
     if (c.is_lower && c.bound > c.attained) f.at("lower").fail("is above the attained value: not a bound");
     r.constants.push_back(c);
   }
+  // a file written before coordinates existed holds the joint coordinates' constants
+  if (auto cf = root.find("coordinates"))
+    r.coordinates = resolved_coordinates_field(*cf, static_cast<int>(r.constants.front().at_q.size()));
   const Field pd = root.at("mass_matrix_positive");
   if (!pd.at("proved").json().is_boolean()) pd.at("proved").fail("must be true or false");
   r.positivity.proved = pd.at("proved").json().get<bool>() && pd.at("min_pivot").number() > 0;

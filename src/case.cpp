@@ -3,8 +3,10 @@
 #include <filesystem>
 
 #include "rcgain/bounds_json.hpp"
+#include "rcgain/coordinates_json.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/io.hpp"
+#include "rcgain/model.hpp"
 
 namespace rcgain {
 
@@ -39,7 +41,7 @@ Case case_from_json(const nlohmann::json& doc, const std::string& origin, const 
   const std::string path = (std::filesystem::path(base_dir.empty() ? "." : base_dir) / "case.json").string();
   Field root(doc, origin);
   root.allow_only({"schema_version", "description", "robot", "reference", "gains", "reported_constants", "simulation",
-                   "ct_gains", "tuning", "control", "bounds", "bounds_form"});
+                   "ct_gains", "tuning", "control", "bounds", "bounds_form", "coordinates"});
   if (root.has("schema_version") && root.at("schema_version").integer() != 1)
     root.at("schema_version").fail("unsupported schema_version (this rcgain reads 1)");
 
@@ -61,7 +63,19 @@ Case case_from_json(const nlohmann::json& doc, const std::string& origin, const 
   } else {
     c.reference = parse_reference(ref, n);
   }
+  if (auto co = root.find("coordinates")) c.coordinates = case_coordinates_field(*co, build_model(c.robot), c.reference);
   c.gains = parse_gains(root.at("gains"), n);
+  // the case's gains are joint-space gains in the case's coordinates, or ("frame": "x") the
+  // gains in x, mapped to joint space
+  const Field gf = root.at("gains");
+  if (gf.has("coordinates")) {
+    if (!same_scale(c.gains.coordinates, c.coordinates))
+      gf.at("coordinates").fail("differs from the case's \"coordinates\" (" + c.coordinates.describe() + ")");
+  }
+  c.given_gains = c.gains;
+  c.gains_in_x = gf.has("frame") && gf.at("frame").string() == "x";
+  if (c.gains_in_x) c.gains = joint_space_gains(c.gains, c.coordinates);
+  c.gains.coordinates = c.coordinates;
   if (auto rc = root.find("reported_constants")) {
     rc->allow_only({"kg", "kM", "kc1", "kc2", "lambda_max_M", "c1", "c2", "source"});
     auto get = [&](const char* k) -> std::optional<double> {
@@ -107,8 +121,21 @@ Case case_from_json(const nlohmann::json& doc, const std::string& origin, const 
       b->fail(std::string("the bounds file holds the ") + to_string(c.bounds->form) + " form of the constants, the case asks for the " +
               to_string(c.bounds_form) + " form (\"bounds_form\"): compute them with rcgain bounds --form " +
               to_string(c.bounds_form));
+    if (!same_scale(c.bounds->coordinates, c.coordinates))
+      b->fail("the bounds file is for the coordinates " + c.bounds->coordinates.describe() + ", the case's are " +
+              c.coordinates.describe() + ": compute them with rcgain bounds --case CASE");
   }
   return c;
+}
+
+Case with_coordinates(const Case& c, const Coordinates& coordinates) {
+  Case out = c;
+  out.coordinates = coordinates;
+  out.gains = c.gains_in_x ? joint_space_gains(c.given_gains, coordinates) : c.given_gains;
+  out.gains.coordinates = coordinates;
+  out.bounds.reset();
+  out.bounds_file.clear();
+  return out;
 }
 
 }  // namespace rcgain

@@ -1,7 +1,9 @@
 #include "rcgain/certificate.hpp"
 
 #include "rcgain/bounds_json.hpp"
+#include "rcgain/coordinates_json.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 #include <stdexcept>
@@ -53,22 +55,39 @@ std::optional<BoundForm> Certificate::form() const {
 
 DesignScalars Certificate::design() const { return {value("c1"), value("c2"), value("kc1"), value("lambda_max_M")}; }
 
-GainScalars gain_scalars(const Gains& g) { return {g.alpha, g.lambda_min_Kp(), g.lambda_min_Kd(), g.kD1}; }
+GainScalars gain_scalars(const Gains& g) { return {g.alpha, g.lambda_min_Kp_x(), g.lambda_min_Kd_x(), g.kD1}; }
+
+void check_bounds_fit(const BoundsReport& b, BoundForm form, const Coordinates& coordinates, const std::string& file) {
+  if (b.form != form)
+    throw InputError(file, "/form",
+                     std::string("holds the ") + to_string(b.form) + " form of the constants, not the " + to_string(form) +
+                         " form asked for (--form, or the case's \"bounds_form\")");
+  if (!same_scale(b.coordinates, coordinates))
+    throw InputError(file, "/coordinates",
+                     "holds the constants of the coordinates " + b.coordinates.describe() + ", the case is certified in " +
+                         coordinates.describe() + ": compute them with rcgain bounds --case CASE");
+}
 
 std::vector<UsedConstant> design_constants(const Case& c, const CertifyOptions& options, SupNorm* qd_dot_out,
                                            SupNorm* qd_ddot_out) {
-  SupNorm qd = reference_sup_norm(c.reference, 1), qdd = reference_sup_norm(c.reference, 2);
+  // the reference in the certificate's coordinates, x_d = S⁻¹q_d. Its coefficients a/s_i are
+  // rounded (relative error ≤ u = 2⁻⁵³ each), so x_d's derivative differs from the rounded one's
+  // by at most u(1 + u) Σ_k (kω)^p (‖a_k‖ + ‖b_k‖), u(1 + u) times the estimate (21): the sup norms
+  // are raised by 2u times it, rounded up (no change with S = I, where a/1 is exact).
+  const Reference xd = scaled_reference(c.reference, c.coordinates);
+  SupNorm qd = reference_sup_norm(xd, 1), qdd = reference_sup_norm(xd, 2);
+  if (!c.coordinates.identity())
+    for (SupNorm* s : {&qd, &qdd}) s->upper = (I(s->upper) + I(std::ldexp(1.0, -52)) * I(s->estimate21)).upper();
   if (qd_dot_out) *qd_dot_out = qd;
   if (qd_ddot_out) *qd_ddot_out = qdd;
   std::vector<UsedConstant> out;
   if (options.source == ConstantsSource::Certified) {
     const BoundForm form = options.form.value_or(c.bounds_form);
-    if (options.given_bounds && options.given_bounds->form != form)
-      throw InputError(options.bounds_file.empty() ? c.file : options.bounds_file, "/form",
-                       std::string("the bounds hold the ") + to_string(options.given_bounds->form) +
-                           " form of the constants, the certificate asks for the " + to_string(form) + " form");
+    if (options.given_bounds)
+      check_bounds_fit(*options.given_bounds, form, c.coordinates, options.bounds_file.empty() ? c.file : options.bounds_file);
     BoundsOptions bo = options.bounds;
     bo.form = form;
+    bo.coordinates = c.coordinates;
     const BoundsReport b = options.given_bounds ? *options.given_bounds : compute_bounds(c.robot, bo);
     if (!b.mass_matrix_positive())
       throw InputError(c.robot.source, "/joints",
@@ -165,12 +184,16 @@ CertifyOptions case_certify_options(const Case& c) {
 }
 
 Certificate certify(const Case& c, const CertifyOptions& options) {
+  if (!same_scale(c.gains.coordinates, c.coordinates))
+    throw InputError(c.file, "/gains/coordinates",
+                     "the gains are for " + c.gains.coordinates.describe() + ", the case is in " + c.coordinates.describe());
   SupNorm qd, qdd;
   std::vector<UsedConstant> k = design_constants(c, options, &qd, &qdd);
   Certificate cert = certify_gains(std::move(k), gain_scalars(c.gains), options.source);
   cert.qd_dot = qd;
   cert.qd_ddot = qdd;
   cert.bounds_file = options.given_bounds ? options.bounds_file : "";
+  cert.coordinates = c.coordinates;
   return cert;
 }
 
@@ -211,6 +234,7 @@ nlohmann::json certificate_json(const Case& c, const Certificate& cert) {
                 {"estimate_21", s.estimate21}, {"complete", s.complete}};
   };
   j["reference"] = {{"omega", c.reference.omega}, {"qd_dot_max", norm(cert.qd_dot)}, {"qd_ddot_max", norm(cert.qd_ddot)}};
+  j["coordinates"] = coordinates_json(cert.coordinates);
   j["c1"] = cert.value("c1");
   j["c2"] = cert.value("c2");
   j["gains"] = {{"alpha", cert.gains.alpha}, {"lambda_min_Kp", cert.gains.kp}, {"lambda_min_Kd", cert.gains.kd},
@@ -248,6 +272,10 @@ std::string certificate_text(const Case& c, const Certificate& cert) {
   std::snprintf(buf, sizeof buf, "             |qdd_d|_M <= %.9g (attained %.9g; estimate (21) %.6g)\n", cert.qd_ddot.upper,
                 cert.qd_ddot.attained, cert.qd_ddot.estimate21);
   o << buf;
+  o << "  coordinates " << cert.coordinates.describe()
+    << (cert.coordinates.identity() ? "\n"
+                                    : "\n             (constants of S M S, norms of S^-1 q_d, gains lambda_min(S Kp S), "
+                                      "lambda_min(S Kd S); gamma from S d to S^-1 (qd~ + alpha q~))\n");
   if (cert.source == ConstantsSource::Certified) {
     o << "  premise    M(q) > 0 for every q (proven; lambda_min(M) enters no condition)\n";
     if (const std::optional<BoundForm> form = cert.form())

@@ -279,7 +279,7 @@ json DesignSession::save(const json& request) const {
   const auto t0 = std::chrono::steady_clock::now();
   TuneResult res = setup_.result();
   res.gains = g;
-  res.solver = {"design-page", "chosen on the design page", true, 0, 0, {g.alpha, g.lambda_min_Kp(), g.lambda_min_Kd()}, 0};
+  res.solver = {"design-page", "chosen on the design page", true, 0, 0, {g.alpha, g.lambda_min_Kp_x(), g.lambda_min_Kd_x()}, 0};
   res.certificate = setup_.certificate(g);
   res.verification = verify(case_, g, setup_.verify_options(res.certificate));
   res.peak_torque = res.verification->scenarios.front().peak_torque;

@@ -1,5 +1,7 @@
 #include "rcgain/gains.hpp"
 
+#include "rcgain/coordinates_json.hpp"
+
 namespace rcgain {
 
 std::vector<double> parse_diagonal(const Field& f, int n) {
@@ -12,7 +14,9 @@ std::vector<double> parse_diagonal(const Field& f, int n) {
 }
 
 Gains parse_gains(const Field& f, int n) {
-  f.allow_only({"alpha", "Kp", "Kd", "kD1", "KI", "Q", "N", "description"});
+  f.allow_only({"alpha", "Kp", "Kd", "kD1", "KI", "Q", "N", "description", "coordinates", "scaled", "frame"});
+  if (auto fr = f.find("frame"); fr && fr->string() != "x" && fr->string() != "joint")
+    fr->fail("must be \"joint\" (the default: joint-space gains) or \"x\" (gains in the case's coordinates)");
   Gains g;
   g.alpha = f.at("alpha").positive();
   g.Kp = parse_diagonal(f.at("Kp"), n);
@@ -40,6 +44,20 @@ Gains parse_gains(const Field& f, int n) {
       for (double x : d)
         if (x < 0) q.fail("oscillator gains must be >= 0");
   }
+  if (auto c = f.find("coordinates")) g.coordinates = resolved_coordinates_field(*c, n);
+  return g;
+}
+
+Gains joint_space_gains(Gains g, const Coordinates& coordinates) {
+  const std::size_t n = g.Kp.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const double s = coordinates.s(static_cast<int>(i)), w = 1.0 / (s * s);
+    g.Kp[i] *= w;
+    g.Kd[i] *= w;
+    g.KI[i] *= w;
+    for (auto& q : g.Q) q[i] /= s;
+  }
+  g.coordinates = coordinates;
   return g;
 }
 

@@ -1,5 +1,6 @@
 #include "rcgain/gainset.hpp"
 
+#include "rcgain/coordinates_json.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/io.hpp"
 #include "rcgain/json_field.hpp"
@@ -17,6 +18,11 @@ CaseAndGains load_case_or_gainset(const std::string& path, bool accept_changed_i
     read_referenced(root.at("case"), case_file);  // a missing case is named at /case
     out.c = load_case(case_file, robot_options);
     out.gains = parse_gains(root.at("gains"), out.c.robot.dof());
+    // a gain set written before coordinates existed is in joint coordinates (S = I)
+    if (!same_scale(out.gains.coordinates, out.c.coordinates))
+      throw InputError(path, "/gains/coordinates",
+                       "the gains are for the coordinates " + out.gains.coordinates.describe() + ", the case " + case_file +
+                           " is in " + out.c.coordinates.describe() + ": re-run rcgain tune on the case");
     out.from_gainset = true;
     const nlohmann::json* rec = nullptr;
     const nlohmann::json& cert = doc["certificate"];
@@ -52,6 +58,10 @@ CaseAndGains load_case_or_gainset(const std::string& path, bool accept_changed_i
 nlohmann::json gains_json(const Gains& g) {
   nlohmann::json j = {{"alpha", g.alpha}, {"Kp", g.Kp}, {"Kd", g.Kd}, {"kD1", g.kD1}, {"KI", g.KI}, {"N", g.N}};
   j["Q"] = g.Q;
+  j["coordinates"] = coordinates_json(g.coordinates);
+  if (!g.coordinates.identity())
+    j["scaled"] = {{"lambda_min_Kp_x", g.lambda_min_Kp_x()}, {"lambda_min_Kd_x", g.lambda_min_Kd_x()},
+                   {"description", "lambda_min(S Kp S) and lambda_min(S Kd S), the gains (38)-(40) see"}};
   return j;
 }
 

@@ -90,8 +90,11 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
 
   std::vector<double> freqs = mo.frequencies;
   if (freqs.empty()) {
-    const double mu = min_inertia_along(loop.plant_model, ref, 64);
-    const double hi = 4 * std::sqrt(*std::max_element(g.Kp.begin(), g.Kp.end()) / mu), lo = ref.omega / 4;
+    // the loop's fastest mode in the gains' coordinates: √(max s_i² Kp_i / μ_x)
+    const double mu = min_inertia_along(loop.plant_model, ref, 64, g.coordinates);
+    double kp_x = 0;
+    for (int i = 0; i < n; ++i) kp_x = std::max(kp_x, g.coordinates.s(i) * g.coordinates.s(i) * g.Kp[i]);
+    const double hi = 4 * std::sqrt(kp_x / mu), lo = ref.omega / 4;
     for (int j = 0; j < 12; ++j) freqs.push_back(lo * std::pow(hi / lo, j / 11.0));
   }
   double amplitude = mo.amplitude;
@@ -143,8 +146,10 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
     for (std::size_t s = 0; s < run.t.size(); ++s) {
       residual(run.t[s], res);
       double y2 = 0, w2 = 0, r2 = 0;
+      // in x = S⁻¹q: y1 = S⁻¹(q̃̇ + αq̃), and the disturbance enters as S d (coordinates.hpp)
       for (int i = 0; i < n; ++i) {
-        const double y = run.error_rate[s][i] + g.alpha * run.error[s][i], w = run.disturbance[s][i] - res[i];
+        const double si = g.coordinates.s(i);
+        const double y = (run.error_rate[s][i] + g.alpha * run.error[s][i]) / si, w = (run.disturbance[s][i] - res[i]) * si;
         y2 += y * y;
         w2 += w * w;
         r2 += res[i] * res[i];

@@ -665,8 +665,8 @@ class ClosedLoopRhs {
 
   /// The point of the Rosenbrock–W matrix W ≈ ∂f/∂x: the stiff linear part of the loop at (t, x).
   /// Velocity rows: q̈ ≈ −M⁻¹(D_q q + D_v q̇ + KI z0 + Σ Qk ż_k) with the plant's M(q) and
-  ///   RC/PID: D_q = Kp, D_v = Kd + kD1(‖q̃̇‖I + q̃̇q̃̇ᵀ/‖q̃̇‖) + Fv (the exact derivative of the
-  ///           nonlinear damping kD1‖q̃̇‖q̃̇);
+  ///   RC/PID: D_q = Kp, D_v = Kd + kD1(νW + Wq̃̇(Wq̃̇)ᵀ/ν) + Fv with ν = ‖S⁻¹q̃̇‖, W = S⁻² (the
+  ///           exact derivative of the nonlinear damping kD1‖S⁻¹q̃̇‖S⁻²q̃̇, control_law.hpp);
   ///   CT:     D_q = M_c Kp', D_v = M_c Kd' (+ Fv unless compensated), on the controller's M_c;
   ///   none:   D_v = Fv.
   /// Joints saturated at the point keep only Fv; smoothed friction adds its slope Fc/ε·sech²(v/ε)
@@ -701,10 +701,12 @@ class ClosedLoopRhs {
       Eigen::VectorXd& ed = w_ed_;
       ed.resize(n);
       for (int i = 0; i < n; ++i) ed[i] = qd[i] - vref_[i];
-      const double kd1 = o_.controller == ControllerKind::RC ? g.kD1 : 0.0, nrm = ed.norm();
+      // ∂/∂q̃̇ of kD1‖S⁻¹q̃̇‖S⁻²q̃̇ = kD1(ν S⁻² + (S⁻²q̃̇)(S⁻²q̃̇)ᵀ/ν)
+      const double kd1 = o_.controller == ControllerKind::RC ? g.kD1 : 0.0, nrm = damping_norm(g, n, ed.data());
       for (int i = 0; i < n; ++i) {
         Dq_(i, i) = g.Kp[i];
-        Dv_(i, i) = g.Kd[i] + kd1 * nrm;
+        Dv_(i, i) = g.Kd[i] + kd1 * nrm * damping_weight(g, i);
+        ed[i] *= damping_weight(g, i);
       }
       if (nrm > 0) Dv_ += (kd1 / nrm) * ed * ed.transpose();
     } else if (!sampled_ && o_.controller == ControllerKind::CT) {

@@ -26,7 +26,7 @@ Scenario scenario_state(const std::string& name, const std::string& kind, const 
   return s;
 }
 
-double min_inertia_along(const Model& model, const Reference& ref, int samples) {
+double min_inertia_along(const Model& model, const Reference& ref, int samples, const Coordinates& coordinates) {
   const int n = model.n;
   Data data(n);
   std::vector<double> q(n);
@@ -34,7 +34,9 @@ double min_inertia_along(const Model& model, const Reference& ref, int samples) 
   for (int k = 0; k < samples; ++k) {
     ref.eval(ref.period() * k / samples, q.data(), static_cast<double*>(nullptr), static_cast<double*>(nullptr));
     const std::vector<double>& M = mass_matrix(model, data, q.data());
-    Eigen::Map<const Eigen::MatrixXd> Mq(M.data(), n, n);
+    Eigen::MatrixXd Mq = Eigen::Map<const Eigen::MatrixXd>(M.data(), n, n);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) Mq(i, j) *= coordinates.s(i) * coordinates.s(j);
     mu = std::min(mu, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Mq, Eigen::EigenvaluesOnly).eigenvalues()(0));
   }
   return mu;

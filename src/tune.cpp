@@ -203,8 +203,22 @@ Gains gains_from(const Gains& base, const std::vector<double>& x, double kc1, do
       g.Kp[i] = std::max(x[1], x[3 + i]);
       g.Kd[i] = std::max(x[2], x[3 + n + i]);
     }
+  // x holds the gains in the base's coordinates (λm{Kp_x}, …); in joint space they are
+  // S⁻¹Kp_x S⁻¹ (coordinates.hpp). The certificate reads λm{S Kp S} back from these numbers,
+  // rounded down, so a last-bit difference from x can only make it more cautious.
+  if (!base.coordinates.scale.empty())
+    for (int i = 0; i < n; ++i) {
+      const double w = damping_weight(base, i);
+      g.Kp[i] *= w;
+      g.Kd[i] *= w;
+    }
   g.kD1 = (1 + margin) * x[0] * kc1;
   return g;
+}
+
+TorqueCut torque_cut(const Gains& g, int joint, double e, const double* ed, int n, double memory, double limit) {
+  const double w = damping_weight(g, joint);
+  return {joint, w * e, w * ed[joint], damping_norm(g, n, ed), memory, limit};
 }
 
 std::vector<TorqueCut> initial_torque_cuts(const Case& c, const CaseSimulation& cs, double tm) {
@@ -213,11 +227,11 @@ std::vector<TorqueCut> initial_torque_cuts(const Case& c, const CaseSimulation& 
   for (const Scenario& sc : cs.scenarios) {
     std::vector<double> qr(n), vr(n);
     c.reference.eval(0.0, qr.data(), vr.data(), static_cast<double*>(nullptr));
-    double nu = 0;
-    for (int i = 0; i < n; ++i) nu += (sc.qd0[i] - vr[i]) * (sc.qd0[i] - vr[i]);
+    std::vector<double> ed(n);
+    for (int i = 0; i < n; ++i) ed[i] = sc.qd0[i] - vr[i];
     for (int i = 0; i < n; ++i)
       if (std::isfinite(cs.loop.torque_limits[i]))
-        cuts.push_back({i, sc.q0[i] - qr[i], sc.qd0[i] - vr[i], std::sqrt(nu), 0.0, 0.995 * (1 - tm) * cs.loop.torque_limits[i]});
+        cuts.push_back(torque_cut(cs.loop.gains, i, sc.q0[i] - qr[i], ed.data(), n, 0.0, 0.995 * (1 - tm) * cs.loop.torque_limits[i]));
   }
   return cuts;
 }
@@ -252,7 +266,8 @@ TorqueCheck check_torques(const CaseSimulation& cs, const Gains& g, double tm) {
 
 /// Cuts at the largest torques of each joint that comes near its limit: its true peak, then up to
 /// 3 more of the largest samples, at least a tenth of a period apart.
-void add_cuts(const TorqueCheck& t, const std::vector<double>& limits, double tm, double period, std::vector<TorqueCut>& cuts) {
+void add_cuts(const TorqueCheck& t, const Gains& g, const std::vector<double>& limits, double tm, double period,
+              std::vector<TorqueCut>& cuts) {
   const int n = static_cast<int>(limits.size());
   for (const SimulationResult& r : t.runs)
     for (int i = 0; i < n; ++i) {
@@ -264,10 +279,8 @@ void add_cuts(const TorqueCheck& t, const std::vector<double>& limits, double tm
       std::vector<double> taken;
       // first the true peak (maximised within its integration step), then the largest samples
       if (!r.peak_error.empty()) {
-        double nu = 0;
-        for (int k = 0; k < n; ++k) nu += r.peak_error_rate[i][k] * r.peak_error_rate[i][k];
         taken.push_back(r.peak_torque_time[i]);
-        cuts.push_back({i, r.peak_error[i][i], r.peak_error_rate[i][i], std::sqrt(nu), r.peak_memory[i][i], 0.995 * lim});
+        cuts.push_back(torque_cut(g, i, r.peak_error[i][i], r.peak_error_rate[i].data(), n, r.peak_memory[i][i], 0.995 * lim));
       }
       for (std::size_t s : order) {
         if (taken.size() >= 4 || std::fabs(r.u[s][i]) < 0.8 * lim) break;
@@ -275,11 +288,11 @@ void add_cuts(const TorqueCheck& t, const std::vector<double>& limits, double tm
         for (double tt : taken) far = far && std::fabs(tt - r.t[s]) > 0.1 * period;
         if (!far) continue;
         taken.push_back(r.t[s]);
-        double nu = 0;
-        for (int k = 0; k < n; ++k) nu += r.error_rate[s][k] * r.error_rate[s][k];
+        std::vector<double> ed(n);
+        for (int k = 0; k < n; ++k) ed[k] = r.error_rate[s][k];
         // aim half a percent inside the limit: the frozen-state cut misses how the trajectory
         // itself moves with the gains, and undershooting the limit ends the loop sooner
-        cuts.push_back({i, r.error[s][i], r.error_rate[s][i], std::sqrt(nu), r.u_memory[s][i], 0.995 * lim});
+        cuts.push_back(torque_cut(g, i, r.error[s][i], ed.data(), n, r.u_memory[s][i], 0.995 * lim));
       }
     }
 }
@@ -304,20 +317,23 @@ TuneSetup tune_setup(const Case& c, const TuneOptions& options) {
   if (cb.Kd) std::tie(o.box.kd_lo, o.box.kd_hi) = std::pair((*cb.Kd)[0], (*cb.Kd)[1]);
   if (cb.kD1) std::tie(o.box.kD1_lo, o.box.kD1_hi) = std::pair((*cb.kD1)[0], (*cb.kD1)[1]);
   if (o.box.alpha_lo <= 0) o.box.alpha_lo = 1e-3;
+  o.box.alpha_lo = std::max(o.box.alpha_lo, std::min(o.alpha_floor, o.box.alpha_hi));
   double rate_mu = 0;
   const double box_kp_hi = o.box.kp_hi, box_kd_hi = o.box.kd_hi;
   if (c.control_rate > 0) {
     // the smallest inertia along the reference: gains that break the caps with it have an
     // unstable sampled mode there (a necessary condition; no λm{M} search needed)
-    const double mu = min_inertia_along(build_model(c.robot), c.reference);
+    // in the certificate's coordinates: the modes of M_x = S M S (coordinates.hpp)
+    const double mu = min_inertia_along(build_model(c.robot), c.reference, 64, c.coordinates);
     rate_mu = mu;
     std::ostringstream m;
     if (mu > 0) {
       const auto [kp_max, kd_max] = rate_gain_caps(c.control_rate, mu, o.margin);
       o.box.kp_hi = std::min(o.box.kp_hi, kp_max);
       o.box.kd_hi = std::min(o.box.kd_hi, kd_max);
-      m << "control rate " << c.control_rate << " Hz, min_t lambda_min(M(q_d(t))) = " << mu << " kg m^2: lambda_min(Kd) <= " << kd_max
-        << " (zero-order-hold stability of the fastest mode, kd T/mu < 2), lambda_min(Kp) <= " << kp_max
+      m << "control rate " << c.control_rate << " Hz, min_t lambda_min(" << (c.coordinates.identity() ? "M" : "S M S")
+        << "(q_d(t))) = " << mu << (c.coordinates.identity() ? " kg m^2" : "") << ": lambda_min(Kd" << (c.coordinates.identity() ? "" : "_x") << ") <= " << kd_max
+        << " (zero-order-hold stability of the fastest mode, kd T/mu < 2), lambda_min(Kp" << (c.coordinates.identity() ? "" : "_x") << ") <= " << kp_max
         << " (its natural frequency below 1/20 of the sampling frequency)";
     } else {
       m << "control rate " << c.control_rate << " Hz stated, but M(q_d(t)) is singular on the reference: no cap";
@@ -358,6 +374,7 @@ TuneSetup tune_setup(const Case& c, const TuneOptions& options) {
     di.torque_margin = s.torque_margin;
     di.control_rate = c.control_rate;
     di.mu = rate_mu;
+    di.coordinates = c.coordinates;
     if (o.constants == ConstantsSource::Certified || (c.reported.kg && c.reported.kM && c.reported.kc1 && c.reported.kc2)) {
       say("checking the necessary conditions");
       s.diagnosis = diagnose(s.sim, di);
@@ -379,6 +396,7 @@ Certificate TuneSetup::certificate(const Gains& g) const {
   cert.qd_dot = qd;
   cert.qd_ddot = qdd;
   cert.bounds_file = options.given_bounds ? options.bounds_file : "";
+  cert.coordinates = g.coordinates;
   return cert;
 }
 
@@ -455,7 +473,7 @@ std::vector<double> minimize_gamma_simulated(const Case& c, const TuneSetup& set
     }
     if (settled) break;
     std::size_t before = cuts.size();
-    add_cuts(tc, cs.loop.torque_limits, tm, c.reference.period(), cuts);
+    add_cuts(tc, cs.loop.gains, cs.loop.torque_limits, tm, c.reference.period(), cuts);
     if (tc.ok && cuts.size() == before) break;  // nothing binds: the smooth optimum is feasible
     if (!tc.ok && cuts.size() == before) break;  // no cut to add: give up
   }
@@ -520,7 +538,10 @@ void certify_and_verify(const Case& c, const TuneSetup& setup, const std::vector
   }
 }
 
-TuneResult tune(const Case& c, const TuneOptions& options) {
+namespace {
+
+/// One tuning run with the options' box (tune below adds the search on α's lower end).
+TuneResult tune_with_box(const Case& c, const TuneOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   const TuneSetup setup = tune_setup(c, options);
   const TuneOptions& o = setup.options;
@@ -540,7 +561,7 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
   std::vector<double> x;
   if (o.target_gamma) {
     // the paper's form
-    const double kp = o.kp ? *o.kp : c.gains.lambda_min_Kp();
+    const double kp = o.kp ? *o.kp : c.gains.lambda_min_Kp_x();
     res.solver = minimize_kd(dc, kp, *o.target_gamma, o.margin, o.box, o.solver == "nlopt" ? "nlopt" : "ipopt");
     x = {res.solver.x[0], kp, res.solver.x[1]};
     res.outer_iterations = 1;
@@ -604,6 +625,47 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
   return res;
 }
 
+/// The gains are certified and every scenario completed within its torque limits, but some
+/// scenario missed the tracking criterion (its error had not come down within the run).
+bool only_tracking_missed(const TuneResult& r) {
+  if (r.success || !r.certificate.certified || !r.verification) return false;
+  bool missed = false;
+  for (const ScenarioVerdict& s : r.verification->scenarios) {
+    if (s.status != "completed" || !s.torque_ok || !s.agreement_ok) return false;
+    missed = missed || !s.error_ok;
+  }
+  return missed;
+}
+
+}  // namespace
+
+TuneResult tune(const Case& c, const TuneOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  TuneResult r = tune_with_box(c, options);
+  // γ is nearly flat in α (the Panda in inertia coordinates: 0.0213 at α = 0.05, 0.0250 at 2),
+  // while α is the rate at which the memory learns: ż0 = q̃̇ + αq̃ drives the integrator and the
+  // oscillators, so at the γ-optimal α on the box's lower end the error of a real arm may still be
+  // coming down when the run ends. Then α's lower end is raised fourfold at a time and the whole
+  // tuning repeated (certified and verified as before), until a result passes or the box ends.
+  if (options.target_gamma || !only_tracking_missed(r)) return r;
+  double floor = r.gains.alpha;
+  const double hi = c.tuning_bounds.alpha ? (*c.tuning_bounds.alpha)[1] : options.box.alpha_hi;
+  std::vector<double> tried;
+  while (only_tracking_missed(r) && 4 * floor <= hi) {
+    floor *= 4;
+    tried.push_back(floor);
+    if (options.progress) options.progress("the tracking error had not converged: alpha >= " + std::to_string(floor));
+    TuneOptions o = options;
+    o.alpha_floor = floor;
+    TuneResult next = tune_with_box(c, o);
+    if (next.success || only_tracking_missed(next)) r = std::move(next);
+    else break;
+  }
+  r.alpha_floors = std::move(tried);
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
 nlohmann::json gainset_json(const Case& c, const TuneResult& r) {
   nlohmann::json j;
   j["schema_version"] = 1;
@@ -627,6 +689,7 @@ nlohmann::json gainset_json(const Case& c, const TuneResult& r) {
   j["diagnosis"] = r.diagnosis.json();
   j["gain_limits"] = r.gain_caps;
   j["at_box"] = r.at_box;
+  j["alpha_floors"] = r.alpha_floors;  // lower ends on alpha tried after the tracking criterion was missed
   return j;
 }
 

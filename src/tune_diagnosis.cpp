@@ -1,12 +1,11 @@
 #include "rcgain/tune_diagnosis.hpp"
 
-#include "rcgain/control_law.hpp"
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
 
+#include "rcgain/control_law.hpp"
 #include "rcgain/dynamics.hpp"
 #include "rcgain/tune.hpp"
 
@@ -148,12 +147,16 @@ std::vector<Finding> findings_for(const CaseSimulation& cs, const DiagnosisInput
     const Scenario s = s0.initial == "state" ? s0 : scenario_state(s0.name, s0.initial, ref);
     std::vector<double> qr(n), vr(n);
     ref.eval(0.0, qr.data(), vr.data(), static_cast<double*>(nullptr));
-    double nu = 0;
-    for (int i = 0; i < n; ++i) nu += (s.qd0[i] - vr[i]) * (s.qd0[i] - vr[i]);
-    nu = std::sqrt(nu);
+    // in x = S⁻¹q: joint i's u(0) = −(kp_x e_i + kd_x ė_i + kD1 ν ė_i)/s_i², ν = ‖S⁻¹ė‖
+    Gains metric;
+    metric.coordinates = in.coordinates;
+    std::vector<double> ed(n);
+    for (int i = 0; i < n; ++i) ed[i] = s.qd0[i] - vr[i];
+    const double nu = damping_norm(metric, n, ed.data());
     for (int i = 0; i < n; ++i) {
       if (!std::isfinite(limit[i])) continue;
-      const double u = min_initial_torque(s.q0[i] - qr[i], s.qd0[i] - vr[i], nu, ds, in, lim);
+      const double w = damping_weight(metric, i);
+      const double u = min_initial_torque(w * (s.q0[i] - qr[i]), w * ed[i], nu, ds, in, lim);
       if (u > limit[i]) {
         Finding f;
         f.kind = "initial-torque";

@@ -9,6 +9,8 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "rcgain/control_law.hpp"
+#include "rcgain/coordinates_json.hpp"
 #include "rcgain/batch.hpp"
 #include "rcgain/dynamics.hpp"
 
@@ -32,17 +34,25 @@ struct LoopRate {
   double mu, friction = 0, kd, kp;
   Data data;
 
+  /// In the gains' coordinates x = S⁻¹q (coordinates.hpp): M⁻¹K is similar to (SMS)⁻¹(SKS), so
+  /// the rates are those of μ_x = min λ(SMS) and the largest s_i² K_i (exactly the joint-space
+  /// ones with S = I).
   LoopRate(const CaseSimulation& c, const Gains& gains)
-      : cs(c), g(gains), n(c.loop.plant_model.n), mu(min_inertia_along(c.loop.plant_model, c.loop.reference, 24)),
-        kd(*std::max_element(gains.Kd.begin(), gains.Kd.end())), kp(*std::max_element(gains.Kp.begin(), gains.Kp.end())),
-        data(n) {
+      : cs(c), g(gains), n(c.loop.plant_model.n),
+        mu(min_inertia_along(c.loop.plant_model, c.loop.reference, 24, gains.coordinates)), kd(0), kp(0), data(n) {
+    for (int i = 0; i < n; ++i) {
+      const double s2 = gains.coordinates.s(i) * gains.coordinates.s(i);
+      kd = std::max(kd, s2 * gains.Kd[i]);
+      kp = std::max(kp, s2 * gains.Kp[i]);
+    }
     // the friction's damping rate (Fv_i + Fc_i/ε) · 1/μ: the viscous part, and under smoothed
     // Coulomb friction the steepest slope of Fc tanh(q̇/ε), Fc/ε (5000 N·m·s on the paper arm at
     // ε = 1e-3, five times its Kd); exact Coulomb friction is a located event, not a rate
     const SimulationOptions& o = cs.options;
     for (int i = 0; o.friction != FrictionMode::Off && i < n; ++i) {
       const double fv = i < static_cast<int>(o.Fv.size()) ? o.Fv[i] : 0, fc = i < static_cast<int>(o.Fc.size()) ? o.Fc[i] : 0;
-      friction = std::max(friction, fv + (o.friction_smoothing > 0 ? fc / o.friction_smoothing : 0));
+      friction = std::max(friction, gains.coordinates.s(i) * gains.coordinates.s(i) *
+                                        (fv + (o.friction_smoothing > 0 ? fc / o.friction_smoothing : 0)));
     }
   }
   bool sampled() const { return cs.options.control_rate > 0; }
@@ -56,10 +66,14 @@ struct LoopRate {
   double at(const double* q, const Eigen::VectorXd& e) {
     if (sampled()) return friction / mu;
     double damping_rate = (kd + friction) / mu;
-    const double nrm = e.norm();
+    const double nrm = damping_norm(g, n, e.data());
     if (g.kD1 > 0 && nrm > 0 && q) {
-      Eigen::MatrixXd D = (g.kD1 / nrm) * e * e.transpose();
-      for (int i = 0; i < n; ++i) D(i, i) += g.Kd[i] + friction + g.kD1 * nrm;
+      // the damping's Jacobian in joint space, kD1(νW + We(We)ᵀ/ν) with W = S⁻² (control_law.hpp);
+      // the friction φ in x is s_i²-weighted, so in joint space φ/s_i² bounds it
+      Eigen::VectorXd we = e;
+      for (int i = 0; i < n; ++i) we[i] *= damping_weight(g, i);
+      Eigen::MatrixXd D = (g.kD1 / nrm) * we * we.transpose();
+      for (int i = 0; i < n; ++i) D(i, i) += g.Kd[i] + (friction + g.kD1 * nrm) * damping_weight(g, i);
       const std::vector<double>& Mq = mass_matrix(cs.loop.plant_model, data, q);
       const Eigen::MatrixXd M = Eigen::Map<const Eigen::MatrixXd>(Mq.data(), n, n);
       const Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> es(D, M, Eigen::EigenvaluesOnly);
@@ -134,8 +148,11 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
   VerifyReport rep;
   rep.timing = timing_name(cs.options);
   rep.control_rate = cs.options.control_rate;
-  rep.path_min_inertia = min_inertia_along(cs.loop.plant_model, cs.loop.reference, 64);
-  rep.velocity_loop_min_rate = *std::max_element(gains.Kd.begin(), gains.Kd.end()) / (2 * rep.path_min_inertia);
+  rep.path_min_inertia = min_inertia_along(cs.loop.plant_model, cs.loop.reference, 64, gains.coordinates);
+  rep.coordinates = gains.coordinates;
+  double kd_x = 0;
+  for (std::size_t i = 0; i < gains.Kd.size(); ++i) kd_x = std::max(kd_x, gains.Kd[i] / damping_weight(gains, static_cast<int>(i)));
+  rep.velocity_loop_min_rate = kd_x / (2 * rep.path_min_inertia);
   if (vo.measure_l2) {
     rep.l2 = measure_l2_gain(cs, vo.gamma);
     rep.l2->constants = vo.gamma_constants;
@@ -356,6 +373,7 @@ nlohmann::json verify_json(const VerifyReport& r) {
   json j = {{"pass", r.pass()}, {"timing", r.timing},
             {"control_rate", r.control_rate > 0 ? json(r.control_rate) : json(nullptr)},
             {"path_min_inertia", r.path_min_inertia},
+            {"coordinates", coordinates_json(r.coordinates)},
             {"velocity_loop_min_rate", r.velocity_loop_min_rate},
             {"scenarios", sc}};
   if (r.l2) j["l2_gain_measured"] = l2_measurement_json(*r.l2);
@@ -378,10 +396,16 @@ std::string verify_text(const VerifyReport& r) {
     o << "input " << c.role << " " << c.file << ": "
       << (c.changed() ? "CHANGED since the gain set was written (accepted by --accept-changed-inputs)" : "sha256 unchanged") << "\n";
   o << "controller " << r.timing << "\n";
-  std::snprintf(buf, sizeof buf,
-                "  a sampled controller needs a rate above max Kd / (2 mu) = %.4g Hz (mu = %.4g kg m^2, the least "
-                "inertia on the path): Kd T / mu < 2\n",
-                r.velocity_loop_min_rate, r.path_min_inertia);
+  if (r.coordinates.identity())
+    std::snprintf(buf, sizeof buf,
+                  "  a sampled controller needs a rate above max Kd / (2 mu) = %.4g Hz (mu = %.4g kg m^2, the least "
+                  "inertia on the path): Kd T / mu < 2\n",
+                  r.velocity_loop_min_rate, r.path_min_inertia);
+  else
+    std::snprintf(buf, sizeof buf,
+                  "  a sampled controller needs a rate above max Kd_x / (2 mu_x) = %.4g Hz (mu_x = %.4g, the least "
+                  "eigenvalue of S M S on the path; Kd_x = S Kd S): Kd_x T / mu_x < 2\n",
+                  r.velocity_loop_min_rate, r.path_min_inertia);
   o << buf;
   for (const auto& s : r.scenarios) {
     o << "scenario " << s.name << ": " << (s.pass() ? "PASS" : "FAIL") << " (" << s.status << ")\n";

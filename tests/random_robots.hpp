@@ -150,32 +150,54 @@ inline double frobenius(const std::vector<double>& v) {
   return std::sqrt(s);
 }
 
+/// v (a flat row-major tensor of `rank` indices over n joints) with every entry times the
+/// product of s over its indices, in double precision: the scaled model's entries
+/// (coordinates.hpp), computed independently of tensor_weights.
+inline std::vector<double> weighted(std::vector<double> v, int n, int rank, const Coordinates* coords) {
+  if (!coords || coords->scale.empty()) return v;
+  for (std::size_t e = 0; e < v.size(); ++e) {
+    std::size_t rest = e;
+    double w = 1;
+    for (int r = 0; r < rank; ++r) {
+      w *= coords->s(static_cast<int>(rest % static_cast<std::size_t>(n)));
+      rest /= static_cast<std::size_t>(n);
+    }
+    v[e] *= w;
+  }
+  return v;
+}
+
 /// The constant's quantity at q (double), from the automatic-differentiation derivatives (not the
 /// trigonometric polynomials the searches use): in the paper's form max |entries| times n^k, in
 /// the norm form the Frobenius norm of the whole tensor; for the eigenvalues λmax, and −λmin (so
 /// that every constant is a maximum).
+/// With `coords`, the quantity of the scaled model S M S, S g (coordinates.hpp).
 inline double sample(const std::string& name, const Model& model, DynamicsDerivatives<double>& der, const std::vector<double>& q,
-                     BoundForm form = BoundForm::Paper) {
+                     BoundForm form = BoundForm::Paper, const Coordinates* coords = nullptr) {
   const int n = model.n;
   const bool norm = form == BoundForm::Norm;
   std::vector<double> M, dM, d2M, g, dg;
   if (name == "kg") {
     der.gravity_jacobian(q.data(), g, dg);
+    dg = weighted(dg, n, 2, coords);
     return norm ? frobenius(dg) : n * max_abs(dg);
   }
   if (name == "kM" || name == "kc1") {
     der.mass_matrix_jacobian(q.data(), M, dM);
-    const std::vector<double> t = name == "kM" ? dM : christoffel(n, dM);
+    const std::vector<double> t = weighted(name == "kM" ? dM : christoffel(n, dM), n, 3, coords);
     return norm ? frobenius(t) : n * n * max_abs(t);
   }
   if (name == "kc2") {
     der.mass_matrix_hessian(q.data(), dM, d2M);
-    const std::vector<double> t = christoffel_derivatives(n, d2M);
+    const std::vector<double> t = weighted(christoffel_derivatives(n, d2M), n, 4, coords);
     return norm ? frobenius(t) : n * n * n * max_abs(t);
   }
   Data data(n);
   const auto& Mq = mass_matrix(model, data, q.data());
   Eigen::MatrixXd Mm = Eigen::Map<const Eigen::MatrixXd>(Mq.data(), n, n);
+  if (coords)
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) Mm(i, j) *= coords->s(i) * coords->s(j);
   auto ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Mm).eigenvalues();
   return name == "lambda_max_M" ? ev(n - 1) : -ev(0);  // maximise −λmin
 }
@@ -183,7 +205,7 @@ inline double sample(const std::string& name, const Model& model, DynamicsDeriva
 /// Largest sampled value over `samples` random q (and both payload-mass ends), then compass
 /// search from the `refine` best.
 inline double sampled_max(const Robot& robot, const std::string& name, int samples, std::mt19937& rng, int refine = 10,
-                          BoundForm form = BoundForm::Paper) {
+                          BoundForm form = BoundForm::Paper, const Coordinates* coords = nullptr) {
   double best = -1e300;
   std::vector<double> masses{robot.payload.mass_min};
   if (robot.payload.is_range()) masses.push_back(robot.payload.mass_max);
@@ -198,27 +220,34 @@ inline double sampled_max(const Robot& robot, const std::string& name, int sampl
     };
     for (int s = 0; s < samples; ++s) {
       auto q = random_vector(rng, robot.dof(), -M_PI, M_PI);
-      double v = sample(name, model, der, q, form);
+      double v = sample(name, model, der, q, form, coords);
       top.emplace_back(v, q);
       if (top.size() > 5u * refine + 40) keep();
     }
     keep();
     for (auto& [v, q] : top) {
       double step = 0.1;
+      // at most 200 moves per step length: on a ridge the lattice walk q + step·Zⁿ never closes
+      // on the torus, and the values can creep up along it for as long as one lets them (random
+      // coordinates' weights of 1e-3..1e3 made one such walk run for minutes)
+      int moves = 0;
       while (step > 1e-9) {
         bool improved = false;
         for (int i = 0; i < robot.dof(); ++i)
           for (double dir : {step, -step}) {
             auto qq = q;
             qq[i] += dir;
-            double w = sample(name, model, der, qq, form);
+            double w = sample(name, model, der, qq, form, coords);
             if (w > v) {
               v = w;
               q = qq;
               improved = true;
             }
           }
-        if (!improved) step *= 0.5;
+        if (!improved || ++moves >= 200) {
+          step *= 0.5;
+          moves = 0;
+        }
       }
       best = std::max(best, v);
     }

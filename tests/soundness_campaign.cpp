@@ -50,6 +50,7 @@ struct Outcome {
   double kdl_rel = 0;  ///< max relative difference of M and g against KDL
   bool kdl_ok = true;
   int violations = 0, incomplete = 0, checked = 0;
+  int scaled = 0;  ///< of `checked`: constants of the model in random coordinates x = S⁻¹q
   int above_paper = 0;  ///< complete norm-form constants above the paper form's (counted in violations too)
   int above_paper_stopped = 0;  ///< the same where a time limit stopped either search (sound: not a violation)
   std::string detail;  ///< the first violation or error, in words
@@ -167,19 +168,29 @@ Outcome check_robot(int index, int n, const Options& o) {
     struct Check {
       const char* name;
       BoundForm form;
+      bool scaled;
     };
     std::vector<Check> checks;
-    for (const char* name : {"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"}) checks.push_back({name, BoundForm::Paper});
-    for (const char* name : {"kg", "kM", "kc1", "kc2"}) checks.push_back({name, BoundForm::Norm});
-    for (const auto& [name, form] : checks) {
+    for (const char* name : {"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"}) checks.push_back({name, BoundForm::Paper, false});
+    for (const char* name : {"kg", "kM", "kc1", "kc2"}) checks.push_back({name, BoundForm::Norm, false});
+    // and all six in the norm form of the model in random coordinates x = S⁻¹q (coordinates.hpp),
+    // s_i log-uniform in [1e-3, 1e3]: very uneven weights on the entries
+    for (const char* name : {"kg", "kM", "kc1", "kc2", "lambda_max_M", "lambda_min_M"}) checks.push_back({name, BoundForm::Norm, true});
+    std::vector<double> scale(static_cast<std::size_t>(robot.dof()));
+    std::uniform_real_distribution<double> log_s(std::log(1e-3), std::log(1e3));
+    for (double& v : scale) v = std::exp(log_s(rng));
+    const Coordinates S = explicit_coordinates(scale);
+    for (const auto& [name, form, in_x] : checks) {
       bo.form = form;
+      bo.coordinates = in_x ? S : Coordinates{};
       const BoundConstant c = compute_bound(robot, name, bo);
-      const double s = test::sampled_max(robot, name, o.samples, rng, 5, form);
+      const double s = test::sampled_max(robot, name, o.samples, rng, 5, form, in_x ? &S : nullptr);
+      if (in_x) ++out.scaled;
       // the norm of a tensor is at most the paper's n^k times its largest entry, so two complete
       // searches (each within its tolerance of the truth) must keep that order; a search the time
       // limit stopped is sound but may be looser than the other form's, and is only counted
       if (form == BoundForm::Paper) paper_bound[name] = c;
-      else if (c.bound > paper_bound[name].bound) {
+      else if (!in_x && c.bound > paper_bound[name].bound) {
         if (c.complete && paper_bound[name].complete) {
           ++out.violations;
           ++out.above_paper;
@@ -205,7 +216,7 @@ Outcome check_robot(int index, int n, const Options& o) {
         if (out.detail.empty()) {
           std::ostringstream m;
           m.precision(17);
-          m << name << " (" << to_string(form) << " form): certified " << (c.is_lower ? "lower " : "upper ") << c.bound
+          m << name << " (" << to_string(form) << " form" << (in_x ? ", " + S.describe() : std::string()) << "): certified " << (c.is_lower ? "lower " : "upper ") << c.bound
             << ", sampled " << (c.is_lower ? -s : s)
             << " (robot " << index << ")";
           out.detail = m.str();
@@ -291,7 +302,7 @@ int main(int argc, char** argv) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   struct Row {
-    int robots = 0, constants = 0, violations = 0, incomplete = 0, kdl_bad = 0, errors = 0, above_paper = 0, above_stopped = 0;
+    int robots = 0, constants = 0, scaled = 0, violations = 0, incomplete = 0, kdl_bad = 0, errors = 0, above_paper = 0, above_stopped = 0;
     double worst_margin = 1e300, kdl_worst = 0, seconds = 0;
   };
   std::map<std::pair<int, std::string>, Row> rows;
@@ -301,6 +312,7 @@ int main(int argc, char** argv) {
     for (Row* w : {&rows[{r.n, r.kind}], &total}) {
       ++w->robots;
       w->constants += r.checked;
+      w->scaled += r.scaled;
       w->violations += r.violations;
       w->above_paper += r.above_paper;
       w->above_stopped += r.above_paper_stopped;
@@ -316,18 +328,18 @@ int main(int argc, char** argv) {
   }
   std::ostringstream md;
   char buf[512];
-  md << "| n | robots | kind | constants checked (paper's form and norm form) | violations | of them norm form above the paper's, both complete | "
+  md << "| n | robots | kind | constants checked (paper's form and norm form) | of them in random coordinates S | violations | of them norm form above the paper's, both complete | "
         "norm form above the paper's, a search stopped by the time limit (sound) | model vs KDL, worst rel. | KDL disagreements | errors | "
         "incomplete (time limit) | smallest (bound − sampled)/sampled | CPU s |\n";
-  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& [key, w] : rows) {
-    std::snprintf(buf, sizeof buf, "| %d | %d | %s | %d | %d | %d | %d | %.1e | %d | %d | %d | %.2e | %.0f |\n", key.first, w.robots,
-                  key.second.c_str(), w.constants, w.violations, w.above_paper, w.above_stopped, w.kdl_worst, w.kdl_bad, w.errors,
+    std::snprintf(buf, sizeof buf, "| %d | %d | %s | %d | %d | %d | %d | %d | %.1e | %d | %d | %d | %.2e | %.0f |\n", key.first, w.robots,
+                  key.second.c_str(), w.constants, w.scaled, w.violations, w.above_paper, w.above_stopped, w.kdl_worst, w.kdl_bad, w.errors,
                   w.incomplete, w.worst_margin, w.seconds);
     md << buf;
   }
-  std::snprintf(buf, sizeof buf, "| all | %d | | %d | %d | %d | %d | %.1e | %d | %d | %d | %.2e | %.0f |\n", total.robots,
-                total.constants, total.violations, total.above_paper, total.above_stopped, total.kdl_worst, total.kdl_bad,
+  std::snprintf(buf, sizeof buf, "| all | %d | | %d | %d | %d | %d | %d | %.1e | %d | %d | %d | %.2e | %.0f |\n", total.robots,
+                total.constants, total.scaled, total.violations, total.above_paper, total.above_stopped, total.kdl_worst, total.kdl_bad,
                 total.errors, total.incomplete, total.worst_margin, total.seconds);
   md << buf;
   std::snprintf(buf, sizeof buf,

@@ -386,7 +386,11 @@ TEST(StepSchedule, Rk4RunStepsByIt) {
 // start only: the schedule takes under 0.8 of the start's step count over the run. A run far from
 // the truth (rtol 0.3) cannot shrink the steps below the start's.
 TEST(Verify, Rk4ScheduleFollowsTheRunsOwnVelocityError) {
-  const Case c = load_case(test::data_path("cases/panda.json"));
+  // the Panda case in joint coordinates (S = I), its gains as joint-space numbers
+  nlohmann::json doc = nlohmann::json::parse(read_file(test::data_path("cases/panda.json")));
+  doc.erase("coordinates");
+  doc.erase("bounds");
+  const Case c = case_from_json(doc, "panda-joint.json", test::data_path("cases"));
   CaseSimulation cs = case_simulation(c);
   cs.options.control_rate = 0;
   const Gains& g = c.gains;

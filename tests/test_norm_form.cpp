@@ -249,7 +249,8 @@ TEST(NormForm, BundledBoundsFilesHoldBothFormsAndTheNormFormIsSmaller) {
   for (const char* r : {"puma560", "ur5", "panda"}) {
     const std::string robot_file = std::string(r) == "ur5" ? "robots/ur5.urdf" : "robots/" + std::string(r) + ".json";
     const std::string sha = sha256_hex(read_file(test::data_path(robot_file)));
-    const BoundsReport norm = load_bounds_file(test::data_path("bounds/" + std::string(r) + ".json"), sha);
+    const BoundsReport norm = load_bounds_file(test::data_path("bounds/" + std::string(r) + ".joint.json"), sha);
+    EXPECT_TRUE(norm.coordinates.identity()) << r;
     const BoundsReport paper = load_bounds_file(test::data_path("bounds/" + std::string(r) + ".paper.json"), sha);
     EXPECT_EQ(norm.form, BoundForm::Norm) << r;
     EXPECT_EQ(paper.form, BoundForm::Paper) << r;
@@ -266,6 +267,7 @@ TEST(NormForm, ACaseRefusesABoundsFileOfTheOtherForm) {
   const std::string dir = test::data_path("cases");
   const std::string text = read_file(test::data_path("cases/ur5.json"));
   nlohmann::json doc = nlohmann::json::parse(text);
+  doc.erase("coordinates");  // joint coordinates, the bounds files' of both forms
   doc["bounds"] = "../bounds/ur5.paper.json";
   try {
     case_from_json(doc, "ur5-case.json", dir);

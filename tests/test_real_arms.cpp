@@ -15,6 +15,8 @@
 
 #include "rcgain/bounds_json.hpp"
 #include "rcgain/certificate.hpp"
+#include "rcgain/controller.hpp"
+#include "rcgain/gainset.hpp"
 #include "rcgain/io.hpp"
 #include "rcgain/tune.hpp"
 #include "test_util.hpp"
@@ -24,18 +26,37 @@ namespace fs = std::filesystem;
 namespace rcgain {
 namespace {
 
-/// The bundled bounds file of `robot` in `form` (data/bounds/ROBOT.json holds the norm form,
-/// ROBOT.paper.json the paper's).
+/// The bundled bounds file of `robot` for case `c`: in the case's own coordinates
+/// (data/bounds/ROBOT.json, the norm form), else in joint coordinates ROBOT.joint.json (norm) or
+/// ROBOT.paper.json (the paper's form).
 TuneOptions options_with_bounds(const Case& c, const std::string& robot, BoundForm form = BoundForm::Norm) {
   TuneOptions o;
-  o.bounds_file = test::data_path("bounds/" + robot + (form == BoundForm::Paper ? ".paper" : "") + ".json");
+  const bool joint = c.coordinates.identity();
+  o.bounds_file = test::data_path("bounds/" + robot + (form == BoundForm::Paper ? ".paper" : joint ? ".joint" : "") + ".json");
   o.given_bounds = load_bounds_file(o.bounds_file, c.sha256.at("robot"));
   o.form = form;
   return o;
 }
 
+/// The bundled case of `robot` in joint coordinates (S = I: "coordinates" removed, its gains then
+/// read as joint-space numbers) with the joint-coordinate bounds file of `form`, as a document with
+/// absolute paths; written to `file` when given.
+nlohmann::json joint_case_doc(const std::string& robot, BoundForm form = BoundForm::Norm) {
+  nlohmann::json doc = nlohmann::json::parse(read_file(test::data_path("cases/" + robot + ".json")));
+  doc.erase("coordinates");
+  doc["robot"] = test::data_path("cases/" + doc["robot"].get<std::string>());
+  doc["bounds"] = test::data_path("bounds/" + robot + (form == BoundForm::Paper ? ".paper" : ".joint") + ".json");
+  doc["bounds_form"] = to_string(form);
+  return doc;
+}
+Case joint_case(const std::string& robot, BoundForm form = BoundForm::Norm) {
+  const nlohmann::json doc = joint_case_doc(robot, form);
+  return case_from_json(doc, robot + "-joint.json", test::data_path("cases"));
+}
+
+// In joint coordinates (S = I), the norm form.
 TEST(RealArms, Puma560TunesWithinTheControlRateCaps) {
-  const Case c = load_case(test::data_path("cases/puma560.json"));
+  const Case c = joint_case("puma560");
   ASSERT_EQ(c.control_rate, 1000);
   const TuneResult r = tune(c, options_with_bounds(c, "puma560"));
   ASSERT_TRUE(r.success) << r.message;
@@ -85,10 +106,7 @@ TEST(RealArms, Puma560TunesWithinTheControlRateCaps) {
 TEST(RealArms, Puma560FastReferenceDiagnosisIsRightAndItsRemedyWorks) {
   const fs::path dir = test::private_temp("real_arms_fast");
   fs::create_directories(dir);
-  nlohmann::json doc = nlohmann::json::parse(read_file(test::data_path("cases/puma560.json")));
-  doc["robot"] = test::data_path("robots/puma560.json");
-  doc["bounds"] = test::data_path("bounds/puma560.paper.json");
-  doc["bounds_form"] = "paper";
+  nlohmann::json doc = joint_case_doc("puma560", BoundForm::Paper);
   doc["reference"]["omega"] = 1.0;
   const std::string fast = (dir / "fast.json").string();
   write_file_atomic(fast, doc.dump(2));
@@ -168,9 +186,10 @@ TEST(RealArms, Ur5AndPandaAtOneKilohertzAreDiagnosedInThePapersForm) {
   fs::create_directories(dir);
   for (const char* robot : {"ur5", "panda"}) {
     const std::string out = (dir / robot).string();
-    const CliRun r = rcgain_cli(std::string("tune ") + test::data_path(std::string("cases/") + robot + ".json") +
-                                    " --form paper --bounds " + test::data_path(std::string("bounds/") + robot + ".paper.json") +
-                                    " --no-plots --quiet --out " + out,
+    const std::string joint = (dir / (std::string(robot) + "-joint.json")).string();
+    write_file_atomic(joint, joint_case_doc(robot, BoundForm::Paper).dump(2));
+    const CliRun r = rcgain_cli(std::string("tune ") + joint + " --form paper --bounds " +
+                                    test::data_path(std::string("bounds/") + robot + ".paper.json") + " --no-plots --quiet --out " + out,
                                 dir);
     EXPECT_EQ(r.code, 1) << robot << r.out << r.err;
     EXPECT_NE(r.out.find("(39) with the margin needs lambda_min(Kp) >= "), std::string::npos) << r.out;
@@ -188,7 +207,7 @@ TEST(RealArms, Ur5AndPandaAtOneKilohertzAreDiagnosedInThePapersForm) {
     EXPECT_FALSE(fs::exists(out + "/certified_gains.json"));
   }
   // the numbers: Kp's bound is 1.01 c1 and the rate is where the cap reaches it
-  const Case c = load_case(test::data_path("cases/ur5.json"));
+  const Case c = joint_case("ur5", BoundForm::Paper);
   const TuneResult r = tune(c, options_with_bounds(c, "ur5", BoundForm::Paper));
   ASSERT_FALSE(r.success);
   ASSERT_EQ(r.diagnosis.findings.size(), 1u);
@@ -207,10 +226,7 @@ TEST(RealArms, Ur5AndPandaAtOneKilohertzAreDiagnosedInThePapersForm) {
   // at that rate the caps admit Kp's need (and (40)'s Kd), just below it they do not
   EXPECT_GE(rate, 20 * std::sqrt(f.needed / mu) / (2 * M_PI) * (1 - 1e-9));
   EXPECT_GE(rate_gain_caps(rate, mu, 0.01).first, f.needed);
-  nlohmann::json doc = nlohmann::json::parse(read_file(test::data_path("cases/ur5.json")));
-  doc["robot"] = test::data_path("robots/ur5.urdf");
-  doc["bounds"] = test::data_path("bounds/ur5.paper.json");
-  doc["bounds_form"] = "paper";
+  nlohmann::json doc = joint_case_doc("ur5", BoundForm::Paper);
   for (const auto& [factor, feasible] : {std::pair{1.002, true}, std::pair{0.99, false}}) {
     doc["control"]["rate"] = rate * factor;
     const std::string f2 = (dir / "rate.json").string();
@@ -223,7 +239,7 @@ TEST(RealArms, Ur5AndPandaAtOneKilohertzAreDiagnosedInThePapersForm) {
   fs::remove_all(dir);
 }
 
-// The same arms in the norm form (the cases' default): c1 falls from 581 to 67 on the UR5 and the
+// The same arms in the norm form, in joint coordinates: c1 falls from 581 to 67 on the UR5 and the
 // Panda's (39) holds at its 1 kHz cap; the UR5 still fails (39) at its wrist's rate cap, the Panda
 // (40) by 8 % (Kd 9.42 needed, 8.74 allowed). The rate each diagnosis proposes, followed, removes
 // every finding; 1 % below it does not.
@@ -231,7 +247,7 @@ TEST(RealArms, TheNormFormMovesBothArmsTowardTheirRate) {
   const fs::path dir = test::private_temp("real_arms_norm");
   fs::create_directories(dir);
   for (const char* robot : {"ur5", "panda"}) {
-    const Case c = load_case(test::data_path(std::string("cases/") + robot + ".json"));
+    const Case c = joint_case(robot);
     ASSERT_EQ(c.bounds_form, BoundForm::Norm);
     const TuneOptions o = options_with_bounds(c, robot);
     CertifyOptions co, cp;
@@ -261,10 +277,7 @@ TEST(RealArms, TheNormFormMovesBothArmsTowardTheirRate) {
     for (const Remedy& m : r.diagnosis.remedies)
       if (m.kind == "control-rate") rate = m.value;
     ASSERT_GT(rate, 1000) << robot;
-    nlohmann::json doc = nlohmann::json::parse(read_file(test::data_path(std::string("cases/") + robot + ".json")));
-    doc["robot"] = c.robot_file;
-    doc["bounds"] = c.bounds_file;
-    if (doc.contains("reference") && doc["reference"].is_string()) doc["reference"] = c.reference_file;
+    nlohmann::json doc = joint_case_doc(robot);
     for (const auto& [factor, feasible] : {std::pair{1.002, true}, std::pair{0.99, false}}) {
       doc["control"]["rate"] = rate * factor;
       const std::string f2 = (dir / (std::string(robot) + "-rate.json")).string();
@@ -274,6 +287,58 @@ TEST(RealArms, TheNormFormMovesBothArmsTowardTheirRate) {
       o2.diagnose_only = true;
       EXPECT_EQ(tune(c2, o2).diagnosis.infeasible(), !feasible) << robot << " at " << rate * factor << " Hz";
     }
+  }
+  fs::remove_all(dir);
+}
+
+// The bundled arms in their cases' coordinates (inertia-scaled, docs/coordinates.md) at 1 kHz:
+// certified, verified with the controller sampled at the rate, from rest and moving, within the
+// torque limits; the gain set records S, its joint-space gains are S⁻¹K_x S⁻¹, and it loads back
+// into a controller that runs at the rate.
+TEST(RealArms, EveryBundledArmIsCertifiedAtItsRateInItsCoordinates) {
+  const fs::path dir = test::private_temp("real_arms_scaled");
+  fs::create_directories(dir);
+  for (const char* robot : {"puma560", "ur5", "panda", "iiwa14"}) {
+    SCOPED_TRACE(robot);
+    const Case c = load_case(test::data_path(std::string("cases/") + robot + ".json"));
+    ASSERT_FALSE(c.coordinates.identity());
+    ASSERT_EQ(c.control_rate, 1000);
+    const TuneResult r = tune(c, options_with_bounds(c, robot));
+    ASSERT_TRUE(r.success) << r.message;
+    EXPECT_TRUE(r.certificate.certified);
+    EXPECT_TRUE(same_scale(r.certificate.coordinates, c.coordinates));
+    ASSERT_TRUE(r.verification && r.verification->pass());
+    EXPECT_EQ(r.verification->control_rate, 1000);
+    ASSERT_EQ(r.verification->scenarios.size(), 2u);
+    for (const auto& s : r.verification->scenarios)
+      for (std::size_t i = 0; i < s.peak_torque.size(); ++i) EXPECT_LE(s.peak_torque[i], 0.99 * s.torque_limits[i]) << s.name << i;
+    // joint space: Kp_i = λm{Kp_x}/s_i², and the conditions saw λm{S Kp S}
+    const double kp_x = r.certificate.gains.kp;
+    for (std::size_t i = 0; i < r.gains.Kp.size(); ++i) {
+      const double s = c.coordinates.s(static_cast<int>(i));
+      EXPECT_NEAR(r.gains.Kp[i] * s * s, kp_x, 1e-12 * kp_x) << i;
+    }
+    // the rate's caps read on S M S
+    const double mu_x = min_inertia_along(build_model(c.robot), c.reference, 64, c.coordinates);
+    const auto [kp_max, kd_max] = rate_gain_caps(1000, mu_x, 0.01);
+    EXPECT_LE(kp_x, kp_max * (1 + 1e-9));
+    EXPECT_LE(r.certificate.gains.kd, kd_max * (1 + 1e-9));
+    // the light wrist no longer sets it: μ_x/μ is 2.4 (Puma, β = 0.5), 790 (UR5), 6.1 (Panda), 44 (iiwa)
+    EXPECT_GT(mu_x, 2 * min_inertia_along(build_model(c.robot), c.reference));
+    // the gain set round trip
+    const std::string gs = (dir / (std::string(robot) + ".json")).string();
+    nlohmann::json j = gainset_json(c, r);
+    j["case"] = test::data_path(std::string("cases/") + robot + ".json");
+    write_file_atomic(gs, j.dump(2));
+    const CaseAndGains back = load_case_or_gainset(gs);
+    EXPECT_TRUE(same_scale(back.gains.coordinates, c.coordinates));
+    EXPECT_EQ(back.gains.Kp, r.gains.Kp);
+    RepetitiveController ctl = controller_from_file(gs);
+    EXPECT_EQ(ctl.sample_time(), 1e-3);
+    std::vector<double> q(c.robot.dof()), qd(c.robot.dof());
+    c.reference.eval(0.0, q.data(), qd.data(), static_cast<double*>(nullptr));
+    const double* u = ctl.update(q.data(), qd.data());  // on the reference: no error, no torque yet
+    for (int i = 0; i < c.robot.dof(); ++i) EXPECT_EQ(u[i], 0.0);
   }
   fs::remove_all(dir);
 }

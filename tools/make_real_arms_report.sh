@@ -1,41 +1,70 @@
 #!/usr/bin/env bash
-# Regenerates data/bounds/{puma560,ur5,panda}.json (the bounds files the real-arm cases use) and
-# reports/real-arms.md: per robot the constants (upper, attained, gap, time, peak memory), tune's
-# certificate or diagnosis, the verification, the torque use per joint, and the tracking error
-# against PID with the same gains.   tools/make_real_arms_report.sh [RCGAIN]
+# Regenerates the real-arm bounds files and reports/real-arms.md. Per robot (puma560, ur5, panda,
+# iiwa14): the constants in three forms side by side — the paper's form and the norm form in joint
+# coordinates (S = I), and the norm form in the case's coordinates x = S^-1 q (docs/coordinates.md)
+# — then c1, c2, the control rate's caps, tune's result in each (gamma, verdict, final-period
+# error, torque peaks), the search over the inertia scaling's beta, and the tuned gains under the
+# repetitive controller against PID.   tools/make_real_arms_report.sh [RCGAIN]
+#   data/bounds/ROBOT.json        the case's coordinates, norm form (what the case names)
+#   data/bounds/ROBOT.joint.json  S = I, norm form
+#   data/bounds/ROBOT.paper.json  S = I, the paper's form (kept; computed once if missing)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rc=${1:-build/rcgain}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-declare -A robot=([puma560]=puma560.json [ur5]=ur5.urdf [panda]=panda.json)
-# the limits are issue 11's targets: 60 s for a 6-joint arm, 120 s for a 7-joint one
-declare -A limit=([puma560]=60 [ur5]=60 [panda]=120)
-for r in puma560 ur5 panda; do
+arms="puma560 ur5 panda iiwa14"
+declare -A robot=([puma560]=puma560.json [ur5]=ur5.urdf [panda]=panda.json [iiwa14]=iiwa14.urdf)
+# 60 s for a 6-joint arm, 120 s for a 7-joint one
+declare -A limit=([puma560]=60 [ur5]=60 [panda]=120 [iiwa14]=120)
+for r in $arms; do
+  L=${limit[$r]}
   echo "bounds $r" >&2
   # exit 3 (sound but incomplete within --max-seconds) still writes the JSON
-  /usr/bin/time -f "%e %M" -o "$tmp/$r.time" "$rc" bounds --robot "data/robots/${robot[$r]}" --tol 1e-3 --max-seconds "${limit[$r]}" \
+  /usr/bin/time -f "%e %M" -o "$tmp/$r.time" "$rc" bounds --case "data/cases/$r.json" --tol 1e-3 --max-seconds "$L" \
     --quiet --json "$tmp/$r.bounds.json" >/dev/null 2>"$tmp/$r.bounds.err" || [ $? -eq 3 ]
   mv "$tmp/$r.bounds.json" "data/bounds/$r.json"
-  echo "tune $r" >&2
-  code=0
-  /usr/bin/time -f "%e" -o "$tmp/$r.tune.time" "$rc" tune "data/cases/$r.json" --bounds "data/bounds/$r.json" --no-plots --quiet \
-    --out "$tmp/$r" >"$tmp/$r.tune.txt" 2>/dev/null || code=$?
-  echo "$code" >"$tmp/$r.tune.code"
-  if [ -f "$tmp/$r/certified_gains.json" ]; then
-    # per-joint (diagonal) Kp, Kd: the robot's limits differ by joint
-    echo "tune $r --diagonal" >&2
-    /usr/bin/time -f "%e" -o "$tmp/$r.diag.time" "$rc" tune "data/cases/$r.json" --bounds "data/bounds/$r.json" --diagonal \
-      --no-plots --quiet --out "$tmp/$r.diag" >/dev/null 2>&1 || true
-    # the tuned gains in the case, simulated under the repetitive controller and under PID
-    /usr/bin/python3 - "data/cases/$r.json" "$tmp/$r/certified_gains.json" "$tmp/$r.tuned.json" <<'PY'
+  "$rc" bounds --robot "data/robots/${robot[$r]}" --tol 1e-3 --max-seconds "$L" --quiet --json "$tmp/$r.joint.json" \
+    >/dev/null 2>&1 || [ $? -eq 3 ]
+  mv "$tmp/$r.joint.json" "data/bounds/$r.joint.json"
+  if [ ! -f "data/bounds/$r.paper.json" ]; then
+    "$rc" bounds --robot "data/robots/${robot[$r]}" --form paper --tol 1e-3 --max-seconds "$L" --quiet \
+      --json "data/bounds/$r.paper.json" >/dev/null 2>&1 || [ $? -eq 3 ]
+  fi
+  # the same case in joint coordinates, in each form
+  /usr/bin/python3 - "data/cases/$r.json" "$tmp" "$r" <<'PY'
+import json, os, sys
+case, tmp, r = sys.argv[1:4]
+c = json.load(open(case))
+for key in ("robot", "bounds"):
+    c[key] = os.path.abspath(os.path.join(os.path.dirname(case), c[key]))
+c.pop("coordinates", None)  # S = I; the gains' "frame": "x" then reads as joint space
+for form, f in (("norm", "joint"), ("paper", "paper")):
+    d = dict(c, bounds_form=form, bounds=os.path.abspath(f"data/bounds/{r}.{f}.json"))
+    json.dump(d, open(f"{tmp}/{r}.case.{f}.json", "w"), indent=2)
+PY
+  for v in scaled joint paper; do
+    echo "tune $r ($v)" >&2
+    case_file="data/cases/$r.json"
+    [ "$v" != scaled ] && case_file="$tmp/$r.case.$v.json"
+    code=0
+    /usr/bin/time -f "%e" -o "$tmp/$r.$v.tune.time" "$rc" tune "$case_file" --no-plots --quiet --out "$tmp/$r.$v" \
+      >"$tmp/$r.$v.tune.txt" 2>/dev/null || code=$?
+    echo "$code" >"$tmp/$r.$v.tune.code"
+  done
+  echo "beta search $r" >&2
+  "$rc" tune "data/cases/$r.json" --beta 0,0.25,0.5,0.75,1 --max-seconds $((5 * L / 2)) --no-plots --quiet \
+    --out "$tmp/$r.beta" >"$tmp/$r.beta.txt" 2>/dev/null || true
+  if [ -f "$tmp/$r.scaled/certified_gains.json" ]; then
+    /usr/bin/python3 - "data/cases/$r.json" "$tmp/$r.scaled/certified_gains.json" "$tmp/$r.tuned.json" <<'PY'
 import json, os, sys
 case, gs, out = sys.argv[1:4]
 c = json.load(open(case)); g = json.load(open(gs))
-for key in ("robot", "bounds"):  # the copy's relative paths, resolved from the case's directory
+for key in ("robot", "bounds"):
     if key in c:
         c[key] = os.path.abspath(os.path.join(os.path.dirname(case), c[key]))
-c["gains"] = dict(g["gains"], N=c["gains"]["N"])
+gains = {k: v for k, v in g["gains"].items() if k not in ("scaled", "coordinates")}  # joint space, the case's S
+c["gains"] = gains
 json.dump(c, open(out, "w"), indent=2)
 PY
     for ctl in rc pid; do
@@ -45,89 +74,113 @@ PY
     done
   fi
 done
-/usr/bin/python3 - "$tmp" > reports/real-arms.md.tmp <<'PY'
-import json, os, subprocess, sys
-tmp = sys.argv[1]
+/usr/bin/python3 - "$tmp" "$arms" > reports/real-arms.md.tmp <<'PY'
+import json, os, re, subprocess, sys
+tmp, arms = sys.argv[1], sys.argv[2].split()
 cpu = subprocess.run(["sh", "-c", "lscpu | sed -n 's/^Model name: *//p'"], capture_output=True, text=True).stdout.strip()
 cores = subprocess.run(["nproc"], capture_output=True, text=True).stdout.strip()
 print("# Real arms end to end\n")
 print("Generated by `tools/make_real_arms_report.sh`; do not edit by hand. Machine: " + cpu + ", " + cores + " cores. "
-      "For each robot: `rcgain bounds --tol 1e-3 --max-seconds L` in the norm form, the cases' default (Frobenius norms of dg/dq, dM/dq, c, dc/dq; "
-      "beside it the paper's form, n^k times the largest entry, from data/bounds/ROBOT.paper.json) "
-      "(L = 60 s for the 6-joint arms, 120 s for the Panda; written to data/bounds/, the files the cases and "
-      "tests use), then `rcgain tune data/cases/ROBOT.json --bounds data/bounds/ROBOT.json`. The cases run the "
-      "controller at 1 kHz (`\"control\": {\"rate\": 1000}`), which caps the gains (README, \"Real arms: cases, bounds files, the control rate\").\n")
-names = [("kg", "kg"), ("kM", "kM"), ("kc1", "kc1"), ("kc2", "kc2"), ("lambda_max_M", "λM{M}"), ("lambda_min_M", "λm{M} (lower)")]
-for r in ["puma560", "ur5", "panda"]:
-    b = json.load(open(f"data/bounds/{r}.json"))
-    secs, kb = open(f"{tmp}/{r}.time").read().split()[-2:]  # after "Command exited with non-zero status 3"
+      "Per robot, three certificates of the same case side by side: the paper's form of kg, kM, kc1, kc2 (n^k times the "
+      "largest entry) and the norm form (Frobenius norms), both in joint coordinates (S = I), and the norm form in the "
+      "case's coordinates x = S^-1 q, S_ii = M_ii(q_d(0))^(-beta/2) (docs/coordinates.md). Bounds: `rcgain bounds --tol 1e-3 "
+      "--max-seconds L` (L = 60 s for 6 joints, 120 s for 7; data/bounds/ROBOT.json, ROBOT.joint.json, ROBOT.paper.json). "
+      "Then `rcgain tune` on each, the controller sampled at the case's 1 kHz. In x the caps of the rate use "
+      "mu_x = min_t lambda_min(S M(q_d(t)) S) and bound lambda_min(Kp_x), lambda_min(Kd_x); gamma bounds the map from S d "
+      "to S^-1(qd~ + alpha q~).\n")
+cols = [("paper", "paper's form, S = I"), ("joint", "norm form, S = I"), ("scaled", "norm form, case's S")]
+names = [("kg", "kg"), ("kM", "kM"), ("kc1", "kc1"), ("kc2", "kc2"), ("lambda_max_M", "λM{M}")]
+def bfile(r, v):
+    return f"data/bounds/{r}.json" if v == "scaled" else f"data/bounds/{r}.{v}.json"
+def fnum(x, f=".4g"):
+    return "—" if x is None else format(x, f)
+for r in arms:
     print(f"## {r}\n")
-    print(f"Bounds: {'complete' if b['complete'] else 'INCOMPLETE (stopped by --max-seconds; every bound sound)'}, "
-          f"{float(secs):.1f} s, peak memory {int(kb) / 1024:.0f} MB; M(q) ≻ 0 {'proven' if b['mass_matrix_positive'] else 'NOT proven'}.\n")
-    pf = f"data/bounds/{r}.paper.json"
-    p = json.load(open(pf)) if os.path.exists(pf) else None
-    print("| constant | certified (norm form) | attained | gap | seconds | complete | paper's form |\n| --- | --- | --- | --- | --- | --- | --- |")
+    b = {v: json.load(open(bfile(r, v))) for v, _ in cols}
+    secs, kb = open(f"{tmp}/{r}.time").read().split()[-2:]
+    sc = b["scaled"]["coordinates"]
+    print(f"Coordinates of the case: {sc['kind']}" + (f", beta = {sc['beta']}" if "beta" in sc else "") +
+          (": S = diag(" + ", ".join(f"{s:.4g}" for s in sc["scale"]) + ")" if sc.get("scale") else "") + ". "
+          f"Its bounds: {'complete' if b['scaled']['complete'] else 'INCOMPLETE (stopped by --max-seconds; every bound sound)'}, "
+          f"{float(secs):.1f} s, peak memory {int(kb) / 1024:.0f} MB.\n")
+    res = {}
+    for v, _ in cols:
+        code = int(open(f"{tmp}/{r}.{v}.tune.code").read())
+        text = open(f"{tmp}/{r}.{v}.tune.txt").read()
+        gs = f"{tmp}/{r}.{v}/certified_gains.json"
+        at = f"{tmp}/{r}.{v}/closest_attempt.json"
+        g = json.load(open(gs)) if os.path.exists(gs) else (json.load(open(at)) if os.path.exists(at) else None)
+        m = re.search(r"= ([0-9.e+-]+)(?: kg m\^2)?: lambda_min\(Kd(?:_x)?\) <= ([0-9.e+-]+).*?lambda_min\(Kp(?:_x)?\) <= ([0-9.e+-]+)", text)
+        res[v] = dict(code=code, text=text, g=g, secs=float(open(f"{tmp}/{r}.{v}.tune.time").read().split()[-1]),
+                      mu=float(m.group(1)) if m else None, kd_cap=float(m.group(2)) if m else None, kp_cap=float(m.group(3)) if m else None)
+    print("| | " + " | ".join(label for _, label in cols) + " |\n| --- | --- | --- | --- |")
     for k, label in names:
-        c = b["constants"][k]
-        v = c.get("upper", c.get("lower"))
-        done = "yes" if c["complete"] else "no"
-        if k == "lambda_min_M" and c.get("target") == "positivity":
-            done = "positivity only (M ≻ 0 proven; not searched)"
-        pc = p["constants"][k] if p else None
-        pv = f"{pc.get('upper', pc.get('lower')):.6g}" if pc else "—"
-        print(f"| {label} | {v:.6g} | {c['attained']:.6g} | {c['gap']:.2e} | {c['seconds']:.1f} | {done} | {pv} |")
-    code = int(open(f"{tmp}/{r}.tune.code").read())
-    tsecs = float(open(f"{tmp}/{r}.tune.time").read().split()[-1])
-    text = open(f"{tmp}/{r}.tune.txt").read()
-    print(f"\n`rcgain tune` exit {code} in {tsecs:.1f} s: " + ("certified and verified gains." if code == 0 else "no gain set; its diagnosis:") + "\n")
-    if code == 0:
-        g = json.load(open(f"{tmp}/{r}/certified_gains.json"))
-        cert = g["certificate"]
-        gs = cert["gains"]
-        print(f"Gains α = {gs['alpha']:.4g}, λm{{Kp}} = {gs['lambda_min_Kp']:.6g}, λm{{Kd}} = {gs['lambda_min_Kd']:.6g}, "
-              f"kD1 = {gs['kD1']:.4g}; γ ≤ {cert['gamma']:.4g}. " + " ".join("Gain limits: " + s + "." for s in g.get("gain_limits", [])) +
-              (" At the upper end of its range: " + ", ".join(g["at_box"]) + " (the torque limits do not bind it; γ falls as the gains grow)." if g.get("at_box") else "") + "\n")
-        print("| scenario | peak torque / limit per joint (N m) | final-period max error, repetitive (rad) | same gains as PID (rad) | RK4 vs Dormand–Prince (rad) |")
-        print("| --- | --- | --- | --- | --- |")
+        row = []
+        for v, _ in cols:
+            c = b[v]["constants"][k]
+            row.append(f"{c['upper']:.6g}" + ("" if c["complete"] else f" (gap {c['gap']:.1e})"))
+        print(f"| {label} | " + " | ".join(row) + " |")
+    def cert(v, key):
+        g = res[v]["g"]
+        return g["certificate"].get(key) if g else None
+    print("| c1 | " + " | ".join(fnum(cert(v, "c1"), ".5g") for v, _ in cols) + " |")
+    print("| c2 | " + " | ".join(fnum(cert(v, "c2"), ".5g") for v, _ in cols) + " |")
+    print("| rate inertia μ (μ_x in x) | " + " | ".join(fnum(res[v]["mu"], ".4g") for v, _ in cols) + " |")
+    print("| cap λm{Kd} | " + " | ".join(fnum(res[v]["kd_cap"], ".5g") for v, _ in cols) + " |")
+    print("| cap λm{Kp} | " + " | ".join(fnum(res[v]["kp_cap"], ".5g") for v, _ in cols) + " |")
+    print("| tune | " + " | ".join(("exit 0" if res[v]["code"] == 0 else f"exit {res[v]['code']}") + f", {res[v]['secs']:.1f} s" for v, _ in cols) + " |")
+    print("| γ | " + " | ".join(fnum(cert(v, "gamma"), ".4g") if res[v]["code"] == 0 else "—" for v, _ in cols) + " |")
+    def verdict(v):
+        g = res[v]["g"]
+        if res[v]["code"] == 0: return "certified, verified"
+        if g and g.get("verification"): return "no gain set passes: " + ("; ".join(
+            f"{s['name']} {'passed' if s['pass'] else 'failed'}" for s in g["verification"]["scenarios"]))
+        return "infeasible (necessary conditions)"
+    print("| verdict | " + " | ".join(verdict(v) for v, _ in cols) + " |")
+    def err(v):
+        g = res[v]["g"]
+        if not g or not g.get("verification"): return "—"
+        return ", ".join(f"{s['final_period_max_error']:.3e}" for s in g["verification"]["scenarios"])
+    print("| final-period error, rest, moving (rad) | " + " | ".join(err(v) for v, _ in cols) + " |")
+    def peak(v):
+        g = res[v]["g"]
+        if not g or not g.get("verification"): return "—"
+        return f"{max(p / l for s in g['verification']['scenarios'] for p, l in zip(s['peak_torque'], s['torque_limits'])):.2f}"
+    print("| largest peak torque / limit | " + " | ".join(peak(v) for v, _ in cols) + " |")
+    print()
+    g = res["scaled"]["g"]
+    if res["scaled"]["code"] == 0:
+        gs = g["gains"]
+        print("Tuned in the case's coordinates: α = " + f"{gs['alpha']:.4g}, kD1 = {gs['kD1']:.4g}, λm{{Kp_x}} = {g['certificate']['gains']['lambda_min_Kp']:.6g}, "
+              f"λm{{Kd_x}} = {g['certificate']['gains']['lambda_min_Kd']:.6g}; joint space Kp = [" + ", ".join(f"{x:.4g}" for x in gs["Kp"]) +
+              "], Kd = [" + ", ".join(f"{x:.4g}" for x in gs["Kd"]) + "] (Kp_i = λm{Kp_x}/s_i²).\n")
+        print("| scenario | peak torque / limit per joint (N m) | final-period max error, repetitive (rad) | same gains as PID (rad) |")
+        print("| --- | --- | --- | --- |")
         for s in g["verification"]["scenarios"]:
             use = ", ".join(f"{p:.1f}/{l:.1f}" for p, l in zip(s["peak_torque"], s["torque_limits"]))
             rc_ = json.load(open(f"{tmp}/{r}.rc.{s['name']}.json"))["final_period_max_error"]
             pid = json.load(open(f"{tmp}/{r}.pid.{s['name']}.json"))["final_period_max_error"]
-            dts = f"{s['rk4_dt']:.1e}" + (f"–{s['rk4_dt_max']:.1e}" if s.get("rk4_dt_max", 0) > s["rk4_dt"] else "")
-            print(f"| {s['name']} | {use} | {rc_:.3e} | {pid:.3e} | {s['rk4_dopri5_max_difference']:.1e} (dt {dts} s) |")
+            print(f"| {s['name']} | {use} | {rc_:.3e} | {pid:.3e} |")
         print()
-        d = f"{tmp}/{r}.diag/certified_gains.json"
-        dsecs = float(open(f"{tmp}/{r}.diag.time").read().split()[-1])
-        if not os.path.exists(d):
-            print(f"Per-joint gains (`--diagonal`, {dsecs:.1f} s): tune wrote no certified gain set.\n")
-        else:
-            dg = json.load(open(d))
-            dc = dg["certificate"]
-            print(f"Per-joint gains (`rcgain tune --diagonal`, {dsecs:.1f} s): γ ≤ {dc['gamma']:.4g} (the scalar run: {cert['gamma']:.4g}; "
-                  "γ depends on λm{Kp}, λm{Kd} and α only, so each joint's own headroom changes the tracking and the torque use, not γ).\n")
-            sc = {s["name"]: s for s in g["verification"]["scenarios"]}
-            dsc = {s["name"]: s for s in dg["verification"]["scenarios"]}
-            names_ = list(dsc)
-            print("| joint | limit (N m) | Kp | Kd | " + " | ".join(f"peak {s}: scalar / per-joint (N m)" for s in names_) + " |")
-            print("| --- | --- | --- | --- | " + " | ".join("---" for _ in names_) + " |")
-            for i, lim in enumerate(dsc[names_[0]]["torque_limits"]):
-                peaks = " | ".join(f"{sc[s]['peak_torque'][i]:.1f} / {dsc[s]['peak_torque'][i]:.1f}" for s in names_)
-                print(f"| {i + 1} | {lim:.1f} | {dg['gains']['Kp'][i]:.6g} | {dg['gains']['Kd'][i]:.4g} | {peaks} |")
-            print()
-            for s in names_:
-                print(f"- {s}: max error over the first period {sc[s]['first_period_max_error']:.3e} rad scalar, "
-                      f"{dsc[s]['first_period_max_error']:.3e} per-joint; final period {sc[s]['final_period_max_error']:.3e} and "
-                      f"{dsc[s]['final_period_max_error']:.3e} rad; verification {'passed' if dsc[s]['pass'] else 'FAILED'}.")
-            print()
     else:
+        print("tune in the case's coordinates:\n\n```")
+        print("\n".join(l for l in res["scaled"]["text"].strip().splitlines() if not l.startswith("  sine ")))
+        print("```\n")
+    bt = open(f"{tmp}/{r}.beta.txt").read().splitlines()
+    if bt and bt[0].startswith("coordinates searched"):
+        print("The search over β (`rcgain tune --beta 0,0.25,0.5,0.75,1`, each S M S certified within its share of the time):\n")
         print("```")
-        print(text.strip())
+        for l in bt[1:]:
+            if not l.startswith("  "): break
+            print(l)
         print("```\n")
 print("## Reading these numbers\n")
 print("The theorem's conditions are sufficient, not necessary, and the bounds behind them are worst cases over the whole "
-      "joint torus: (39) asks λm{Kp} > c1 ≥ kg on every joint, wrist included. Where the case is infeasible the diagnosis "
-      "is computed from the conditions themselves (tune_diagnosis.hpp), so it is the method's conservatism, not a search "
-      "failure, that it reports; a gain set outside the theorem may still work on the robot, but rcgain does not certify it.")
+      "joint torus. In joint coordinates (39) asks λm{Kp} > c1 ≥ kg on every joint, and the rate caps come from the lightest "
+      "joint's inertia, so a light wrist caps every gain; in x = S⁻¹q both are read on the scaled model, whose inertia is "
+      "balanced across the joints. γ of different coordinates bounds different maps (from S d to S⁻¹y1), so the β search "
+      "compares them by their verified tracking as well. Where a case is infeasible the diagnosis is computed from the "
+      "conditions themselves (tune_diagnosis.hpp): it is the method's conservatism, not a search failure, that it reports.")
 PY
 mv reports/real-arms.md.tmp reports/real-arms.md
 echo "wrote reports/real-arms.md" >&2

@@ -9,6 +9,10 @@
 //   and in both  λM{M} = max λmax(M(q)),  λm{M} = min λmin(M(q)),
 // maxima over all indices and the whole torus (boxes [−π⁺, π⁺]ⁿ with π⁺ the double above π, so
 // the periodic functions are covered exactly) and over the payload-mass range.
+// In coordinates x = S⁻¹q (coordinates.hpp) the same constants are those of the scaled model
+// M_x = SMS, g_x = Sg: every entry of a derivative tensor times the product of s over its indices
+// (s_i s_j ∂g_i/∂q_j, s_i s_j s_k ∂M_ij/∂q_k, …), λM{SMS} and λm{SMS}; the searches are the same,
+// on the weighted entries (the weights are interval products, so the rounding is enclosed).
 // Each is a branch and bound over boxes of joint angles giving a sound upper bound (a sound lower
 // bound for λm{M}), the best value attained and where, and the relative gap. By default the
 // entries are exact trigonometric polynomials (trig_poly.hpp) bounded by Taylor forms
@@ -22,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "rcgain/coordinates.hpp"
 #include "rcgain/robot.hpp"
 
 namespace rcgain {
@@ -80,6 +85,9 @@ struct BoundsOptions {
   int threads = 0;          ///< 0: all hardware threads
   BoundMethod method = BoundMethod::Trigonometric;
   BoundForm form = BoundForm::Norm;  ///< the quantity kg, kM, kc1, kc2 bound
+  /// The coordinates x = S⁻¹q whose model the constants are of (default S = I; a scale must have
+  /// one entry per joint).
+  Coordinates coordinates;
   /// λm{M} enters none of (38)–(40) nor γ: the certificate needs only M(q) ≻ 0 for every q. By
   /// default (empty) that is all that is established — by the pivot bound of mass_matrix_pivots,
   /// or, where it fails, by a search stopped as soon as its lower bound is positive — and the
@@ -140,6 +148,7 @@ struct BoundsReport {
   double tolerance = 0;
   BoundMethod method = BoundMethod::Trigonometric;
   BoundForm form = BoundForm::Paper;  ///< the form of kg, kM, kc1, kc2
+  Coordinates coordinates;            ///< the S the constants are for (S = I: joint coordinates)
   std::optional<double> lambda_min_tolerance;  ///< as asked (BoundsOptions), for the record
   double seconds = 0;
   PositivityProof positivity;  ///< the pivot bound (mass_matrix_pivots)

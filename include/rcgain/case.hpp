@@ -48,6 +48,14 @@ struct Case {
   /// "bounds_form": "norm" (the default) or "paper": the form of kg, kM, kc1, kc2 the case is
   /// certified with (bounds.hpp). A bounds file the case names must be in this form.
   BoundForm bounds_form = BoundForm::Norm;
+  /// "coordinates": the x = S⁻¹q the theorem is applied in (coordinates.hpp): "joint" (S = I, the
+  /// default), {"scale": "inertia"[, "beta"]} or {"scale": [..]}, resolved here. The case's gains,
+  /// its bounds file and every certificate of it use this S.
+  Coordinates coordinates;
+  /// The "gains" as written, and whether they are in x ("frame": "x"): with_coordinates maps them
+  /// again for another S.
+  Gains given_gains;
+  bool gains_in_x = false;
   nlohmann::json simulation = nlohmann::json::object();  ///< the "simulation" object, read by simulate.hpp
   std::map<std::string, std::string> sha256;              ///< of every input file, by role
 };
@@ -61,6 +69,11 @@ Case load_case(const std::string& path, const RobotReadOptions& robot_options = 
 /// directory). Same validation and messages as load_case.
 Case case_from_json(const nlohmann::json& doc, const std::string& origin = "<case>", const std::string& base_dir = "",
                     const RobotReadOptions& robot_options = {});
+
+/// The case in other coordinates: S replaced, its gains mapped again from how they were written
+/// (joint-space gains keep their numbers; gains in x are mapped with the new S), and its bounds
+/// file dropped (it holds the constants of the old S).
+Case with_coordinates(const Case& c, const Coordinates& coordinates);
 
 /// The file a field names (a case's robot or reference, a gain set's case); a file that cannot be
 /// read is an InputError at the field ("file: /robot: cannot open file: ...: path").

@@ -47,6 +47,9 @@ struct Certificate {
   std::optional<double> gamma, delta;
   std::array<double, 3> gamma_gradient{0, 0, 0};
   std::string bounds_file;  ///< the `--bounds` file the certified constants came from ("" computed here)
+  /// The coordinates x = S⁻¹q the certificate is in: constants of S M S, norms of S⁻¹q_d, gains
+  /// λm{S Kp S}, λm{S Kd S} (coordinates.hpp).
+  Coordinates coordinates;
 
   /// Every certified constant met its tolerance (sound either way: an incomplete one is only looser).
   bool bounds_complete() const;
@@ -87,8 +90,13 @@ Certificate certify_gains(std::vector<UsedConstant> constants, const GainScalars
 /// The whole certificate of a case's gains.
 Certificate certify(const Case& c, const CertifyOptions& options);
 
-/// Scalars λm{Kp}, λm{Kd}, α, kD1 of a gain set.
+/// Scalars α, λm{Kp_x}, λm{Kd_x}, kD1 of a gain set in its coordinates (λm{S Kp S} rounded down;
+/// with S = I the joint-space λm{Kp}, λm{Kd}).
 GainScalars gain_scalars(const Gains& g);
+
+/// Bounds fit a certificate when they hold `form` and were computed for `coordinates`' S;
+/// otherwise InputError naming `file` and the field (/form, /coordinates).
+void check_bounds_fit(const BoundsReport& b, BoundForm form, const Coordinates& coordinates, const std::string& file);
 
 /// The certificate as JSON (data/schema/certificate.schema.json).
 nlohmann::json certificate_json(const Case& c, const Certificate& cert);

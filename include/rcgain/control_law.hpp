@@ -4,7 +4,10 @@
 //
 //   u = −Kp q̃ − Kd q̃̇ − kD1 ‖q̃̇‖ q̃̇ − y2,    y2 = KI z0 + Σ_k Qk ż_k        (11)
 //
-// PID is the special case kD1 = 0, Qk = 0 (PAPER.md).
+// PID is the special case kD1 = 0, Qk = 0 (PAPER.md). In coordinates x = S⁻¹q (coordinates.hpp)
+// the gains are joint-space (S⁻¹ times those in x times S⁻¹) and the damping term is the x law's,
+//   kD1 ‖S⁻¹q̃̇‖ S⁻² q̃̇:   ν = ‖S⁻¹q̃̇‖ and joint i's kD1 weighted by 1/s_i² (damping_weight);
+// with S = I (or no scale) both are the paper's exactly.
 #pragma once
 
 #include <cmath>
@@ -22,6 +25,28 @@ enum class Law { Repetitive, PID };
 template <class S>
 S joint_torque(const S& kp, const S& kd, const S& kd1, double e, double ed, double nu, double memory) {
   return -kp * e - kd * ed - kd1 * (nu * ed) - memory;
+}
+
+/// 1/s_i², the weight of joint i's nonlinear damping kD1‖S⁻¹q̃̇‖ q̃̇_i / s_i² (1 without a scale).
+inline double damping_weight(const Gains& g, int i) {
+  if (g.coordinates.scale.empty()) return 1.0;
+  const double s = g.coordinates.scale[static_cast<std::size_t>(i)];
+  return 1.0 / (s * s);
+}
+
+/// ν = ‖S⁻¹ q̃̇‖ of the damping term (the Euclidean norm of q̃̇ without a scale).
+inline double damping_norm(const Gains& g, int n, const double* ed) {
+  double nu2 = 0;
+  if (g.coordinates.scale.empty()) {
+    for (int i = 0; i < n; ++i) nu2 += ed[i] * ed[i];
+  } else {
+    const double* s = g.coordinates.scale.data();
+    for (int i = 0; i < n; ++i) {
+      const double v = ed[i] / s[i];
+      nu2 += v * v;
+    }
+  }
+  return std::sqrt(nu2);
 }
 
 /// y2_i = KI_i z0_i + Σ_k Q_k,i ż_k,i for all n joints into y: the oscillator bank's output, (11)–(13).
@@ -49,34 +74,29 @@ inline void control_torque(const Gains& g, Law law, int n, const double* e, cons
                            const double* zd, double* u, double* memory = nullptr) {
   const int N = law == Law::Repetitive ? g.N : 0;
   const double kd1 = law == Law::Repetitive ? g.kD1 : 0.0;
-  double nu2 = 0;
-  for (int i = 0; i < n; ++i) nu2 += ed[i] * ed[i];
-  const double nu = std::sqrt(nu2);
+  const double nu = damping_norm(g, n, ed);
   oscillator_outputs(g, n, N, z0, zd, u);  // y2 into u first
   for (int i = 0; i < n; ++i) {
     const double y2 = u[i];
-    u[i] = joint_torque(g.Kp[i], g.Kd[i], kd1, e[i], ed[i], nu, y2);
+    u[i] = joint_torque(g.Kp[i], g.Kd[i], kd1 * damping_weight(g, i), e[i], ed[i], nu, y2);
     if (memory) memory[i] = y2;
   }
 }
 
 /// du/dt of (11) along a trajectory, for all n joints into udot: from q̃̇, q̃̈, ż0 and z̈_k (zdd[k·n + i]),
-///   u̇ = −Kp q̃̇ − Kd q̃̈ − kD1 (‖q̃̇‖ q̃̈ + q̃̇ (q̃̇·q̃̈)/‖q̃̇‖) − KI ż0 − Σ_k Qk z̈_k.
+///   u̇ = −Kp q̃̇ − Kd q̃̈ − kD1 S⁻²(ν q̃̈ + q̃̇ ν̇) − KI ż0 − Σ_k Qk z̈_k,  ν = ‖S⁻¹q̃̇‖, ν̇ = (S⁻¹q̃̇·S⁻¹q̃̈)/ν.
 /// The simulator's peak-torque search models u over a step by the cubic through u and u̇ at its ends.
 inline void control_torque_rate(const Gains& g, Law law, int n, const double* ed, const double* edd, const double* z0d,
                                 const double* zdd, double* udot) {
   const int N = law == Law::Repetitive ? g.N : 0;
   const double kd1 = law == Law::Repetitive ? g.kD1 : 0.0;
-  double nu2 = 0, dot = 0;
-  for (int i = 0; i < n; ++i) {
-    nu2 += ed[i] * ed[i];
-    dot += ed[i] * edd[i];
-  }
-  const double nu = std::sqrt(nu2), proj = nu > 0 ? dot / nu : 0.0;
+  double dot = 0;
+  for (int i = 0; i < n; ++i) dot += ed[i] * edd[i] * damping_weight(g, i);
+  const double nu = damping_norm(g, n, ed), proj = nu > 0 ? dot / nu : 0.0;
   oscillator_outputs(g, n, N, z0d, zdd, udot);  // ẏ2 into udot first
   for (int i = 0; i < n; ++i) {
     const double y2d = udot[i];
-    udot[i] = -g.Kp[i] * ed[i] - g.Kd[i] * edd[i] - kd1 * (nu * edd[i] + ed[i] * proj) - y2d;
+    udot[i] = -g.Kp[i] * ed[i] - g.Kd[i] * edd[i] - kd1 * damping_weight(g, i) * (nu * edd[i] + ed[i] * proj) - y2d;
   }
 }
 

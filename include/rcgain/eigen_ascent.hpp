@@ -16,14 +16,17 @@
 
 namespace rcgain {
 
-/// The extreme eigenvalue of M(q): λmax (top) or −λmin (so that both are maximised).
-double extreme_eigenvalue(const Model& model, DataTpl<double>& data, const std::vector<double>& q, bool top);
+/// The extreme eigenvalue of S M(q) S: λmax (top) or −λmin (so that both are maximised). `scale`:
+/// S's diagonal (coordinates.hpp; empty: S = I).
+double extreme_eigenvalue(const Model& model, DataTpl<double>& data, const std::vector<double>& q, bool top,
+                          const std::vector<double>& scale = {});
 
 /// Compass search from q for a local maximum of extreme_eigenvalue over joints 1..n−1 (M does not
 /// depend on joint 0): steps of 1/16 rad along each joint, halved when no step improves, down to
 /// 1e-8 rad. Moves q to the best point found (each joint wrapped to [−π, π]) and returns its value,
 /// never less than the start's.
-double climb_extreme_eigenvalue(const Model& model, DataTpl<double>& data, std::vector<double>& q, bool top);
+double climb_extreme_eigenvalue(const Model& model, DataTpl<double>& data, std::vector<double>& q, bool top,
+                                const std::vector<double>& scale = {});
 
 }  // namespace rcgain
 

@@ -1,10 +1,13 @@
-// Controller gains of (11)–(13): u = −Kp q̃ − Kd q̃̇ − kD1‖q̃̇‖q̃̇ − KI z0 − Σ_k Qk ż_k.
+// Controller gains of (11)–(13): u = −Kp q̃ − Kd q̃̇ − kD1‖q̃̇‖q̃̇ − KI z0 − Σ_k Qk ż_k, in joint
+// space; in coordinates x = S⁻¹q (coordinates.hpp) the damping term is kD1‖S⁻¹q̃̇‖S⁻²q̃̇ and the
+// gains the conditions see are S Kp S, S Kd S.
 #pragma once
 
 #include <algorithm>
 #include <optional>
 #include <vector>
 
+#include "rcgain/coordinates.hpp"
 #include "rcgain/json_field.hpp"
 
 namespace rcgain {
@@ -16,9 +19,16 @@ struct Gains {
   std::vector<double> KI;       ///< diagonal
   std::vector<std::vector<double>> Q;  ///< Q[k−1] diagonal for k = 1..N
   int N = 0;                    ///< number of oscillators
+  /// The coordinates the gains were designed in: S enters the damping term's metric, and the
+  /// certificate reads λm{S Kp S}, λm{S Kd S}. Default S = I.
+  Coordinates coordinates;
 
+  /// λm{Kp}, λm{Kd} in joint space.
   double lambda_min_Kp() const { return *std::min_element(Kp.begin(), Kp.end()); }
   double lambda_min_Kd() const { return *std::min_element(Kd.begin(), Kd.end()); }
+  /// λm{S Kp S} = min s_i² Kp_i, λm{S Kd S}, rounded down (what (38)–(40) see).
+  double lambda_min_Kp_x() const { return scaled_min_diagonal(coordinates, Kp); }
+  double lambda_min_Kd_x() const { return scaled_min_diagonal(coordinates, Kd); }
 };
 
 /// Gains for computed torque u = M(q)(q̈_d − Kd q̃̇ − Kp q̃) + C q̇ + g.
@@ -26,10 +36,16 @@ struct CtGains {
   std::vector<double> Kp, Kd;
 };
 
-/// Reads {"alpha", "Kp": [..] | v, "Kd": [..] | v, "kD1", "KI": [..] | v, "Q": [..] | v | [[..] per k], "N"}
-/// for n joints (a scalar v means v·I).
+/// Reads {"alpha", "Kp": [..] | v, "Kd": [..] | v, "kD1", "KI": [..] | v, "Q": [..] | v | [[..] per k], "N"
+/// [, "coordinates"][, "frame"]} for n joints (a scalar v means v·I); "coordinates" as a gain set
+/// records it (coordinates_json.hpp), else S = I. "frame": "x" (a case's gains only) says the
+/// numbers are in the case's coordinates x: the case maps them with joint_space_gains.
 Gains parse_gains(const Field& f, int n);
 CtGains parse_ct_gains(const Field& f, int n);
+
+/// The joint-space gains of gains stated in coordinates x = S⁻¹q (coordinates.hpp):
+/// Kp, Kd, KI ← S⁻¹(·)S⁻¹, Qk ← S⁻¹Qk; α, kD1, N kept; the result carries `coordinates`.
+Gains joint_space_gains(Gains x_gains, const Coordinates& coordinates);
 /// A diagonal given as a scalar (v·I) or as n values.
 std::vector<double> parse_diagonal(const Field& f, int n);
 

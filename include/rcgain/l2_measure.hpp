@@ -1,6 +1,7 @@
 // The L2 gain of Proposition 4, measured in simulation (PAPER.md (52)–(53)).
 //
-// The theorem: from zero storage, the map from the disturbance w to y1 = q̃̇ + αq̃ satisfies
+// The theorem: from zero storage, the map from the disturbance w to y1 = q̃̇ + αq̃ satisfies (in
+// coordinates x = S⁻¹q: from S w to S⁻¹y1, coordinates.hpp, which is what is measured)
 // ‖y1‖₂ ≤ γ‖w‖₂ over every horizon. Zero storage is the equilibrium of the loop on the
 // reference: q = q_d, q̇ = q̇_d and the oscillator bank producing the feedforward
 // τ_d(t) = M(q_d)q̈_d + C(q_d, q̇_d)q̇_d + g(q_d) (on the plant) in its harmonics 0..N:

@@ -200,7 +200,9 @@ CaseSimulation case_simulation(const Case& c);
 /// min over t of λmin(M(q_d(t))), sampled at `samples` instants of one period: the smallest
 /// inertia a mode of the loop linearised along the reference sees (an upper bound on the true
 /// minimum over the path, so a condition that fails with it fails somewhere on the path).
-double min_inertia_along(const Model& model, const Reference& reference, int samples = 64);
+/// With `coordinates`: of S M(q_d(t)) S, the inertia of the loop in x = S⁻¹q (coordinates.hpp).
+double min_inertia_along(const Model& model, const Reference& reference, int samples = 64,
+                         const Coordinates& coordinates = {});
 
 /// The resolved initial state of a scenario on a reference (rest: q_d(0), 0; moving: q_d(0), q̇_d(0)).
 Scenario scenario_state(const std::string& name, const std::string& kind, const Reference& r);

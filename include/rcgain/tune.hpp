@@ -59,6 +59,9 @@ struct TuneOptions {
   std::string bounds_file;                   ///< its path (reported in the certificate)
   bool verify_agreement = true;
   bool diagnose_only = false;  ///< stop after the necessary conditions (TuneResult::diagnosis)
+  /// A lower end on α above the box's (tune raises it when the γ-optimal α leaves the tracking
+  /// unconverged within the run; 0: the box's).
+  double alpha_floor = 0;
   std::function<void(const std::string&)> progress;
 };
 
@@ -77,6 +80,9 @@ struct TuneResult {
   /// not bind and γ, which falls as the gains grow, was stopped by the box.
   std::vector<std::string> at_box;
   bool have_attempt = false;  ///< on failure: gains/certificate hold the closest attempt
+  /// The lower ends on α tune tried after the γ-optimal α missed the tracking criterion (each a
+  /// whole tuning run; the result is the last one's), empty when none was needed.
+  std::vector<double> alpha_floors;
   int outer_iterations = 0;
   double seconds = 0;
 };
@@ -126,6 +132,11 @@ double delta_of(const DesignScalars& c, double alpha, double kp, double kd, doub
 /// kD1 = (1 + margin)·α·kc1, the least value (38) admits with the margin.
 Gains gains_from(const Gains& base, const std::vector<double>& x, double kc1, double margin, bool diagonal, int n);
 
+/// The cut of `joint` at the loop state (q̃_joint = e, q̃̇ = ed[0..n)) for gains in g's coordinates:
+/// u_i = −(kp_x e + kd_x ė_i + kD1 ν ė_i)/s_i² − m with ν = ‖S⁻¹q̃̇‖ (control_law.hpp), i.e. e and
+/// ė_i weighted by 1/s_i², so the cut is linear in the x-space gains the optimiser varies.
+TorqueCut torque_cut(const Gains& g, int joint, double e, const double* ed, int n, double memory, double limit);
+
 /// The exact torque cuts at every scenario's initial instant, where the integrator and oscillators
 /// are at rest: u(0) = −Kp q̃(0) − Kd q̃̇(0) − kD1‖q̃̇(0)‖q̃̇(0), aimed half a percent inside
 /// (1 − tm)·τmax (joints without a limit have none).
@@ -153,8 +164,30 @@ SolverSummary minimize_kd(const DesignScalars& c, double kp, double gamma_target
 /// Returns {kp_max, kd_max} with kd_max = 2μ/(T(1 + margin)).
 std::pair<double, double> rate_gain_caps(double rate, double mu, double margin);
 
-/// Tunes the case's gains (see above). Never returns unverified gains as a success.
+/// Tunes the case's gains (see above). Never returns unverified gains as a success. When the
+/// γ-optimal gains are certified and within the torque limits but miss the tracking criterion,
+/// α's lower end is raised fourfold at a time (alpha_floors) until a result passes.
 TuneResult tune(const Case& c, const TuneOptions& options);
+
+/// One S of a coordinate search: S_ii = M_ii(q_d(0))^(−β/2), its bounds and tune's result.
+struct CoordinateTrial {
+  double beta = 0;
+  Coordinates coordinates;
+  bool bounds_complete = false;
+  double bounds_seconds = 0;
+  TuneResult result;
+};
+
+/// tune over the one-parameter family S = diag(M_ii(q_d(0))^(−β/2)) (coordinates.hpp): for each β
+/// the constants of S M S are certified (options.bounds: its tolerance, and its time limit shared
+/// evenly between the β), then tuned and verified as tune does. The best is the verified result
+/// with the smallest γ (`best` its index, −1 when none passed). γ of different S bound different
+/// maps (from S d to S⁻¹y1), so the search also reports each β's final-period tracking error.
+struct CoordinateSearch {
+  std::vector<CoordinateTrial> trials;
+  int best = -1;
+};
+CoordinateSearch tune_over_coordinates(const Case& c, const TuneOptions& options, const std::vector<double>& betas);
 
 /// The gain set JSON (data/schema/gainset.schema.json).
 nlohmann::json gainset_json(const Case& c, const TuneResult& r);

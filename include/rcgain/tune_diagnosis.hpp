@@ -41,6 +41,9 @@ struct DiagnosisInputs {
   /// The control rate (Hz, 0: none) and the smallest inertia on the reference (min_inertia_along)
   /// that cap kp_hi, kd_hi (rate_gain_caps).
   double control_rate = 0, mu = 0;
+  /// The certificate's coordinates (coordinates.hpp): the gain bounds above, μ and ‖q̇_d‖, ‖q̈_d‖
+  /// are in x = S⁻¹q, and joint i's torque carries the gains times 1/s_i².
+  Coordinates coordinates;
 };
 
 /// One necessary condition that fails.

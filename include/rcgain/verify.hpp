@@ -62,7 +62,8 @@ struct VerifyReport {
   double control_rate = 0;
   /// μ = min over the path of λmin(M(q_d(t))) (64 samples), and the rate below which the sampled
   /// velocity loop breaks Kd T/μ < 2 (a necessary condition: rate > λM{Kd}/(2μ)).
-  double path_min_inertia = 0, velocity_loop_min_rate = 0;
+  double path_min_inertia = 0, velocity_loop_min_rate = 0;  ///< in the gains' coordinates (μ_x, max Kd_x / 2μ_x)
+  Coordinates coordinates;  ///< of the gains verified (coordinates.hpp)
   std::optional<L2Measurement> l2;  ///< when measured: a ratio above a certified γ fails the verification
   bool pass() const;
 };

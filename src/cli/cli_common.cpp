@@ -213,10 +213,7 @@ void apply_bounds_source(const BoundsSource& s, const Case& c, bool quiet, Certi
   if (!s.file.empty()) {
     co.given_bounds = load_bounds_file(s.file, c.sha256.at("robot"));
     co.bounds_file = s.file;
-    if (co.given_bounds->form != form)
-      throw InputError(s.file, "/form",
-                       std::string("holds the ") + to_string(co.given_bounds->form) + " form of the constants, not the " +
-                           to_string(form) + " form asked for (--form, or the case's \"bounds_form\")");
+    check_bounds_fit(*co.given_bounds, form, c.coordinates, s.file);
     return;
   }
   // the case's bounds file serves unless a search or another form is asked for
@@ -235,6 +232,7 @@ void apply_bounds_source(const BoundsSource& s, const Case& c, bool quiet, Certi
   co.bounds.tolerance = s.tol;
   co.bounds.max_seconds = s.max_seconds;
   co.bounds.form = form;
+  co.bounds.coordinates = c.coordinates;
 }
 
 void add_design_command_options(CLI::App* sub, DesignCommandOptions& o, const std::string& out_help) {

@@ -21,7 +21,28 @@ struct TuneCliOptions : DesignCommandOptions {
   std::string solver = "ipopt";
   double target_gamma = 0, kp = 0;
   bool diagonal = false, no_plots = false;
+  std::vector<double> betas;
 };
+
+/// The table of a coordinate search, one line per β.
+void print_coordinate_search(const CoordinateSearch& s) {
+  std::printf("coordinates searched (S_ii = M_ii(q_d(0))^(-beta/2); the constants of S M S certified for each):\n");
+  std::printf("  %6s  %-10s %-8s %12s %12s %12s  %s\n", "beta", "bounds", "result", "gamma", "Kp_x", "final err", "");
+  for (std::size_t k = 0; k < s.trials.size(); ++k) {
+    const CoordinateTrial& t = s.trials[k];
+    const TuneResult& r = t.result;
+    double err = 0;
+    if (r.verification)
+      for (const auto& sc : r.verification->scenarios) err = std::max(err, sc.final_period_max_error);
+    char g[32] = "-", kp[32] = "-", e[32] = "-";
+    if (r.certificate.gamma) std::snprintf(g, sizeof g, "%.5g", *r.certificate.gamma);
+    if (r.have_attempt || r.success) std::snprintf(kp, sizeof kp, "%.5g", r.certificate.gains.kp);
+    if (r.verification) std::snprintf(e, sizeof e, "%.3e", err);
+    std::printf("  %6.3g  %-10s %-8s %12s %12s %12s  %s\n", t.beta, t.bounds_complete ? "complete" : "incomplete",
+                r.success ? "passed" : "failed", g, kp, e,
+                static_cast<int>(k) == s.best ? "<- best (smallest verified gamma)" : (r.success ? "" : r.message.substr(0, 60).c_str()));
+  }
+}
 
 
 /// Contour map and simulation figures of the tuned gains (PNG, SVG) in `dir`.
@@ -67,6 +88,12 @@ void add_tune(CLI::App& app, int& exit_code) {
       ->check(positive_number());
   sub->add_option("--kp", o->kp, "with --target-gamma: lambda_min(Kp) (default: the case's)")->check(positive_number());
   sub->add_flag("--no-plots", o->no_plots, "skip the contour and simulation figures");
+  sub->add_option("--beta", o->betas,
+                  "search the coordinates S_ii = M_ii(q_d(0))^(-beta/2) over these beta in [0, 1] (comma-separated): the "
+                  "constants of each S M S are certified (--tol, default 1e-3; --max-seconds shared, default 30 s per "
+                  "beta), each tuned and verified; the verified result with the smallest gamma is written")
+      ->delimiter(',')
+      ->check(CLI::Range(0.0, 1.0));
   sub->callback([o, &exit_code] {
     TuneOptions to;
     Case c = read_design_case(*o, to);
@@ -76,7 +103,25 @@ void add_tune(CLI::App& app, int& exit_code) {
     if (o->kp > 0) to.kp = o->kp;
     const bool show = progress_enabled(o->quiet);
     if (show) to.progress = [](const std::string& s) { progress_line("tune: " + s, false); };
-    TuneResult r = tune(c, to);
+    TuneResult r;
+    if (!o->betas.empty()) {
+      to.bounds.tolerance = o->bounds.tol_option->count() > 0 ? o->bounds.tol : 1e-3;
+      to.bounds.max_seconds = o->bounds.max_seconds_option->count() > 0 ? o->bounds.max_seconds : 30.0 * o->betas.size();
+      to.given_bounds.reset();
+      const CoordinateSearch search = tune_over_coordinates(c, to, o->betas);
+      clear_progress();
+      print_coordinate_search(search);
+      const std::size_t pick = search.best >= 0 ? static_cast<std::size_t>(search.best) : 0;
+      r = search.trials[pick].result;
+      const Coordinates& chosen = search.trials[pick].coordinates;
+      if (search.best >= 0 && !same_scale(chosen, c.coordinates))
+        std::printf("note: the gain set is for beta = %g; to verify or run it, set the case's \"coordinates\" to "
+                    "{\"scale\": \"inertia\", \"beta\": %g} (and its \"bounds\" to a file of rcgain bounds --case for them)\n",
+                    search.trials[pick].beta, search.trials[pick].beta);
+      c = with_coordinates(c, chosen);
+    } else {
+      r = tune(c, to);
+    }
     clear_progress();
     std::filesystem::create_directories(o->out);
     const std::string gains_file = o->out + "/certified_gains.json", attempt_file = o->out + "/closest_attempt.json";
@@ -84,6 +129,7 @@ void add_tune(CLI::App& app, int& exit_code) {
       std::cout << "rcgain tune: FAILED: " << r.message << "\n";
       if (r.diagnosis.infeasible()) std::cout << r.diagnosis.text();
       if (r.verification) std::cout << verify_text(*r.verification);
+      for (const std::string& cap : r.gain_caps) std::cout << "gain limits: " << cap << "\n";
       // a stale success from an earlier run must not stand beside this failure
       std::error_code ec;
       if (std::filesystem::remove(gains_file, ec)) std::cout << "removed the earlier " << gains_file << "\n";
@@ -103,14 +149,33 @@ void add_tune(CLI::App& app, int& exit_code) {
                 r.solver.iterations, r.outer_iterations, r.solver.seconds);
     std::cout << verify_text(*r.verification);
     for (const std::string& cap : r.gain_caps) std::cout << "gain limits: " << cap << "\n";
+    if (!r.alpha_floors.empty()) {
+      std::cout << "note: the gamma-optimal alpha left the tracking error unconverged within the run; alpha's lower end "
+                   "was raised to";
+      for (double a : r.alpha_floors) std::cout << " " << a;
+      std::cout << " (alpha sets how fast the memory learns: z0' = qd~ + alpha q~)\n";
+    }
     for (const std::string& g : r.at_box)
       std::cout << "note: lambda_min(" << g << ") sits at its upper end: the torque limits do not bind it, and gamma "
                    "falls as the gains grow, so only the "
                 << (r.gain_caps.empty() ? "case's gain box (state \"control\": {\"rate\": Hz} to bound it by the controller)"
                                         : "gain limits above and the case's box")
                 << " stop it\n";
-    std::printf("gains: alpha %.6g, Kp %.6g, Kd %.6g, kD1 %.6g; gamma <= %.6g\n", r.gains.alpha, r.gains.lambda_min_Kp(),
-                r.gains.lambda_min_Kd(), r.gains.kD1, *r.certificate.gamma);
+    const bool scaled = !r.gains.coordinates.identity();
+    std::printf("gains: alpha %.6g, Kp%s %.6g, Kd%s %.6g, kD1 %.6g; gamma <= %.6g\n", r.gains.alpha, scaled ? "_x" : "",
+                r.gains.lambda_min_Kp_x(), scaled ? "_x" : "", r.gains.lambda_min_Kd_x(), r.gains.kD1, *r.certificate.gamma);
+    if (scaled) {
+      std::string kp, kd;
+      for (std::size_t i = 0; i < r.gains.Kp.size(); ++i) {
+        char b[64];
+        std::snprintf(b, sizeof b, "%s%.4g", i ? ", " : "", r.gains.Kp[i]);
+        kp += b;
+        std::snprintf(b, sizeof b, "%s%.4g", i ? ", " : "", r.gains.Kd[i]);
+        kd += b;
+      }
+      std::printf("joint-space gains (S^-1 K_x S^-1, %s): Kp = [%s], Kd = [%s]\n", r.gains.coordinates.describe().c_str(),
+                  kp.c_str(), kd.c_str());
+    }
     std::printf("wrote %s/certified_gains.json (%.2f s)\n", o->out.c_str(), r.seconds);
     if (!o->no_plots) write_plots(o->out, c, r, o->quiet);
     exit_code = kOk;
@@ -150,7 +215,7 @@ void add_design(CLI::App& app, int& exit_code) {
     apply_bounds_source(o->bounds, c, o->quiet, co);
     Certificate base = certify(c, co);
     end_progress(co.bounds);
-    const double kp = o->kp > 0 ? o->kp : c.gains.lambda_min_Kp();
+    const double kp = o->kp > 0 ? o->kp : c.gains.lambda_min_Kp_x();
     SolverSummary s = minimize_kd(base.design(), kp, o->gamma, o->margin, GainBox{}, o->solver);
     Certificate at = certify_gains(base.constants, {s.x[0], kp, s.x[1], c.gains.kD1}, co.source);
     nlohmann::json j = {{"constants_source", o->constants}, {"lambda_min_Kp", kp}, {"target_gamma", o->gamma},
