@@ -16,6 +16,7 @@
 #include "rcgain/coordinates.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/io.hpp"
+#include "rcgain/pareto.hpp"
 #include "rcgain/simulate.hpp"
 #include "rcgain/tune.hpp"
 #include "random_robots.hpp"
@@ -293,6 +294,49 @@ TEST(Coordinates, TheSearchOverBetaTunesEachAndKeepsTheSmallestVerifiedGamma) {
     if (r.success && (best < 0 || *r.certificate.gamma < *s.trials[static_cast<std::size_t>(best)].result.certificate.gamma)) best = k;
   }
   EXPECT_EQ(s.best, best);
+}
+
+}  // namespace
+}  // namespace rcgain
+
+namespace rcgain {
+namespace {
+
+TEST(Coordinates, TheFrontIsCertifiedInTheCasesCoordinates) {
+  // the UR5 in its case's inertia coordinates (the bounds file's S): every point of the front is
+  // certified on λm{S Kp S}, λm{S Kd S} (recomputed here from the joint-space gains) and its gain
+  // set carries S
+  const Case c = load_case(test::data_path("cases/ur5.json"));
+  ASSERT_FALSE(c.coordinates.identity());
+  ParetoOptions o;
+  o.verify_agreement = false;
+  o.points = 2;
+  o.grid = 2;
+  o.max_evals = 5;
+  o.tune.given_bounds = *c.bounds;
+  o.tune.bounds_file = c.bounds_file;
+  const ParetoResult r = pareto(c, o);
+  ASSERT_GE(r.points.size(), 2u) << r.message;
+  const nlohmann::json j = pareto_json(c, r);
+  for (std::size_t k = 0; k < r.points.size(); ++k) {
+    const ParetoPoint& p = r.points[k];
+    SCOPED_TRACE("point " + std::to_string(k + 1));
+    ASSERT_TRUE(p.result.success) << p.result.message;
+    ASSERT_TRUE(p.result.certificate.certified);
+    EXPECT_TRUE(same_scale(p.result.gains.coordinates, c.coordinates));
+    double kp_x = 1e300, kd_x = 1e300;
+    for (int i = 0; i < 6; ++i) {
+      const double s2 = c.coordinates.s(i) * c.coordinates.s(i);
+      kp_x = std::min(kp_x, s2 * p.result.gains.Kp[i]);
+      kd_x = std::min(kd_x, s2 * p.result.gains.Kd[i]);
+    }
+    EXPECT_NEAR(p.result.certificate.gains.kp, kp_x, 1e-12 * kp_x);
+    EXPECT_NEAR(p.result.certificate.gains.kd, kd_x, 1e-12 * kd_x);
+    EXPECT_LE(p.result.certificate.gains.kp, kp_x);  // rounded down
+    // joint space is S⁻¹K_x S⁻¹ (scalar gains in x: every joint's s_i² Kp_i is λm{Kp_x})
+    for (int i = 0; i < 6; ++i) EXPECT_NEAR(p.result.gains.Kp[i] * c.coordinates.s(i) * c.coordinates.s(i), kp_x, 1e-9 * kp_x);
+    EXPECT_EQ(j["points"][k]["gain_set"]["gains"]["coordinates"]["scale"], nlohmann::json(c.coordinates.scale));
+  }
 }
 
 }  // namespace
