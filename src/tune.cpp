@@ -642,7 +642,7 @@ bool only_tracking_missed(const TuneResult& r) {
 TuneResult tune(const Case& c, const TuneOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   TuneResult r = tune_with_box(c, options);
-  // γ is nearly flat in α (the Panda in inertia coordinates: 0.0213 at α = 0.05, 0.0250 at 2),
+  // γ is nearly flat in α (the Panda at β = 0.5 with bounds of 60 s: 0.0214 at α = 0.5, 0.0250 at 2),
   // while α is the rate at which the memory learns: ż0 = q̃̇ + αq̃ drives the integrator and the
   // oscillators, so at the γ-optimal α on the box's lower end the error of a real arm may still be
   // coming down when the run ends. Then α's lower end is raised fourfold at a time and the whole
