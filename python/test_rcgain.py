@@ -22,6 +22,12 @@ assert b["kg"]["form"] == "paper"
 b2 = rcgain.bounds(robot, 1e-5, form="paper", scale=[2.0, 2.0, 2.0])
 assert abs(b2["kg"]["upper"] - 4 * b["kg"]["upper"]) < 1e-9 * b2["kg"]["upper"], (b2["kg"], b["kg"])
 assert abs(b2["kM"]["upper"] - 8 * b["kM"]["upper"]) < 1e-9 * b2["kM"]["upper"], (b2["kM"], b["kM"])
+for bad_scale in ([1.0, 2.0], [1.0, -1.0, 1.0]):
+    try:
+        rcgain.bounds(robot, 1e-3, scale=bad_scale)
+        raise SystemExit("scale %s accepted" % bad_scale)
+    except ValueError as e:
+        assert "scale" in str(e) or "positive" in str(e), str(e)
 bn = rcgain.bounds(robot, 1e-5)  # the norm form, the default: ||dg/dq||_F, 74.66 against the paper's 214.65
 assert bn["kg"]["form"] == "norm" and "Frobenius" in bn["kg"]["definition"]
 assert 74.6 < bn["kg"]["attained"] <= bn["kg"]["upper"] <= bn["kg"]["attained"] * (1 + 1e-5) < 0.35 * kg, bn["kg"]
