@@ -59,6 +59,7 @@ add_library(rcgain
   src/branch_and_bound.cpp
   src/bounds.cpp
   src/bounds_json.cpp
+  src/bounds_spot_check.cpp
   src/reference.cpp
   src/coordinates.cpp
   src/coordinates_json.cpp

@@ -84,12 +84,18 @@ rcgain::CaseAndGains read_case_or_gainset(const py::object& spec, bool strict) {
 PYBIND11_MODULE(rcgain, m) {
   m.doc() = "rcgain: certified gain tuning for passive finite-dimensional repetitive control (Kasac et al. 2008)";
   py::register_exception<rcgain::InputError>(m, "InputError", PyExc_ValueError);
+  py::register_exception<rcgain::UncertifiedGains>(m, "UncertifiedError", PyExc_RuntimeError);
+  // tune's failure: RuntimeError with .diagnosis (the necessary conditions and remedies, as the gain
+  // set's "diagnosis") and .closest_attempt (the gain set tune would write, status "failed", or None)
+  m.attr("TuneError") = py::reinterpret_steal<py::object>(PyErr_NewException("rcgain.TuneError", PyExc_RuntimeError, nullptr));
 
   py::class_<rcgain::RepetitiveController>(m, "Controller",
                                            "The repetitive controller (11)-(13) at a fixed sample time, torque held "
                                            "between samples (controller.hpp)")
-      .def(py::init([](const py::object& spec, py::object sample_time, const std::string& law, bool clamp, bool strict) {
+      .def(py::init([](const py::object& spec, py::object sample_time, const std::string& law, bool clamp, bool strict,
+                       bool allow_uncertified) {
              rcgain::CaseAndGains cg = read_case_or_gainset(spec, strict);
+             rcgain::require_certified(cg, allow_uncertified);
              rcgain::ControllerOptions o;
              if (law != "rc" && law != "pid") throw py::value_error("law must be 'rc' or 'pid', not '" + law + "'");
              o.law = law == "pid" ? rcgain::Law::PID : rcgain::Law::Repetitive;
@@ -107,8 +113,10 @@ PYBIND11_MODULE(rcgain, m) {
              return rcgain::RepetitiveController(cg.gains, cg.c.reference, o);
            }),
            py::arg("case"), py::arg("sample_time") = py::none(), py::arg("law") = "rc", py::arg("clamp") = false,
-           py::arg("strict") = false,
-           "case: a gain set or case file, or a case dict; sample_time: s (default: 1 / the case's control rate)")
+           py::arg("strict") = false, py::arg("allow_uncertified") = false,
+           "case: a gain set or case file, or a case dict; sample_time: s (default: 1 / the case's control rate). The "
+           "gains are certified again from the constants; uncertified gains (or a gain set whose status is not "
+           "'certified') raise UncertifiedError unless allow_uncertified")
       .def(
           "update",
           [](rcgain::RepetitiveController& c, std::vector<double> q, std::vector<double> qd) {
@@ -129,36 +137,38 @@ PYBIND11_MODULE(rcgain, m) {
 
   m.def(
       "verify",
-      [](const py::object& spec, py::object rate, bool agreement, bool l2, const std::string& constants, bool strict) {
+      [](const py::object& spec, py::object rate, bool agreement, bool l2, const std::string& constants, bool strict,
+         bool allow_uncertified) {
+        if (constants != "reported" && constants != "certified")
+          throw py::value_error("constants must be 'certified' or 'reported'");
         rcgain::CaseAndGains cg = read_case_or_gainset(spec, strict);
+        if (cg.from_gainset && cg.recorded_status != "certified" && !allow_uncertified)
+          throw rcgain::UncertifiedGains(cg.c.file + ": the gain set records \"status\": \"" + cg.recorded_status +
+                                         "\" (tune's closest attempt): its gains are not certified; allow_uncertified=True "
+                                         "simulates them anyway");
         rcgain::VerifyOptions vo;
         vo.check_agreement = agreement;
         if (!rate.is_none()) vo.control_rate = checked_rate(rate);
         vo.measure_l2 = l2;
-        if (l2) {
-          if (constants != "reported" && constants != "certified")
-            throw py::value_error("constants must be 'certified' or 'reported'");
-          rcgain::CertifyOptions co = rcgain::case_certify_options(cg.c);  // the case's bounds file, if it names one
-          co.source = constants == "reported" ? rcgain::ConstantsSource::Reported : rcgain::ConstantsSource::Certified;
-          rcgain::Case c = cg.c;
-          c.gains = cg.gains;
-          rcgain::Certificate cert = [&] {
-            py::gil_scoped_release release;
-            return rcgain::certify(c, co);
-          }();
-          vo.gamma = cert.certified && cert.gamma ? *cert.gamma : 0;
-          vo.gamma_constants = constants;
-        }
+        // the gains certified again from the constants (the gain set's bounds file, else the case's)
+        vo.certify_options = rcgain::recertify_options(cg);
+        vo.certify_options->source = constants == "reported" ? rcgain::ConstantsSource::Reported : rcgain::ConstantsSource::Certified;
         rcgain::VerifyReport r = [&] {
           py::gil_scoped_release release;
           return rcgain::verify(cg.c, cg.gains, vo);
         }();
+        if (cg.from_gainset) {
+          r.certification.recorded_status = cg.recorded_status;
+          r.certification.recorded_gamma = cg.gamma;
+        }
         return to_python(rcgain::verify_json(r));
       },
       py::arg("case"), py::arg("rate") = py::none(), py::arg("agreement") = true, py::arg("l2") = true,
-      py::arg("constants") = "certified", py::arg("strict") = false,
-      "Verifies a case's gains (case: file path, gain set file, or dict) as rcgain verify --json reports it; rate in "
-      "Hz (0: continuous; None: the case's); l2: measure the L2 gain against the certificate's gamma.");
+      py::arg("constants") = "certified", py::arg("strict") = false, py::arg("allow_uncertified") = false,
+      "Verifies a case's gains (case: file path, gain set file, or dict) as rcgain verify --json reports it: the gains "
+      "certified again from the constants (pass is false when they are not), then simulated; rate in Hz (0: continuous; "
+      "None: the case's); l2: measure the L2 gain against the gamma certified now. A gain set whose status is not "
+      "'certified' raises UncertifiedError unless allow_uncertified.");
 
   py::class_<rcgain::Robot>(m, "Robot")
       .def_readonly("name", &rcgain::Robot::name)
@@ -358,8 +368,17 @@ PYBIND11_MODULE(rcgain, m) {
           py::gil_scoped_release release;
           return rcgain::tune(c, o);
         }();
-        if (!r.success) throw std::runtime_error("tuning failed: " + r.message);
+        if (!r.success) {
+          // the diagnosis as text (the message) and as data (the exception's attributes)
+          py::object cls = py::module_::import("rcgain").attr("TuneError");
+          py::object e = cls("tuning failed: " + r.message + "\n" + rcgain::failure_diagnosis(r));
+          e.attr("diagnosis") = to_python(r.diagnosis.json());
+          e.attr("closest_attempt") = r.have_attempt ? to_python(rcgain::gainset_json(c, r)) : py::none();
+          PyErr_SetObject(cls.ptr(), e.ptr());
+          throw py::error_already_set();
+        }
         return to_python(rcgain::gainset_json(c, r));
       },
-      py::arg("case"), py::arg("solver") = "ipopt", py::arg("strict") = false, "Tunes, certifies and verifies; returns the gain set as rcgain tune writes it.");
+      py::arg("case"), py::arg("solver") = "ipopt", py::arg("strict") = false, "Tunes, certifies and verifies; returns the gain set as rcgain tune writes it. A failure raises "
+      "TuneError: its message carries the diagnosis, its .diagnosis and .closest_attempt the data.");
 }

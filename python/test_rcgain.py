@@ -53,6 +53,7 @@ assert c["certified"] and abs(c["gamma"] - 0.040033) < 1e-6, c["gamma"]
 cp = rcgain.certify(os.path.join(DATA, "cases/panda.json"))
 assert cp["bounds"]["file"].endswith("bounds/panda.json"), cp["bounds"]
 import json
+import tempfile
 with open(os.path.join(DATA, "bounds/panda.json")) as f:
     assert cp["constants"]["kg"]["value"] == json.load(f)["constants"]["kg"]["upper"], cp["constants"]["kg"]
 assert rcgain.certify(case)["bounds"]["file"] is None
@@ -125,7 +126,7 @@ assert len(u) == 3 and ctl.samples == 1 and abs(ctl.time - 1e-3) < 1e-18
 # u_i = -(Kp_x e_i + Kd_x ed_i + kD1 |S^-1 ed| ed_i) / s_i^2 at rest (docs/coordinates.md)
 scale = [0.5, 2.0, 8.0]
 sdoc = dict(doc, coordinates={"scale": scale}, gains=dict(doc["gains"], frame="x"))
-sctl = rcgain.Controller(sdoc, sample_time=1e-3)
+sctl = rcgain.Controller(sdoc, sample_time=1e-3, allow_uncertified=True)  # the law, not the certificate
 su = sctl.update([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
 nu_x = math.sqrt(sum((v / s) ** 2 for v, s in zip(vd0, scale)))
 for i in range(3):
@@ -204,6 +205,51 @@ tuned = rcgain.tune(case)
 assert tuned["solver"]["name"] == "ipopt" and tuned["solver"]["status"] == "solve succeeded", tuned["solver"]
 assert tuned["certificate"]["certified"] and tuned["certificate"]["gamma"] < 0.040033, tuned["certificate"]["gamma"]
 refused(lambda: rcgain.verify([1, 2]), ["dict"], TypeError)
+# uncertified gains are never run without being asked: the tuned gain set with Kp lowered by hand
+# below c1 (371.94), and the same gain set marked as tune's closest attempt
+with tempfile.TemporaryDirectory() as tmp:
+    def gain_set(name, edit):
+        g = json.loads(json.dumps(tuned))
+        edit(g)
+        path = os.path.join(tmp, name)
+        with open(path, "w") as f:
+            json.dump(g, f)
+        return path
+    own = gain_set("own.json", lambda g: None)
+    assert rcgain.Controller(own, sample_time=1e-3).sample_time == 1e-3
+    low = gain_set("low.json", lambda g: g["gains"].update(Kp=[300.0] * 3))
+    try:
+        rcgain.Controller(low, sample_time=1e-3)
+        raise SystemExit("gains below c1 were run")
+    except rcgain.UncertifiedError as e:
+        assert "(39) fails" in str(e), str(e)
+    assert rcgain.Controller(low, sample_time=1e-3, allow_uncertified=True).sample_time == 1e-3
+    vl = rcgain.verify(low, agreement=False, l2=False)
+    assert not vl["pass"] and vl["simulation_pass"] and vl["certification"]["record_disagrees"], vl["certification"]
+    assert vl["certification"]["failing"].startswith("(39) fails"), vl["certification"]
+    failed = gain_set("failed.json", lambda g: g.update(status="failed"))
+    try:
+        rcgain.verify(failed, agreement=False, l2=False)
+        raise SystemExit("a failed gain set was verified without allow_uncertified")
+    except rcgain.UncertifiedError as e:
+        assert "closest attempt" in str(e), str(e)
+    vf = rcgain.verify(failed, agreement=False, l2=False, allow_uncertified=True)
+    assert not vf["pass"] and vf["certification"]["recorded_status"] == "failed", vf["certification"]
+    # a failed tuning raises TuneError carrying the diagnosis as text and as data
+    with open(os.path.join(DATA, "robots/paper-3dof.json")) as f:
+        weak = json.load(f)
+    for j in weak["joints"]:
+        j["torque_limit"] = 1.0
+    with open(os.path.join(tmp, "weak.json"), "w") as f:
+        json.dump(weak, f)
+    try:
+        rcgain.tune(dict(doc, robot=os.path.join(tmp, "weak.json")))
+        raise SystemExit("a tuning at 1 N m succeeded")
+    except rcgain.TuneError as e:
+        assert isinstance(e, RuntimeError) and "tuning failed" in str(e), str(e)
+        assert "necessary condition" in str(e), str(e)
+        assert isinstance(e.diagnosis, dict) and "findings" in e.diagnosis, e.diagnosis
+        assert e.closest_attempt is None or e.closest_attempt["status"] == "failed"
 # simulate_batch: every gain set on every scenario on all cores, metrics equal to one run each
 short = with_("/simulation/t_end", 4 * math.pi)  # two periods
 runs = rcgain.simulate_batch(short, gains=[{"Kp": 600}, {"Kp": 2400, "alpha": 1.5}], threads=2)

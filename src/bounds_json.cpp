@@ -118,6 +118,7 @@ BoundsReport bounds_from_text(const std::string& text, const std::string& path, 
     if (auto m = f.find("method")) c.method = m->string();
     c.absolute_floor = f.at("absolute_floor").nonnegative();
     c.at_q = f.at("at_q").numbers();
+    if (auto m = f.find("at_payload_mass")) c.at_mass = m->number();
     if (!c.is_lower && c.bound < c.attained) f.at("upper").fail("is below the attained value: not a bound");
     if (c.is_lower && c.bound > c.attained) f.at("lower").fail("is above the attained value: not a bound");
     r.constants.push_back(c);

@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "rcgain/bounds_json.hpp"
+#include "rcgain/bounds_spot_check.hpp"
 #include "rcgain/coordinates_json.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/io.hpp"
@@ -124,6 +125,7 @@ Case case_from_json(const nlohmann::json& doc, const std::string& origin, const 
     if (!same_scale(c.bounds->coordinates, c.coordinates))
       b->fail("the bounds file is for the coordinates " + c.bounds->coordinates.describe() + ", the case's are " +
               c.coordinates.describe() + ": compute them with rcgain bounds --case CASE");
+    spot_check_bounds(*c.bounds, c.robot, c.bounds_file);
   }
   return c;
 }

@@ -79,8 +79,10 @@ const double* RepetitiveController::update(const double* q, const double* qd) no
   return u_.data();
 }
 
-RepetitiveController controller_from_file(const std::string& path, double sample_time, Law law, bool clamp) {
+RepetitiveController controller_from_file(const std::string& path, double sample_time, Law law, bool clamp,
+                                          bool allow_uncertified) {
   CaseAndGains cg = load_case_or_gainset(path);
+  require_certified(cg, allow_uncertified);
   ControllerOptions o;
   o.law = law;
   if (sample_time > 0) o.sample_time = sample_time;

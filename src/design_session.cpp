@@ -124,6 +124,15 @@ Gains DesignSession::gains_of(const json& request, const std::string& where, boo
   return g;
 }
 
+namespace {
+
+/// The diagnosis of the necessary conditions as the page shows it: the findings and what they need.
+std::string failure_text(const Diagnosis& d) {
+  return "no gain set the theorem admits can meet the case: every one fails a necessary condition\n" + d.text();
+}
+
+}  // namespace
+
 json DesignSession::info() const {
   const DesignScalars& d = setup_.design;
   const GainBox& b = setup_.options.box;
@@ -151,7 +160,10 @@ json DesignSession::info() const {
           {"period", case_.reference.period()},
           {"t_end", setup_.sim.options.t_end},
           {"scenarios", scen},
-          {"out_dir", options_.out_dir}};
+          {"out_dir", options_.out_dir},
+          // the necessary conditions tune checks: when one fails, no gain set on the page can be saved
+          {"diagnosis", setup_.diagnosis.json()},
+          {"diagnosis_text", setup_.diagnosis.infeasible() ? failure_text(setup_.diagnosis) : std::string()}};
 }
 
 json DesignSession::contour(const json& request) const {
@@ -181,6 +193,15 @@ json DesignSession::contour(const json& request) const {
     z.push_back(row);
   }
   for (int i = 0; i < n; ++i) b40.push_back(num(condition40_rhs(setup_.design, grid.alpha.at(i), g.kp)));
+  // where (40) can hold at this λm{Kp} over the whole box of α (400 points, log-spaced): the least
+  // λm{Kd} it needs and the α that needs it, so that the page can range its map there
+  double kd40 = std::numeric_limits<double>::infinity(), alpha40 = NAN;
+  const GainBox& box = setup_.options.box;
+  const double alo = std::max(box.alpha_lo, 1e-6), ahi = std::max(box.alpha_hi, alo);
+  for (int i = 0; i < 400; ++i) {
+    const double a = alo * std::pow(ahi / alo, i / 399.0), v = condition40_rhs(setup_.design, a, g.kp);
+    if (std::isfinite(v) && v < kd40) kd40 = v, alpha40 = a;
+  }
   return {{"alpha", alpha},
           {"kd", kd},
           {"gamma", z},
@@ -190,6 +211,8 @@ json DesignSession::contour(const json& request) const {
           {"c1", setup_.design.c1},
           {"levels", grid.levels},
           {"certified_points", grid.certified_points},
+          {"kd40_min", num(kd40)},
+          {"alpha_at_kd40_min", num(alpha40)},
           {"min_gamma", num(grid.certified_points > 0 ? grid.min_gamma : NAN)}};
 }
 
@@ -233,7 +256,8 @@ json DesignSession::simulate(const json& request) const {
     for (int i = 0; i < n; ++i) frac.push_back(num(std::isfinite(lim[i]) && r.ok() ? r.peak_torque[i] / lim[i] : NAN));
     scen.push_back({{"name", setup_.sim.scenarios[s].name},
                     {"status", r.status},
-                    {"final_period_max_error", num(r.final_period_max_error)},
+                    {"message", r.message},  // why a run did not complete (the page shows it over its empty plots)
+                    {"final_period_max_error", num(r.ok() && !r.periods.empty() ? r.final_period_max_error : NAN)},
                     {"peak_torque", r.peak_torque},
                     {"torque_fraction", frac},
                     {"torques_within_limits", tok},

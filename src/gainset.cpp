@@ -1,5 +1,9 @@
 #include "rcgain/gainset.hpp"
 
+#include <filesystem>
+
+#include "rcgain/bounds_json.hpp"
+#include "rcgain/bounds_spot_check.hpp"
 #include "rcgain/coordinates_json.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/io.hpp"
@@ -30,6 +34,11 @@ CaseAndGains load_case_or_gainset(const std::string& path, bool accept_changed_i
         cert["inputs"]["sha256"].is_object())
       rec = &cert["inputs"]["sha256"];
     if (!rec) throw InputError(path, "/certificate/inputs/sha256", "a gain set must record the SHA-256 of its input files");
+    if (doc.contains("status") && doc["status"].is_string()) out.recorded_status = doc["status"].get<std::string>();
+    else out.recorded_status = "certified";  // written before gain sets recorded a status: only results were
+    if (cert.contains("bounds") && cert["bounds"].is_object() && cert["bounds"].contains("file") &&
+        cert["bounds"]["file"].is_string())
+      out.recorded_bounds_file = cert["bounds"]["file"].get<std::string>();
     if (cert.contains("gamma") && cert["gamma"].is_number() && cert.value("certified", false)) {
       out.gamma = cert["gamma"].get<double>();
       out.gamma_constants = cert.value("constants_source", std::string("certified"));
@@ -53,6 +62,37 @@ CaseAndGains load_case_or_gainset(const std::string& path, bool accept_changed_i
   out.c = load_case(path, robot_options);
   out.gains = out.c.gains;
   return out;
+}
+
+CertifyOptions recertify_options(const CaseAndGains& cg) {
+  if (!cg.recorded_bounds_file.empty() && std::filesystem::is_regular_file(cg.recorded_bounds_file)) {
+    CertifyOptions o;
+    o.bounds.form = cg.c.bounds_form;
+    o.bounds_file = cg.recorded_bounds_file;
+    o.given_bounds = load_bounds_file(o.bounds_file, cg.c.sha256.at("robot"));
+    check_bounds_fit(*o.given_bounds, cg.c.bounds_form, cg.c.coordinates, o.bounds_file);
+    spot_check_bounds(*o.given_bounds, cg.c.robot, o.bounds_file);
+    return o;
+  }
+  return case_certify_options(cg.c);
+}
+
+Certificate recertify(const CaseAndGains& cg) {
+  Case c = cg.c;
+  c.gains = cg.gains;
+  return certify(c, recertify_options(cg));
+}
+
+void require_certified(const CaseAndGains& cg, bool allow_uncertified) {
+  if (allow_uncertified) return;
+  const std::string file = cg.c.file;
+  if (cg.from_gainset && cg.recorded_status != "certified")
+    throw UncertifiedGains("the gain set records \"status\": \"" + cg.recorded_status +
+                           "\" (tune's closest attempt): its gains are not certified; allow_uncertified runs them anyway");
+  const Certificate cert = recertify(cg);
+  if (!cert.certified)
+    throw UncertifiedGains("the gains " + std::string(cg.from_gainset ? "of the gain set for " : "of ") + file +
+                           " are not certified: (" + cert.failing + ") fails; allow_uncertified runs them anyway");
 }
 
 nlohmann::json gains_json(const Gains& g) {

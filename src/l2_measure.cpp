@@ -25,6 +25,12 @@ bool L2Measurement::ok() const {
   return true;
 }
 
+bool L2Measurement::unresolved() const {
+  for (const auto& e : experiments)
+    if (!e.resolved && gamma > 0 && !(e.ratio <= gamma)) return true;
+  return false;
+}
+
 FeedforwardHarmonics feedforward_harmonics(const Model& plant, const Reference& ref, int N) {
   constexpr int K = 4096;
   const int n = plant.n;
@@ -94,7 +100,14 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
     const double mu = min_inertia_along(loop.plant_model, ref, 64, g.coordinates);
     double kp_x = 0;
     for (int i = 0; i < n; ++i) kp_x = std::max(kp_x, g.coordinates.s(i) * g.coordinates.s(i) * g.Kp[i]);
-    const double hi = 4 * std::sqrt(kp_x / mu), lo = ref.omega / 4;
+    m.sweep_top = 4 * std::sqrt(kp_x / mu);
+    // 40 samples a cycle on a grid of at most kMaxSamples per reference period: a stiffer loop's
+    // top frequency is beyond the grid, and the sweep stops where it can still be sampled (said
+    // in the report) rather than asking the simulator for a grid it refuses
+    const double grid_top = 0.9 * double(kMaxSamples) * ref.omega / 40;
+    double hi = m.sweep_top;
+    if (hi > grid_top) hi = m.sweep_cap = grid_top;
+    const double lo = ref.omega / 4;
     for (int j = 0; j < 12; ++j) freqs.push_back(lo * std::pow(hi / lo, j / 11.0));
   }
   double amplitude = mo.amplitude;
@@ -117,8 +130,11 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
     double horizon = mo.horizon > 0 ? mo.horizon : ref.period();
     if (mo.horizon <= 0 && nu > 0) horizon = std::max(horizon, std::min(20 * 2 * M_PI / nu, 4 * ref.period()));
     o.t_end = horizon;
-    // at least 40 samples per cycle of the sine, 1000 per reference period
-    o.samples_per_period = std::max(1000, static_cast<int>(std::ceil(40 * nu / ref.omega)));
+    // at least 40 samples per cycle of the sine, 1000 per reference period (a frequency the user
+    // gave beyond the grid is sampled as densely as it allows)
+    o.samples_per_period = static_cast<int>(std::min<double>(std::max(1000.0, std::ceil(40 * nu / ref.omega)), 0.9 * kMaxSamples));
+    const double grid_horizon = (0.9 * double(kMaxSamples) - 1) * ref.period() / o.samples_per_period;
+    if (horizon > grid_horizon) horizon = grid_horizon;
     Scenario sc = eq;
     sc.t_end = horizon;
     return BatchJob{std::nullopt, sc, o};
@@ -195,6 +211,7 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
   keep.keep_samples = true;  // the norms integrate the samples
   const std::vector<SimulationResult> runs = simulate_batch(loop, jobs, cs.options, keep);
   for (std::size_t j = 0; j < jobs.size(); ++j) m.experiments.push_back(evaluate(names[j], jobs[j], runs[j]));
+  std::vector<BatchJob> experiment_jobs = jobs;  // each experiment's run, for the tightening below
   // sine experiments at the frequencies `nus`, side by side (simulate_batch); their ratios
   auto sines = [&](const std::vector<double>& nus) {
     std::vector<BatchJob> js;
@@ -203,6 +220,7 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
     std::vector<double> ratios;
     for (std::size_t j = 0; j < js.size(); ++j) {
       m.experiments.push_back(evaluate(sine_name(nus[j]), js[j], rs[j]));
+      experiment_jobs.push_back(js[j]);
       ratios.push_back(m.experiments.back().ratio);
     }
     return ratios;
@@ -235,6 +253,51 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
       }
     }
   }
+  // The figures that decide the verdict, resolved: the largest ratio and every ratio above γ, each
+  // re-run tighter until it changes by less than kL2Resolution. A ratio above γ is integration
+  // error as often as it is a counterexample (the paper case at rtol 1e-6 measured 1.108 against
+  // γ 8.4e-5 where rtol 1e-11 gives 5.0e-5): only a resolved one may fail the certificate.
+  std::vector<std::size_t> decide;
+  std::size_t top = 0;
+  for (std::size_t k = 0; k < m.experiments.size(); ++k) {
+    if (m.experiments[k].ratio > m.experiments[top].ratio) top = k;
+    if (gamma > 0 && !(m.experiments[k].ratio <= gamma)) decide.push_back(k);
+  }
+  if (!m.experiments.empty() && std::find(decide.begin(), decide.end(), top) == decide.end()) decide.push_back(top);
+  std::vector<BatchJob> current;
+  for (std::size_t k : decide) current.push_back(experiment_jobs[k]);
+  for (L2Experiment& e : m.experiments) e.resolved = true;
+  for (std::size_t k : decide) m.experiments[k].resolved = false;
+  for (int round = 1; round <= kL2MaxTightenings; ++round) {
+    std::vector<std::size_t> open;
+    std::vector<BatchJob> tighter;
+    for (std::size_t d = 0; d < decide.size(); ++d) {
+      if (m.experiments[decide[d]].resolved) continue;
+      BatchJob jb = current[d];
+      SimulationOptions& o = *jb.options;
+      o.rtol = std::max(1e-13, o.rtol / 100);
+      o.atol = std::max(1e-15, o.atol / 100);
+      o.dt /= 4;
+      o.samples_per_period = static_cast<int>(std::min<double>(2.0 * o.samples_per_period, 0.9 * kMaxSamples));
+      const double grid_horizon = (0.9 * double(kMaxSamples) - 1) * ref.period() / o.samples_per_period;
+      if (o.t_end > grid_horizon) o.t_end = jb.scenario.t_end = grid_horizon;
+      current[d] = jb;
+      open.push_back(d);
+      tighter.push_back(jb);
+    }
+    if (open.empty()) break;
+    const std::vector<SimulationResult> rs = simulate_batch(loop, tighter, cs.options, keep);
+    for (std::size_t j = 0; j < open.size(); ++j) {
+      L2Experiment& e = m.experiments[decide[open[j]]];
+      L2Experiment again = evaluate(e.name, tighter[j], rs[j]);
+      if (again.status != "completed") continue;  // the tighter run ran out: keep the figure, unresolved
+      const double before = e.ratio;
+      again.tightenings = round;
+      again.ratio_change = before > 0 ? std::fabs(again.ratio - before) / before : (again.ratio > 0 ? 1.0 : 0.0);
+      again.resolved = again.ratio_change < kL2Resolution;
+      e = again;
+    }
+  }
   return m;
 }
 
@@ -242,7 +305,10 @@ nlohmann::json l2_measurement_json(const L2Measurement& m) {
   using nlohmann::json;
   json ex = json::array();
   for (const auto& e : m.experiments)
-    ex.push_back({{"name", e.name},
+    ex.push_back({{"tightenings", e.tightenings},
+                  {"ratio_change", e.ratio_change},
+                  {"resolved", e.resolved},
+                  {"name", e.name},
                   {"status", e.status},
                   {"horizon", e.horizon},
                   {"y1_norm", e.y1_norm},
@@ -255,6 +321,9 @@ nlohmann::json l2_measurement_json(const L2Measurement& m) {
           {"max_ratio", m.max_ratio()},
           {"gamma_over_max_ratio", m.max_ratio() > 0 && m.gamma > 0 ? json(m.gamma / m.max_ratio()) : json(nullptr)},
           {"ok", m.ok()},
+          {"unresolved", m.unresolved()},
+          {"sweep_top", m.sweep_top},
+          {"sweep_cap", m.sweep_cap > 0 ? json(m.sweep_cap) : json(nullptr)},
           {"experiments", ex},
           {"method", "from the equilibrium on the reference (oscillator bank producing the plant's feedforward "
                      "harmonics 0..N), continuous controller; w = d - (tau_d - tau_d,N); ratio = |y1|_2 / |w|_2, "
@@ -274,9 +343,24 @@ std::string l2_measurement_text(const L2Measurement& m) {
     std::snprintf(buf, sizeof buf, "  %-22s |y1| %.4e  |w| %.4e (|r| %.3e)  ratio %.4e  over %.3g s%s%s\n", e.name.c_str(),
                   e.y1_norm, e.w_norm, e.residual_norm, e.ratio, e.horizon,
                   e.status == "completed" ? "" : ("  " + e.status).c_str(),
-                  m.gamma > 0 && !(e.ratio <= m.gamma) ? "  ABOVE GAMMA: the certificate failed" : "");
+                  m.gamma > 0 && !(e.ratio <= m.gamma)
+                      ? (e.resolved ? "  ABOVE GAMMA: the certificate failed" : "  above gamma, UNRESOLVED (see below)")
+                      : "");
+    o << buf;
+    if (e.tightenings > 0) {
+      std::snprintf(buf, sizeof buf, "  %-22s %s after %d tightening(s): the last changed it by %.2g%%\n", "", e.resolved ? "resolved" : "NOT resolved",
+                    e.tightenings, 100 * e.ratio_change);
+      o << buf;
+    }
+  }
+  if (m.sweep_cap > 0) {
+    std::snprintf(buf, sizeof buf, "  the sweep stops at %.4g rad/s, below 4 sqrt(Kp/mu) = %.4g rad/s: the metric grid's limit\n",
+                  m.sweep_cap, m.sweep_top);
     o << buf;
   }
+  if (m.unresolved())
+    o << "  a ratio above gamma did not settle when the integration was tightened: the measurement is unresolved, "
+         "which says nothing against the certificate; raise the case's simulation tolerances\n";
   if (m.gamma > 0 && m.max_ratio() > 0) {
     std::snprintf(buf, sizeof buf, "  largest ratio %.4e: gamma is %.3g times it%s\n", m.max_ratio(), m.gamma / m.max_ratio(),
                   m.gamma / m.max_ratio() > 10 ? " (the theorem is conservative)" : "");

@@ -178,12 +178,14 @@ nlohmann::json simulation_json(const SimulationResult& r, const SimulationOption
     per.push_back({{"max_error", p.max_error}, {"rms_error", p.rms_error}, {"max_error_per_joint", p.max_per_joint},
                    {"rms_error_per_joint", p.rms_per_joint}});
   j["periods"] = per;
-  j["final_period_max_error"] = r.final_period_max_error;
-  j["final_period_max_error_per_joint"] = r.final_period_max_error_per_joint;
+  // a run that did not complete a whole period has no such errors: absent (null), never zeros
+  const bool measured = r.ok() && !r.periods.empty();
+  j["final_period_max_error"] = measured ? json(r.final_period_max_error) : json(nullptr);
+  j["final_period_max_error_per_joint"] = measured ? json(r.final_period_max_error_per_joint) : json(nullptr);
   j["peak_torque"] = r.peak_torque;
   j["peak_torque_time"] = r.peak_torque_time;
   j["saturation_fraction"] = r.saturation_fraction;
-  j["convergence_rate"] = r.convergence_rate;
+  j["convergence_rate"] = measured ? json(r.convergence_rate) : json(nullptr);
   j["steps"] = r.steps;
   j["rejected_steps"] = r.rejected;
   j["friction_events"] = r.events;

@@ -404,12 +404,10 @@ VerifyOptions TuneSetup::verify_options(const Certificate& cert) const {
   VerifyOptions vo;
   vo.check_agreement = options.verify_agreement;
   vo.torque_margin = torque_margin;
-  // the certificate's γ, held to the L2 gain measured from the equilibrium (Proposition 4)
+  // the certificate made from the setup's constants for exactly these gains; its γ is held to the
+  // L2 gain measured from the equilibrium (Proposition 4)
+  vo.certificate = cert;
   vo.measure_l2 = options.verify_agreement && cert.certified && cert.gamma;
-  if (vo.measure_l2) {
-    vo.gamma = *cert.gamma;
-    vo.gamma_constants = options.constants == ConstantsSource::Certified ? "certified" : "reported";
-  }
   return vo;
 }
 
@@ -439,7 +437,7 @@ std::vector<double> minimize_gamma_simulated(const Case& c, const TuneSetup& set
     last = s.x;
     Gains g = gains_from(c.gains, s.x, dc.kc1, o.margin, o.diagonal, n);
     // a candidate counts only when it keeps the margins on (38)–(40) and δ > 0
-    Certificate cand = certify_gains(setup.constants, gain_scalars(g), o.constants);
+    Certificate cand = setup.certificate(g);  // with the bounds file and norms recorded (a closest attempt is written)
     const bool conditions_ok = cand.certified && s.success && short_of_margin(cand, o.margin).empty();
     TorqueCheck tc = check_torques(cs, g, tm);
     tc.ok = tc.ok && conditions_ok;
@@ -484,6 +482,7 @@ std::vector<double> minimize_gamma_simulated(const Case& c, const TuneSetup& set
       VerifyOptions vo;
       vo.check_agreement = false;
       vo.torque_margin = tm;
+      vo.certificate = res.certificate;
       res.verification = verify(c, res.gains, vo);
     }
     res.peak_torque = closest_peak;
@@ -664,6 +663,37 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
   r.alpha_floors = std::move(tried);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
+}
+
+std::string failure_diagnosis(const TuneResult& r) {
+  if (r.diagnosis.infeasible()) return r.diagnosis.text();
+  std::string s = "  every necessary condition holds, so none of them is what failed";
+  if (!r.have_attempt) return s + "; no gain set was tried\n";
+  char head[200];
+  std::snprintf(head, sizeof head, "; the closest attempt (alpha %.6g, lambda_min(Kp_x) %.6g, lambda_min(Kd_x) %.6g):\n",
+                r.certificate.gains.alpha, r.certificate.gains.kp, r.certificate.gains.kd);
+  s += head;
+  if (!r.certificate.certified) {
+    for (const Condition& cd : r.certificate.conditions)
+      if (!cd.holds) {
+        char buf[300];
+        std::snprintf(buf, sizeof buf, "    - (%s) fails: %s, with %.8g against %.8g\n", cd.id.c_str(), cd.statement.c_str(),
+                      cd.lhs, cd.rhs);
+        s += buf;
+        break;
+      }
+  }
+  if (r.verification) {
+    const std::string f = r.verification->simulation_failure();
+    s += "    - in simulation: " + (f.empty() ? std::string("passes") : f) + "\n";
+    if (r.verification->control_rate > 0 && r.verification->velocity_loop_min_rate > 0) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "    - sampled at %.5g Hz: max Kd_x T / (2 mu_x) = %.3g (the velocity loop needs < 1)\n",
+                    r.verification->control_rate, r.verification->velocity_loop_min_rate / r.verification->control_rate);
+      s += buf;
+    }
+  }
+  return s;
 }
 
 nlohmann::json gainset_json(const Case& c, const TuneResult& r) {

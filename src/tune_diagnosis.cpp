@@ -310,7 +310,9 @@ std::string Diagnosis::text() const {
   std::ostringstream s;
   if (!findings.empty()) s << "  necessary conditions that fail (for every gain set the theorem admits):\n";
   for (const Finding& f : findings) s << "    - " << f.text << "\n";
-  if (!remedies.empty()) s << "  what would make it feasible:\n";
+  if (!remedies.empty())
+    s << "  what the necessary conditions need (each checked against them before it is printed; necessary, not "
+         "sufficient: tune there may still fail in simulation, and then says why):\n";
   for (const Remedy& r : remedies) s << "    - " << r.text << "\n";
   return s.str();
 }

@@ -16,11 +16,67 @@
 
 namespace rcgain {
 
-bool VerifyReport::pass() const {
+bool VerifyReport::simulation_pass() const {
   if (scenarios.empty()) return false;
   for (const auto& s : scenarios)
-    if (!s.pass()) return false;
+    if (!s.simulation_pass()) return false;
   return !l2 || l2->ok();
+}
+
+std::string VerifyReport::simulation_failure() const {
+  char buf[320];
+  for (const ScenarioVerdict& s : scenarios) {
+    if (s.status != "completed") return s.name + ": the run ended " + s.status;
+    if (!s.torque_ok && !s.violations.empty()) {
+      const TorqueViolation& v = s.violations.front();
+      std::snprintf(buf, sizeof buf, "%s: joint %d's torque |u| = %.4g N m exceeds its limit %.4g N m at t = %.4g s",
+                    s.name.c_str(), v.joint + 1, v.peak, v.limit, v.time);
+      return buf;
+    }
+    if (!s.error_ok) {
+      std::snprintf(buf, sizeof buf, "%s: the tracking error per period went from %.3e to %.3e rad (criterion %.1e)",
+                    s.name.c_str(), s.first_period_max_error, s.final_period_max_error, s.error_tolerance);
+      return buf;
+    }
+    if (!s.agreement_ok)
+      return s.name + ": the run is not an accurate solution (RK4 / Dormand-Prince agreement " +
+             (s.agreement_note.empty() ? std::string("beyond its tolerance") : s.agreement_note) + ")";
+  }
+  if (scenarios.empty()) return "no scenario was run";
+  if (l2 && !l2->ok()) return l2->unresolved() ? "the L2 measurement is unresolved" : "a measured L2 ratio is above gamma";
+  return "";
+}
+
+bool CertificationCheck::record_disagrees() const {
+  if (recorded_status.empty() && !recorded_gamma) return false;  // a case: no record
+  if (recorded_status == "certified" && !certified) return true;
+  if (recorded_gamma.has_value() != gamma.has_value()) return recorded_status == "certified" || certified;
+  // the same constants and gains give the same γ to the last bit; 1e-12 leaves room for a record
+  // written by another build (its γ printed and read back exactly, its arithmetic perhaps not)
+  return recorded_gamma && gamma && std::fabs(*recorded_gamma - *gamma) > 1e-12 * std::fabs(*gamma);
+}
+
+CertificationCheck certification_check(const Certificate& cert) {
+  CertificationCheck k;
+  k.certified = cert.certified;
+  if (cert.certified) k.gamma = cert.gamma;
+  const std::string form = cert.form() ? std::string(to_string(*cert.form())) + " form, " : std::string();
+  k.constants = cert.source == ConstantsSource::Reported
+                    ? "the case's reported constants"
+                    : "certified constants (" + form +
+                          (cert.bounds_file.empty() ? std::string("computed now") : "from " + cert.bounds_file) + ")";
+  if (!cert.certified) {
+    char buf[400];
+    for (const Condition& cd : cert.conditions)
+      if (!cd.holds) {
+        std::snprintf(buf, sizeof buf, "(%s) fails: %s, with %.8g against %.8g", cd.id.c_str(), cd.statement.c_str(), cd.lhs,
+                      cd.rhs);
+        k.failing = buf;
+        break;
+      }
+    if (k.failing.empty()) k.failing = cert.failing.empty() ? "no finite L2 gain (delta <= 0)" : cert.failing;
+  }
+  return k;
 }
 
 namespace {
@@ -138,7 +194,20 @@ StepSchedule rk4_schedule(const CaseSimulation& cs, const Gains& g, const Scenar
 
 double reference_rtol(double agreement_tolerance) { return std::min(1e-9, 1e-4 * agreement_tolerance); }
 
+namespace {
+
+/// The certificate of `gains` on the case: the caller's, or made here from the constants.
+Certificate certificate_of(const Case& c, const Gains& gains, const VerifyOptions& vo) {
+  if (vo.certificate) return *vo.certificate;
+  Case with = c;
+  with.gains = gains;
+  return certify(with, vo.certify_options ? *vo.certify_options : case_certify_options(c));
+}
+
+}  // namespace
+
 VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) {
+  const Certificate cert = certificate_of(c, gains, vo);
   CaseSimulation cs = case_simulation(c);
   cs.loop.gains = gains;
   if (vo.control_rate >= 0) cs.options.control_rate = vo.control_rate;
@@ -150,12 +219,14 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
   rep.control_rate = cs.options.control_rate;
   rep.path_min_inertia = min_inertia_along(cs.loop.plant_model, cs.loop.reference, 64, gains.coordinates);
   rep.coordinates = gains.coordinates;
+  rep.certification = certification_check(cert);
   double kd_x = 0;
   for (std::size_t i = 0; i < gains.Kd.size(); ++i) kd_x = std::max(kd_x, gains.Kd[i] / damping_weight(gains, static_cast<int>(i)));
   rep.velocity_loop_min_rate = kd_x / (2 * rep.path_min_inertia);
   if (vo.measure_l2) {
-    rep.l2 = measure_l2_gain(cs, vo.gamma);
-    rep.l2->constants = vo.gamma_constants;
+    // held to the γ made here: a record's γ may belong to other gains
+    rep.l2 = measure_l2_gain(cs, rep.certification.gamma.value_or(0));
+    rep.l2->constants = rep.certification.constants;
   }
   // The scenarios' runs side by side, then every agreement check's two reference runs side by
   // side (simulate_batch: all cores).
@@ -182,12 +253,13 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
     v.torque_limits = cs.loop.torque_limits;
     v.violations = torque_violations(r, cs.loop.torque_limits, margin);
     v.torque_ok = v.violations.empty();
-    v.final_period_max_error = r.final_period_max_error;
-    v.first_period_max_error = r.periods.empty() ? 0 : r.periods.front().max_error;
+    v.error_measured = r.ok() && !r.periods.empty();
+    v.final_period_max_error = v.error_measured ? r.final_period_max_error : 0;
+    v.first_period_max_error = v.error_measured ? r.periods.front().max_error : 0;
     v.error_tolerance = cs.error_tolerance;
     v.error_ok = r.ok() && !r.periods.empty() && r.final_period_max_error <= cs.error_tolerance &&
                  r.final_period_max_error <= v.first_period_max_error;
-    v.convergence_rate = r.convergence_rate;
+    v.convergence_rate = v.error_measured ? r.convergence_rate : 0;
     v.agreement_tolerance = cs.agreement_tolerance;
     v.agreement_ok = !vo.check_agreement && r.ok();
     if (vo.check_agreement && r.ok()) {
@@ -281,21 +353,15 @@ LowestRate lowest_passing_rate(const Case& c, const Gains& gains, const VerifyOp
   VerifyOptions vo = options;
   vo.check_agreement = false;
   vo.measure_l2 = false;
+  vo.certificate = certificate_of(c, gains, options);  // once: the rate does not change it
   LowestRate out;
-  auto why = [](const VerifyReport& r) {
-    for (const auto& s : r.scenarios) {
-      if (s.status != "completed") return s.name + ": " + s.status;
-      if (!s.torque_ok) return s.name + ": torque limit exceeded";
-      if (!s.error_ok) return s.name + ": tracking error tolerance missed";
-    }
-    return std::string();
-  };
+  auto why = [](const VerifyReport& r) { return r.simulation_failure(); };
   auto passes = [&](double rate, std::string* reason) {
     vo.control_rate = rate;
     VerifyReport r = verify(c, gains, vo);
     ++out.evaluations;
     if (reason) *reason = why(r);
-    return r.pass();
+    return r.simulation_pass();
   };
   std::string reason;
   if (!passes(hi, &reason)) {
@@ -346,18 +412,20 @@ nlohmann::json verify_json(const VerifyReport& r) {
       viol.push_back({{"joint", v.joint + 1}, {"time", v.time}, {"peak", v.peak}, {"limit", v.limit}, {"excess", v.excess()}});
     json lim = json::array();
     for (double l : s.torque_limits) lim.push_back(std::isfinite(l) ? json(l) : json(nullptr));
+    const auto measured = [&](double v) { return s.error_measured ? json(v) : json(nullptr); };
     sc.push_back({{"name", s.name},
                   {"status", s.status},
-                  {"pass", s.pass()},
+                  {"pass", s.simulation_pass() && r.certification.holds()},
+                  {"simulation_pass", s.simulation_pass()},
                   {"peak_torque", s.peak_torque},
                   {"torque_limits", lim},
                   {"torque_ok", s.torque_ok},
                   {"torque_violations", viol},
-                  {"first_period_max_error", s.first_period_max_error},
-                  {"final_period_max_error", s.final_period_max_error},
+                  {"first_period_max_error", measured(s.first_period_max_error)},
+                  {"final_period_max_error", measured(s.final_period_max_error)},
                   {"error_tolerance", s.error_tolerance},
                   {"error_ok", s.error_ok},
-                  {"convergence_rate", s.convergence_rate},
+                  {"convergence_rate", measured(s.convergence_rate)},
                   {"rk4_dopri5_max_difference",
                    s.agreement_checked && std::isfinite(s.integrator_difference) ? json(s.integrator_difference) : json(nullptr)},
                   {"run_dopri5_max_difference",
@@ -370,7 +438,18 @@ nlohmann::json verify_json(const VerifyReport& r) {
                   {"agreement_tolerance", s.agreement_tolerance},
                   {"agreement_ok", s.agreement_ok}});
   }
-  json j = {{"pass", r.pass()}, {"timing", r.timing},
+  const CertificationCheck& k = r.certification;
+  json cert = {{"certified", k.certified},
+               {"holds", k.holds()},
+               {"failing", k.certified ? json(nullptr) : json(k.failing)},
+               {"gamma", k.gamma ? json(*k.gamma) : json(nullptr)},
+               {"constants", k.constants},
+               {"recorded_status", k.recorded_status.empty() ? json(nullptr) : json(k.recorded_status)},
+               {"recorded_gamma", k.recorded_gamma ? json(*k.recorded_gamma) : json(nullptr)},
+               {"record_disagrees", k.record_disagrees()},
+               {"method", "certified again from the constants at this verification; a gain set's recorded certificate is "
+                          "compared, never used"}};
+  json j = {{"pass", r.pass()}, {"simulation_pass", r.simulation_pass()}, {"certification", cert}, {"timing", r.timing},
             {"control_rate", r.control_rate > 0 ? json(r.control_rate) : json(nullptr)},
             {"path_min_inertia", r.path_min_inertia},
             {"coordinates", coordinates_json(r.coordinates)},
@@ -384,7 +463,8 @@ nlohmann::json verify_json(const VerifyReport& r) {
   j["inputs_checked"] = in;
   if (!r.scenarios.empty()) {
     j["peak_torque"] = r.scenarios.front().peak_torque;
-    j["final_period_max_error"] = r.scenarios.front().final_period_max_error;
+    const ScenarioVerdict& first = r.scenarios.front();
+    j["final_period_max_error"] = first.error_measured ? json(first.final_period_max_error) : json(nullptr);
   }
   return j;
 }
@@ -392,6 +472,22 @@ nlohmann::json verify_json(const VerifyReport& r) {
 std::string verify_text(const VerifyReport& r) {
   std::ostringstream o;
   char buf[256];
+  const CertificationCheck& k = r.certification;
+  if (k.certified) {
+    std::snprintf(buf, sizeof buf, "certificate: CERTIFIED now from %s, gamma <= %.6g\n", k.constants.c_str(), *k.gamma);
+    o << buf;
+  } else {
+    o << "certificate: NOT CERTIFIED from " << k.constants << ": " << k.failing << "\n";
+  }
+  if (!k.recorded_status.empty() && k.recorded_status != "certified")
+    o << "  the gain set records \"status\": \"" << k.recorded_status
+      << "\" (tune's closest attempt, not a result): simulated as asked (--allow-uncertified), never a PASS\n";
+  if (k.record_disagrees()) {
+    std::snprintf(buf, sizeof buf, "  the gain set's recorded certificate (%s) does not match these gains: they were edited "
+                                   "after tune wrote them, or the constants differ; the verdict follows the certificate made now\n",
+                  k.recorded_gamma ? ("gamma " + std::to_string(*k.recorded_gamma)).c_str() : "no gamma");
+    o << buf;
+  }
   for (const auto& c : r.inputs)
     o << "input " << c.role << " " << c.file << ": "
       << (c.changed() ? "CHANGED since the gain set was written (accepted by --accept-changed-inputs)" : "sha256 unchanged") << "\n";
@@ -408,7 +504,10 @@ std::string verify_text(const VerifyReport& r) {
                   r.velocity_loop_min_rate, r.path_min_inertia);
   o << buf;
   for (const auto& s : r.scenarios) {
-    o << "scenario " << s.name << ": " << (s.pass() ? "PASS" : "FAIL") << " (" << s.status << ")\n";
+    if (k.holds()) o << "scenario " << s.name << ": " << (s.simulation_pass() ? "PASS" : "FAIL") << " (" << s.status << ")\n";
+    else
+      o << "scenario " << s.name << ": simulation " << (s.simulation_pass() ? "passes" : "FAILS") << ", gains not certified ("
+        << s.status << ")\n";
     for (std::size_t i = 0; i < s.peak_torque.size(); ++i) {
       std::snprintf(buf, sizeof buf, "  joint %zu peak |u| %10.3f N m  limit %10.3f N m\n", i + 1, s.peak_torque[i], s.torque_limits[i]);
       o << buf;
@@ -418,9 +517,13 @@ std::string verify_text(const VerifyReport& r) {
                     v.joint + 1, v.time, v.peak, v.limit, v.excess());
       o << buf;
     }
-    std::snprintf(buf, sizeof buf,
-                  "  tracking error per period: first %.3e, final %.3e rad (criterion: final <= %.1e and final <= first) %s\n",
-                  s.first_period_max_error, s.final_period_max_error, s.error_tolerance, s.error_ok ? "ok" : "NOT MET");
+    if (s.error_measured)
+      std::snprintf(buf, sizeof buf,
+                    "  tracking error per period: first %.3e, final %.3e rad (criterion: final <= %.1e and final <= first) %s\n",
+                    s.first_period_max_error, s.final_period_max_error, s.error_tolerance, s.error_ok ? "ok" : "NOT MET");
+    else
+      std::snprintf(buf, sizeof buf, "  tracking error per period: not measured (the run ended %s before a whole period) NOT MET\n",
+                    s.status.c_str());
     o << buf;
     if (!s.agreement_note.empty()) {
       o << "  RK4 vs Dormand-Prince: " << s.agreement_note << " NOT MET\n";
@@ -441,8 +544,18 @@ std::string verify_text(const VerifyReport& r) {
     }
   }
   if (r.l2) o << l2_measurement_text(*r.l2);
-  o << "verdict: " << (r.pass() ? "PASS" : "FAIL") << "\n";
-  return o.str();
+  if (k.holds()) o << "verdict: " << (r.pass() ? "PASS" : "FAIL") << "\n";
+  else
+    o << "verdict: FAIL: "
+      << (k.certified ? "the gain set records \"" + k.recorded_status + "\", not a certified result"
+                      : "the gains are not certified (" + k.failing.substr(0, k.failing.find(':')) + ")")
+      << "; in simulation they " << (r.simulation_pass() ? "pass" : "fail") << "\n";
+  if (k.holds()) return o.str();
+  // uncertified gains: every line says so, wherever it is read from
+  std::istringstream in(o.str());
+  std::string out, line;
+  while (std::getline(in, line)) out += "UNCERTIFIED | " + line + "\n";
+  return out;
 }
 
 }  // namespace rcgain

@@ -19,6 +19,7 @@ add_executable(rcgain_tests
   test_bounds.cpp
   test_norm_form.cpp
   test_coordinates.cpp
+  test_verdicts.cpp
   test_certificate.cpp
   test_simulate.cpp
   test_trig_poly.cpp

@@ -16,6 +16,7 @@
 #include <Eigen/Geometry>
 
 #include "rcgain/bounds.hpp"
+#include "rcgain/bounds_spot_check.hpp"
 #include "rcgain/derivatives.hpp"
 #include "rcgain/dynamics.hpp"
 #include "rcgain/model.hpp"
@@ -143,63 +144,14 @@ inline std::string random_urdf(std::mt19937& rng, int n, std::string* tip = null
          "</robot>\n";
 }
 
-/// The Frobenius norm of a whole tensor given entry by entry.
-inline double frobenius(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x * x;
-  return std::sqrt(s);
-}
-
-/// v (a flat row-major tensor of `rank` indices over n joints) with every entry times the
-/// product of s over its indices, in double precision: the scaled model's entries
-/// (coordinates.hpp), computed independently of tensor_weights.
-inline std::vector<double> weighted(std::vector<double> v, int n, int rank, const Coordinates* coords) {
-  if (!coords || coords->scale.empty()) return v;
-  for (std::size_t e = 0; e < v.size(); ++e) {
-    std::size_t rest = e;
-    double w = 1;
-    for (int r = 0; r < rank; ++r) {
-      w *= coords->s(static_cast<int>(rest % static_cast<std::size_t>(n)));
-      rest /= static_cast<std::size_t>(n);
-    }
-    v[e] *= w;
-  }
-  return v;
-}
-
 /// The constant's quantity at q (double), from the automatic-differentiation derivatives (not the
-/// trigonometric polynomials the searches use): in the paper's form max |entries| times n^k, in
-/// the norm form the Frobenius norm of the whole tensor; for the eigenvalues λmax, and −λmin (so
-/// that every constant is a maximum).
-/// With `coords`, the quantity of the scaled model S M S, S g (coordinates.hpp).
+/// trigonometric polynomials the searches use): constant_quantity_at (bounds_spot_check.hpp), with
+/// −λmin for lambda_min_M so that every constant is a maximum. With `coords`, the quantity of the
+/// scaled model S M S, S g (coordinates.hpp).
 inline double sample(const std::string& name, const Model& model, DynamicsDerivatives<double>& der, const std::vector<double>& q,
                      BoundForm form = BoundForm::Paper, const Coordinates* coords = nullptr) {
-  const int n = model.n;
-  const bool norm = form == BoundForm::Norm;
-  std::vector<double> M, dM, d2M, g, dg;
-  if (name == "kg") {
-    der.gravity_jacobian(q.data(), g, dg);
-    dg = weighted(dg, n, 2, coords);
-    return norm ? frobenius(dg) : n * max_abs(dg);
-  }
-  if (name == "kM" || name == "kc1") {
-    der.mass_matrix_jacobian(q.data(), M, dM);
-    const std::vector<double> t = weighted(name == "kM" ? dM : christoffel(n, dM), n, 3, coords);
-    return norm ? frobenius(t) : n * n * max_abs(t);
-  }
-  if (name == "kc2") {
-    der.mass_matrix_hessian(q.data(), dM, d2M);
-    const std::vector<double> t = weighted(christoffel_derivatives(n, d2M), n, 4, coords);
-    return norm ? frobenius(t) : n * n * n * max_abs(t);
-  }
-  Data data(n);
-  const auto& Mq = mass_matrix(model, data, q.data());
-  Eigen::MatrixXd Mm = Eigen::Map<const Eigen::MatrixXd>(Mq.data(), n, n);
-  if (coords)
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j) Mm(i, j) *= coords->s(i) * coords->s(j);
-  auto ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Mm).eigenvalues();
-  return name == "lambda_max_M" ? ev(n - 1) : -ev(0);  // maximise −λmin
+  const double v = constant_quantity_at(name, model, der, q, form, coords ? *coords : Coordinates{});
+  return name == "lambda_min_M" ? -v : v;
 }
 
 /// Largest sampled value over `samples` random q (and both payload-mass ends), then compass

@@ -505,15 +505,16 @@ TEST(L2Gain, PaperGainsMeasuredBelowTheReportedGammaAndVerifyFailsAboveIt) {
   vo.check_agreement = false;
   vo.initial = "moving";
   vo.measure_l2 = true;
-  vo.gamma = *certify(c, test::reported()).gamma;  // 0.040033
+  vo.certificate = certify(c, test::reported());  // γ 0.040033
   VerifyReport r = verify(c, c.gains, vo);
   ASSERT_TRUE(r.l2);
+  EXPECT_NEAR(r.l2->gamma, 0.040033, 1e-6);  // held to the certificate's γ
   EXPECT_TRUE(r.l2->ok());
   EXPECT_TRUE(r.pass());
   const double mr = r.l2->max_ratio();
   EXPECT_GT(mr, 1e-4);  // measured 1.7e-3: γ is about 23× the largest ratio
-  EXPECT_LT(mr, vo.gamma / 10);
-  vo.gamma = 0.5 * mr;
+  EXPECT_LT(mr, r.l2->gamma / 10);
+  vo.certificate->gamma = 0.5 * mr;
   VerifyReport bad = verify(c, c.gains, vo);
   EXPECT_FALSE(bad.l2->ok());
   EXPECT_FALSE(bad.pass());
@@ -672,7 +673,7 @@ TEST(Verify, TheVerdictsOwnRunIsComparedWithTheReference) {
   EXPECT_LT(w.integrator_difference, w.agreement_tolerance);  // RK4 and Dormand-Prince still agree
   EXPECT_GT(w.run_difference, w.agreement_tolerance);
   EXPECT_FALSE(w.agreement_ok);
-  EXPECT_FALSE(w.pass());
+  EXPECT_FALSE(w.simulation_pass());
   const std::string text = verify_text(loose);
   EXPECT_NE(text.find("this run vs Dormand-Prince"), std::string::npos);
   EXPECT_NE(text.find("NOT MET"), std::string::npos);

@@ -100,6 +100,46 @@ TEST_F(DesignSessionTest, CertificateAndMapAreTheLibrarys) {
   EXPECT_FALSE(session_->contour({{"kp", 100}, {"kD1", 200}, {"alpha", {0.5, 5}}, {"kd", {20, 2000}}})["holds39"].get<bool>());
 }
 
+TEST_F(DesignSessionTest, TheMapKnowsWhereCondition40CanHold) {
+  // the least λm{Kd} (40) needs at λm{Kp} 1200 over the box of α: the server's 400-point scan
+  // against a 20,000-point one here, and the α it is at
+  const Case c = test::paper_case();
+  const DesignScalars d = certify(c, CertifyOptions{}).design();
+  const json m = session_->contour({{"kp", 1200}, {"kD1", 200}, {"alpha", {0.5, 5}}, {"kd", {20, 120}}, {"n", 11}});
+  const json box = session_->info()["box"]["alpha"];
+  const double lo = box[0], hi = box[1];
+  double best = INFINITY, at = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const double a = std::max(lo, 1e-6) * std::pow(hi / std::max(lo, 1e-6), i / 19999.0), v = condition40_rhs(d, a, 1200);
+    if (std::isfinite(v) && v < best) best = v, at = a;
+  }
+  EXPECT_GE(m["kd40_min"].get<double>(), best);  // a scan of fewer points cannot go lower
+  EXPECT_LE(m["kd40_min"].get<double>(), 1.01 * best);
+  EXPECT_NEAR(m["alpha_at_kd40_min"].get<double>(), at, 0.05 * at);
+  // below it nothing is certified; ranged there, the map has certified points
+  const double k0 = m["kd40_min"], a0 = m["alpha_at_kd40_min"];
+  EXPECT_EQ(session_->contour({{"kp", 1200}, {"kD1", 200}, {"alpha", {lo, hi}}, {"kd", {0.1 * k0, 0.99 * k0}}, {"n", 40}})["certified_points"], 0);
+  const json ranged = session_->contour({{"kp", 1200}, {"kD1", 200}, {"alpha", {0.2 * a0, 5 * a0}}, {"kd", {0.7 * k0, 4 * k0}}, {"n", 40}});
+  EXPECT_GT(ranged["certified_points"].get<int>(), 0);
+  // the paper case meets every necessary condition: no diagnosis to show
+  EXPECT_TRUE(session_->info()["diagnosis"]["feasible"].get<bool>());
+  EXPECT_EQ(session_->info()["diagnosis_text"], "");
+}
+
+TEST_F(DesignSessionTest, ARunThatDidNotCompleteSaysWhy) {
+  // the paper's gains at the design page's 1 kHz are unstable in the sampled loop: the scenario's
+  // status and message say so, and its error is absent
+  Case c = test::paper_case();
+  c.control_rate = 1000;
+  DesignSession s1(c, quiet_options(out_));
+  const json s = s1.simulate({{"alpha", 2.47}, {"kp", 1200}, {"kd", 982.98}, {"kD1", 200}});
+  EXPECT_FALSE(s["completed"].get<bool>());
+  EXPECT_EQ(s["scenarios"][0]["status"], "diverged");
+  EXPECT_NE(s["scenarios"][0]["message"].get<std::string>().find("unstable at this rate"), std::string::npos)
+      << s["scenarios"][0]["message"];
+  EXPECT_TRUE(s["scenarios"][0]["final_period_max_error"].is_null());
+}
+
 TEST_F(DesignSessionTest, SimulationIsTheCasesRun) {
   const Case c = test::paper_case();
   const json s = session_->simulate({{"alpha", 0.994568}, {"kp", 2803.7}, {"kd", 119.462}, {"kD1", 16.0389}});

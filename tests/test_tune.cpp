@@ -148,8 +148,20 @@ TEST(TuneCli, ImpossibleTorqueLimitsFailCleanly) {
   write_file_atomic((dir / "case.json").string(), c.dump());
   fs::path out = dir / "out";
   fs::remove_all(out);
-  EXPECT_EQ(run("tune " + (dir / "case.json").string() + " --no-plots --out " + out.string()), 1);
+  const std::string bounds = (dir / "bounds.json").string();
+  ASSERT_EQ(run("bounds --case " + (dir / "case.json").string() + " --quiet --json " + bounds), 0);
+  EXPECT_EQ(run("tune " + (dir / "case.json").string() + " --bounds " + bounds + " --no-plots --out " + out.string()), 1);
   EXPECT_FALSE(fs::exists(out / "certified_gains.json"));
+  // the closest attempt names the constants it was certified on, and its verification says it is
+  // not certified ((40) fails at the torque-limited gains)
+  const nlohmann::json a = nlohmann::json::parse(read_file((out / "closest_attempt.json").string()));
+  EXPECT_EQ(a["status"], "failed");
+  EXPECT_EQ(a["certificate"]["bounds"]["file"], bounds);
+  EXPECT_FALSE(a["verification"]["pass"].get<bool>());
+  EXPECT_FALSE(a["verification"]["certification"]["certified"].get<bool>());
+  EXPECT_EQ(a["verification"]["certification"]["failing"].get<std::string>().rfind("(40) fails", 0), 0u);
+  EXPECT_TRUE(a["verification"]["scenarios"][0]["pass"].is_boolean());
+  EXPECT_FALSE(a["verification"]["scenarios"][0]["pass"].get<bool>());
 }
 
 TEST(TuneCli, WritesAValidGainSet) {

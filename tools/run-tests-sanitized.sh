@@ -19,7 +19,11 @@ build_start=$(date +%s)
 cmake --build build-asan -j"$(nproc)"
 build_seconds=$(( $(date +%s) - build_start ))
 tests/seed-ctest-costs.sh build-asan
-export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:malloc_context_size=10
+# intercept_tls_get_addr=0: clang 14's LeakSanitizer can take a dynamic-TLS block for glibc 2.19's
+# layout and scan a bogus range at exit ("Tracer caught signal 11", google/sanitizers#1322); it hit
+# a test that passed its body (the UR5 Pareto front). Without the interception LSan scans no
+# dynamic TLS: a pointer held only there would be reported as a leak (a failure), never hidden.
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:malloc_context_size=10:intercept_tls_get_addr=0
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 start=$(date +%s)
 set +e

@@ -76,8 +76,10 @@ class RepetitiveController {
 
 /// A controller for a gain set written by rcgain tune (or a case file: its own gains), on the
 /// case's reference; sample_time 0 takes the rate the case names in "control": {"rate"}.
-/// Throws InputError (file, pointer, reason) when neither gives a rate.
+/// Throws InputError (file, pointer, reason) when neither gives a rate. The gains are certified again
+/// from the constants (recertify, gainset.hpp): gains that are not certified, or a gain set whose
+/// record says "failed", throw UncertifiedGains unless `allow_uncertified`.
 RepetitiveController controller_from_file(const std::string& path, double sample_time = 0, Law law = Law::Repetitive,
-                                          bool clamp_at_torque_limits = false);
+                                          bool clamp_at_torque_limits = false, bool allow_uncertified = false);
 
 }  // namespace rcgain

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "rcgain/case.hpp"
+#include "rcgain/certificate.hpp"
 #include "rcgain/gains.hpp"
 
 namespace rcgain {
@@ -29,7 +30,33 @@ struct CaseAndGains {
   /// For a gain set: the γ its certificate recorded, and where its constants came from.
   std::optional<double> gamma;
   std::string gamma_constants;
+  /// For a gain set: its "status" ("certified", or "failed" for tune's closest attempt) and the
+  /// bounds file its certificate names ("" when computed at tune time). A record, never a verdict:
+  /// verify and the controllers certify the gains again (recertify below).
+  std::string recorded_status, recorded_bounds_file;
+  /// A gain set whose record says it is not a result: "status" other than "certified", or a
+  /// certificate that says it is not certified.
+  bool recorded_uncertified() const { return from_gainset && (recorded_status != "certified" || !gamma); }
 };
+
+/// How to certify the gains of `cg` again: from the bounds file its certificate names when that
+/// file is still there (read, checked against the robot's SHA-256, the case's form and coordinates,
+/// and spot-checked: bounds_spot_check.hpp), else from the case's own (case_certify_options).
+CertifyOptions recertify_options(const CaseAndGains& cg);
+
+/// The gains of `cg` certified again (recertify_options).
+Certificate recertify(const CaseAndGains& cg);
+
+/// Thrown when gains that are not certified would be run (a controller made from them) without
+/// `allow_uncertified`: the file, and the first failing condition or the record that refuses them.
+class UncertifiedGains : public std::runtime_error {
+ public:
+  explicit UncertifiedGains(const std::string& what) : std::runtime_error(what) {}
+};
+
+/// Throws UncertifiedGains unless the gains of `cg` are certified now and, for a gain set, its
+/// record says "certified" — or `allow_uncertified`.
+void require_certified(const CaseAndGains& cg, bool allow_uncertified);
 
 /// Reads a case file, or a gain set (which names its case in "case"). A gain set was certified
 /// and verified against the files as they were: when the case, robot or reference file has

@@ -31,15 +31,31 @@ struct L2Experiment {
   double y1_norm = 0, w_norm = 0;
   double residual_norm = 0;  ///< ‖r‖₂, the feedforward the bank cannot represent (part of w)
   double ratio = 0;          ///< ‖y1‖₂ / ‖w‖₂
+  /// Re-run with the integrator's tolerances a hundredfold tighter (RK4: a quarter of the step)
+  /// and twice the samples, until the ratio changed by less than kL2Resolution; `tightenings` runs
+  /// were made, the last changing it by `ratio_change` (relative). Only the experiments that
+  /// decide the verdict are tightened: the largest ratio and any above γ.
+  int tightenings = 0;
+  double ratio_change = 0;
+  bool resolved = true;  ///< false: still changing by more than kL2Resolution after kL2MaxTightenings
 };
+
+constexpr double kL2Resolution = 0.01;
+constexpr int kL2MaxTightenings = 3;
 
 struct L2Measurement {
   double gamma = 0;   ///< the certificate's bound (0: none given)
   std::string constants;  ///< "certified" or "reported": where γ's constants came from
   std::vector<L2Experiment> experiments;
+  /// The sweep's planned top frequency 4√(max s²Kp/μ_x) and, when that is beyond what the metric
+  /// grid can sample (40 samples a cycle, at most kMaxSamples a run), the frequency it stopped at.
+  double sweep_top = 0, sweep_cap = 0;
   double max_ratio() const;
-  /// Every run completed and, when γ is given, every ratio ≤ γ.
+  /// Every run completed and, when γ is given, every ratio ≤ γ — a ratio above γ counts only once
+  /// it is resolved (a numerically unresolved figure fails as unresolved, never as the theorem).
   bool ok() const;
+  /// Some ratio above γ did not settle under tightening: the measurement, not the certificate, failed.
+  bool unresolved() const;
 };
 
 struct L2MeasureOptions {

@@ -192,4 +192,10 @@ CoordinateSearch tune_over_coordinates(const Case& c, const TuneOptions& options
 /// The gain set JSON (data/schema/gainset.schema.json).
 nlohmann::json gainset_json(const Case& c, const TuneResult& r);
 
+/// Why a tuning failed, as the user reads it: the necessary conditions that fail (with what they
+/// need), or — when every one of them holds, so that they cannot be what failed — the closest
+/// attempt's own failure, computed: the condition of (38)–(40) it misses and its first failing
+/// check in simulation. Never empty for a failed result.
+std::string failure_diagnosis(const TuneResult& r);
+
 }  // namespace rcgain

@@ -2,7 +2,9 @@
 // controller as it will run (the case's integrator and tolerances) must keep every joint torque
 // within its limit, its per-period tracking error must fall to the stated tolerance, and a fixed-
 // step RK4 run must agree with a tight Dormand–Prince run (the numbers are not an integrator
-// artefact).
+// artefact). And the gains must be certified: every verdict is made on the certificate computed
+// again, from the constants, at each call (never read from a gain set's record), and a gain set
+// that is not certified fails whatever its simulation shows.
 #pragma once
 
 #include <optional>
@@ -12,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "rcgain/case.hpp"
+#include "rcgain/certificate.hpp"
 #include "rcgain/gainset.hpp"
 #include "rcgain/l2_measure.hpp"
 #include "rcgain/simulate.hpp"
@@ -37,18 +40,45 @@ struct ScenarioVerdict {
   /// The RK4 run at rk4_step's first reach (2/ρ) disagreed or ended early, and was retried at 1/ρ.
   bool rk4_retried = false;
   double convergence_rate = 0;
-  bool pass() const { return status == "completed" && torque_ok && error_ok && agreement_ok; }
+  /// The per-period errors and the convergence rate were measured: the run completed with at least
+  /// one whole period. A diverged or stopped run has none (reported as absent, never as zeros).
+  bool error_measured = false;
+  /// The simulation's verdict alone (the certificate is the report's: VerifyReport::pass).
+  bool simulation_pass() const { return status == "completed" && torque_ok && error_ok && agreement_ok; }
 };
+
+/// The certificate a verdict stands on, made from the constants at every verification.
+struct CertificationCheck {
+  bool certified = false;
+  std::string failing;          ///< the first condition that fails, with its two sides; "" when certified
+  std::optional<double> gamma;  ///< the γ computed now (certified gains only)
+  std::string constants;        ///< where the constants came from, in words
+  /// A gain set's own record (none for a case): its "status" and the γ its certificate states.
+  std::string recorded_status;
+  std::optional<double> recorded_gamma;
+  /// The record disagrees with the certificate made now: the gains were edited after tune wrote
+  /// them, or the record is of other constants. The verdict follows the certificate made now.
+  bool record_disagrees() const;
+  /// What a verdict may rest on: certified now, and no record saying the gain set is not a result.
+  bool holds() const { return certified && (recorded_status.empty() || recorded_status == "certified"); }
+};
+
+/// The check of a certificate (the first failing condition written out with its numbers).
+CertificationCheck certification_check(const Certificate& cert);
 
 struct VerifyOptions {
   bool check_agreement = true;  ///< the RK4 run (the slow part)
   double torque_margin = -1;    ///< < 0: the case's
   /// Hz; < 0: the case's "control": {"rate"} (sampled-data when it names one); 0: continuous.
   double control_rate = -1;
-  /// Measure the L2 gain from the equilibrium (l2_measure.hpp) against `gamma` (0: report only).
+  /// Measure the L2 gain from the equilibrium (l2_measure.hpp) against the γ of the certificate
+  /// made here (report only when the gains are not certified).
   bool measure_l2 = false;
-  double gamma = 0;
-  std::string gamma_constants;  ///< "certified" or "reported", for the report
+  /// The certificate of exactly these gains when the caller has just made it from the constants
+  /// (tune, pareto: the same constants, no second search). Otherwise verify makes it with
+  /// `certify_options` (unset: the case's own, case_certify_options: its bounds file, else a search).
+  std::optional<Certificate> certificate;
+  std::optional<CertifyOptions> certify_options;
   /// "rest" or "moving": one scenario of that start instead of the case's ("" the case's).
   std::string initial;
   double max_wall_seconds = 600;  ///< of each simulation run (SimulationOptions::max_wall_seconds)
@@ -65,10 +95,18 @@ struct VerifyReport {
   double path_min_inertia = 0, velocity_loop_min_rate = 0;  ///< in the gains' coordinates (μ_x, max Kd_x / 2μ_x)
   Coordinates coordinates;  ///< of the gains verified (coordinates.hpp)
   std::optional<L2Measurement> l2;  ///< when measured: a ratio above a certified γ fails the verification
-  bool pass() const;
+  CertificationCheck certification;
+  /// Every scenario passed in simulation and the L2 measurement held (whatever the certificate).
+  bool simulation_pass() const;
+  /// Why the simulation failed, in one sentence with its numbers (the first failing check of the
+  /// first failing scenario, else the L2 measurement); "" when it passed.
+  std::string simulation_failure() const;
+  /// The verdict: the gains are certified and pass in simulation.
+  bool pass() const { return certification.holds() && simulation_pass(); }
 };
 
-/// The lowest controller rate at which `gains` still pass verify (agreement run off), found by
+/// The lowest controller rate at which `gains` still pass verify's simulation (agreement run off;
+/// the certificate does not depend on the rate and is the report's, not the search's), found by
 /// bisection on log(rate) in [lo, hi] to a relative width `rel_tol`. Verification need not be
 /// monotone in the rate; the bisection keeps a passing upper and a failing lower end.
 struct LowestRate {

@@ -21,6 +21,7 @@
 #include <unistd.h>
 
 #include "rcgain/bounds_json.hpp"
+#include "rcgain/bounds_spot_check.hpp"
 #include "rcgain/case.hpp"
 #include "rcgain/certificate.hpp"
 #include "rcgain/error.hpp"
@@ -214,6 +215,7 @@ void apply_bounds_source(const BoundsSource& s, const Case& c, bool quiet, Certi
     co.given_bounds = load_bounds_file(s.file, c.sha256.at("robot"));
     co.bounds_file = s.file;
     check_bounds_fit(*co.given_bounds, form, c.coordinates, s.file);
+    spot_check_bounds(*co.given_bounds, c.robot, s.file);
     return;
   }
   // the case's bounds file serves unless a search or another form is asked for

@@ -110,7 +110,10 @@ void add_simulate(CLI::App& app, int& exit_code) {
                   timing_name(so).c_str(), friction_name(so.friction), integrator_name(so.integrator), r.status.c_str(),
                   r.t_final);
       if (!r.message.empty()) std::printf("  %s\n", r.message.c_str());
-      std::printf("  final-period max error %.4e rad, convergence rate %.4g 1/s\n", r.final_period_max_error, r.convergence_rate);
+      if (r.ok() && !r.periods.empty())
+        std::printf("  final-period max error %.4e rad, convergence rate %.4g 1/s\n", r.final_period_max_error, r.convergence_rate);
+      else
+        std::printf("  final-period max error: not measured (the run ended %s before a whole period)\n", r.status.c_str());
       for (std::size_t i = 0; i < r.peak_torque.size(); ++i)
         std::printf("  joint %zu: peak |u| %.3f N m at t = %.3f s, at the limit %.1f%% of the time\n", i + 1, r.peak_torque[i],
                     r.peak_torque_time[i], 100 * r.saturation_fraction[i]);
@@ -126,7 +129,8 @@ struct VerifyCliOptions {
   std::string file, json, constants, rate_range = "50:100000", initial;
   BoundsSource bounds;
   double rate = -1, max_seconds = 600;
-  bool no_agreement = false, accept_changed = false, no_l2 = false, lowest_rate = false, quiet = false;
+  bool no_agreement = false, accept_changed = false, no_l2 = false, lowest_rate = false, quiet = false,
+       allow_uncertified = false;
 };
 
 /// LO:HI with 0 < LO < HI <= 1e6.
@@ -157,14 +161,17 @@ void add_verify(CLI::App& app, int& exit_code) {
       ->check(positive_number());
   sub->add_flag("--no-l2", o->no_l2, "skip the L2-gain measurement (Proposition 4) from the equilibrium");
   sub->add_option("--constants", o->constants,
-                  "constants of the gamma the measured L2 gain is held to: certified or reported (default: a gain "
-                  "set's recorded certificate; a case: certified)")
+                  "constants the gains are certified on again (and the measured L2 gain held to their gamma): "
+                  "certified (default) or reported")
       ->check(CLI::IsMember({"certified", "reported"}));
   add_bounds_source(sub, o->bounds);
   sub->add_flag("--lowest-rate", o->lowest_rate, "also find by bisection the lowest controller rate at which the gains pass");
   sub->add_option("--rate-range", o->rate_range, "with --lowest-rate: LO:HI, Hz (default 50:100000)");
   sub->add_option("--initial", o->initial, "rest or moving: verify from that start instead of the case's scenarios")
       ->check(CLI::IsMember({"rest", "moving"}));
+  sub->add_flag("--allow-uncertified", o->allow_uncertified,
+                "simulate a gain set whose record says it is not certified (tune's closest_attempt.json); the verdict "
+                "still fails, every line marked UNCERTIFIED");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
   sub->callback([o, &exit_code] {
     check_outputs({o->json});
@@ -172,33 +179,38 @@ void add_verify(CLI::App& app, int& exit_code) {
     if (o->lowest_rate) range = parse_rate_range(o->rate_range);
     CaseAndGains cg = load_case_or_gainset(o->file, o->accept_changed, robot_read_options());
     print_warnings(cg.c.robot);
+    if (cg.from_gainset && cg.recorded_status != "certified" && !o->allow_uncertified) {
+      // refused before any simulation, nothing written: the file says it is not a result
+      std::cerr << "rcgain: refused: " << o->file << ": /status: the gain set records \"" << cg.recorded_status
+                << "\" (tune's closest attempt): its gains are not certified; --allow-uncertified simulates them anyway\n";
+      exit_code = kNegative;
+      return;
+    }
     VerifyOptions vo;
     vo.check_agreement = !o->no_agreement;
     vo.control_rate = o->rate;
     vo.measure_l2 = !o->no_l2;
     vo.initial = o->initial;
     vo.max_wall_seconds = o->max_seconds;
-    if (vo.measure_l2) {
-      if (cg.gamma && o->constants.empty()) {
-        vo.gamma = *cg.gamma;
-        vo.gamma_constants = cg.gamma_constants + ", from the gain set's certificate";
-      } else {
-        CertifyOptions co;
-        co.source = o->constants == "reported" ? ConstantsSource::Reported : ConstantsSource::Certified;
-        apply_bounds_source(o->bounds, cg.c, o->quiet, co);
-        Case c = cg.c;
-        c.gains = cg.gains;
-        Certificate cert = certify(c, co);
-        end_progress(co.bounds);
-        vo.gamma = cert.gamma && cert.certified ? *cert.gamma : 0;
-        vo.gamma_constants = o->constants.empty() ? "certified" : o->constants;
-        if (!cert.certified)
-          std::cerr << "rcgain: note: the gains are not certified (" << cert.failing
-                    << " fails); the L2 gain is measured without a gamma to hold it to\n";
-      }
+    // the gains certified again, every time: from --bounds (or a search asked for), else the gain
+    // set's own bounds file, else the case's
+    CertifyOptions co = recertify_options(cg);
+    if (!o->bounds.file.empty() || o->bounds.search_asked() || !o->bounds.form.empty() || !cg.from_gainset ||
+        co.bounds_file.empty())
+      apply_bounds_source(o->bounds, cg.c, o->quiet, co);
+    co.source = o->constants == "reported" ? ConstantsSource::Reported : ConstantsSource::Certified;
+    {
+      Case c = cg.c;
+      c.gains = cg.gains;
+      vo.certificate = certify(c, co);
+      end_progress(co.bounds);
     }
     VerifyReport r = verify(cg.c, cg.gains, vo);
     r.inputs = cg.inputs;
+    if (cg.from_gainset) {
+      r.certification.recorded_status = cg.recorded_status;
+      r.certification.recorded_gamma = cg.gamma;
+    }
     nlohmann::json j = verify_json(r);
     std::optional<LowestRate> low;
     if (o->lowest_rate) {

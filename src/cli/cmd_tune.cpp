@@ -127,7 +127,7 @@ void add_tune(CLI::App& app, int& exit_code) {
     const std::string gains_file = o->out + "/certified_gains.json", attempt_file = o->out + "/closest_attempt.json";
     if (!r.success) {
       std::cout << "rcgain tune: FAILED: " << r.message << "\n";
-      if (r.diagnosis.infeasible()) std::cout << r.diagnosis.text();
+      std::cout << failure_diagnosis(r);
       if (r.verification) std::cout << verify_text(*r.verification);
       for (const std::string& cap : r.gain_caps) std::cout << "gain limits: " << cap << "\n";
       // a stale success from an earlier run must not stand beside this failure

@@ -92,7 +92,9 @@ async function simulate() {
     const s = await api("/api/simulate", state.g);
     if (seq !== state.seq.sim) return;
     const lim = state.info.torque_limits;
-    $("sim-status").textContent = (s.completed ? "completed" : "did not complete: " + s.scenarios.map((x) => x.status).join(", ")) +
+    // a run that did not complete says why (its plots hold only what came before)
+    const why = s.scenarios.filter((x) => x.status !== "completed").map((x) => x.name + " " + x.status + (x.message ? ": " + x.message : ""));
+    $("sim-status").textContent = (s.completed ? "completed" : "did not complete: " + why.join("; ") + "; the plots end where the run ended") +
       ` (${s.controller}, ${s.scenarios.length} scenario(s), ${fmt(s.seconds, 2)} s)` + (s.torques_within_limits ? "" : "; a torque limit is exceeded");
     $("sim-error").textContent = fmt(s.final_period_max_error, 4) + " rad";
     $("sim-error").dataset.value = s.final_period_max_error === null ? "" : String(s.final_period_max_error);
@@ -124,11 +126,23 @@ async function drawMap(recentre) {
   const seq = ++state.seq.map;
   const g = state.g;
   const prev = state.map;
-  const alpha = recentre || !prev ? [Math.max(1e-3, 0.2 * g.alpha), 3 * g.alpha] : prev.alpha;
-  const kd = recentre || !prev ? [Math.max(1e-3, 0.3 * g.kd), 3 * g.kd] : prev.kd;
+  let alpha = recentre || !prev ? [Math.max(1e-3, 0.2 * g.alpha), 3 * g.alpha] : prev.alpha;
+  let kd = recentre || !prev ? [Math.max(1e-3, 0.3 * g.kd), 3 * g.kd] : prev.kd;
   try {
-    const m = await api("/api/contour", { kp: g.kp, kD1: g.kD1, alpha, kd, n: 100 });
+    let m = await api("/api/contour", { kp: g.kp, kD1: g.kD1, alpha, kd, n: 100 });
     if (seq !== state.seq.map) return;
+    // nothing certified around the point although (39) holds: range the map to where (40) can hold
+    // at this λm{Kp} (the server's least λm{Kd} over the box of α), so the certified region is in view
+    let ranged = "";
+    if ((recentre || !prev) && m.certified_points === 0 && m.holds39 && m.kd40_min !== null && m.alpha_at_kd40_min !== null) {
+      const a0 = m.alpha_at_kd40_min, k0 = m.kd40_min;
+      alpha = [Math.max(1e-3, 0.2 * a0), 5 * a0];
+      kd = [0.7 * k0, 4 * k0];
+      m = await api("/api/contour", { kp: g.kp, kD1: g.kD1, alpha, kd, n: 100 });
+      if (seq !== state.seq.map) return;
+      ranged = "No gain set near the point is certified: the map is ranged to where (40) can hold, λm{Kd} ≥ " + fmt(k0, 5) +
+        " (at α = " + fmt(a0, 4) + "). ";
+    }
     state.map = { alpha, kd, kp: g.kp, kD1: g.kD1 };
     const mask = m.gamma.map((row) => row.map((v) => (v === null ? 0 : 1)));
     const traces = [{
@@ -158,7 +172,8 @@ async function drawMap(recentre) {
       legend: { orientation: "h", y: -0.18 }, hovermode: "closest",
     };
     await Plotly.react("map", traces, layout, { displayModeBar: false });
-    $("map-note").textContent = (m.holds39 ? "" : "(39) fails at this λm{Kp} (≤ c1 = " + fmt(m.c1, 5) + "): no point is certified. ") +
+    const diag = state.info.diagnosis_text ? state.info.diagnosis_text + " " : "";
+    $("map-note").textContent = diag + ranged + (m.holds39 ? "" : "(39) fails at this λm{Kp} (≤ c1 = " + fmt(m.c1, 5) + "): no point is certified. ") +
       m.certified_points + " of " + m.alpha.length * m.kd.length + " grid points certified" +
       (m.min_gamma === null ? "" : "; least γ on the grid " + fmt(m.min_gamma, 4));
     $("map").dataset.ready = String(seq);
