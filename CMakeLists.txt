@@ -80,6 +80,7 @@ add_library(rcgain
   src/eigen_ascent.cpp
   src/controller.cpp
   src/l2_measure.cpp
+  src/l2_linearised.cpp
   src/simulate.cpp
   src/batch.cpp
   src/simulate_case.cpp

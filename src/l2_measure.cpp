@@ -109,6 +109,7 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
     if (hi > grid_top) hi = m.sweep_cap = grid_top;
     const double lo = ref.omega / 4;
     for (int j = 0; j < 12; ++j) freqs.push_back(lo * std::pow(hi / lo, j / 11.0));
+    m.linearised = linearised_l2_gain(loop, lo, hi);
   }
   double amplitude = mo.amplitude;
   if (!(amplitude > 0)) {
@@ -207,6 +208,20 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
   }
   jobs.push_back(job(false, step, 0));
   names.push_back("step");
+  if (m.linearised && !m.linearised->direction.empty()) {
+    // the linearisation's worst input: d_i(t) = Re(d_i e^{iνt}) = |d_i| sin(νt + arg d_i + π/2),
+    // scaled so that its largest joint carries the sweep's amplitude
+    const LinearisedGain& lin = *m.linearised;
+    double big = 0;
+    for (const auto& d : lin.direction) big = std::max(big, std::abs(d));
+    std::vector<DisturbanceTerm> worst;
+    for (int i = 0; i < n && big > 0; ++i)
+      worst.push_back({i, 1, amplitude * std::abs(lin.direction[i]) / big, std::arg(lin.direction[i]) + M_PI / 2, lin.frequency});
+    jobs.push_back(job(false, worst, lin.frequency));
+    char name[64];
+    std::snprintf(name, sizeof name, "worst direction %.4g rad/s", lin.frequency);
+    names.push_back(name);
+  }
   BatchOptions keep;
   keep.keep_samples = true;  // the norms integrate the samples
   const std::vector<SimulationResult> runs = simulate_batch(loop, jobs, cs.options, keep);
@@ -323,6 +338,15 @@ nlohmann::json l2_measurement_json(const L2Measurement& m) {
           {"ok", m.ok()},
           {"unresolved", m.unresolved()},
           {"sweep_top", m.sweep_top},
+          {"linearised", m.linearised ? json{{"hinf", m.linearised->hinf},
+                                             {"frequency", m.linearised->frequency},
+                                             {"at_t", m.linearised->at_t},
+                                             {"instants", m.linearised->instants},
+                                             {"frequencies", m.linearised->frequencies},
+                                             {"method", "max over frozen instants of the reference and frequencies of the largest "
+                                                        "singular value of S^-1 G(i nu) S^-1, G the loop linearised on the "
+                                                        "reference; an estimate, not a bound"}}
+                                      : json(nullptr)},
           {"sweep_cap", m.sweep_cap > 0 ? json(m.sweep_cap) : json(nullptr)},
           {"experiments", ex},
           {"method", "from the equilibrium on the reference (oscillator bank producing the plant's feedforward "
@@ -352,6 +376,13 @@ std::string l2_measurement_text(const L2Measurement& m) {
                     e.tightenings, 100 * e.ratio_change);
       o << buf;
     }
+  }
+  if (m.linearised) {
+    std::snprintf(buf, sizeof buf,
+                  "  frozen-time linearisation on the reference: max sigma(S^-1 G S^-1) = %.4e at %.4g rad/s (t = %.3g s); "
+                  "an estimate, not a bound (the loop is time-varying and nonlinear)\n",
+                  m.linearised->hinf, m.linearised->frequency, m.linearised->at_t);
+    o << buf;
   }
   if (m.sweep_cap > 0) {
     std::snprintf(buf, sizeof buf, "  the sweep stops at %.4g rad/s, below 4 sqrt(Kp/mu) = %.4g rad/s: the metric grid's limit\n",

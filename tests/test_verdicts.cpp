@@ -3,6 +3,8 @@
 // is refused unless asked for, the controllers refuse uncertified gains, and a bounds file that
 // the robot contradicts is refused when it is read.
 #include <cmath>
+#include <complex>
+#include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <random>
@@ -19,6 +21,7 @@
 #include "rcgain/error.hpp"
 #include "rcgain/gainset.hpp"
 #include "rcgain/io.hpp"
+#include "rcgain/l2_linearised.hpp"
 #include "rcgain/l2_measure.hpp"
 #include "rcgain/simulate.hpp"
 #include "rcgain/tune.hpp"
@@ -271,6 +274,74 @@ TEST(L2Resolution, AStiffLoopsSweepStopsAtTheGridInsteadOfRefusingTheCase) {
   }
   EXPECT_LE(top, m.sweep_cap * (1 + 1e-3));
   EXPECT_NE(l2_measurement_text(m).find("the sweep stops at"), std::string::npos);
+}
+
+// ---- the loop linearised on the reference: a second figure and the worst input direction ------
+
+/// A one-joint plant with constant inertia 0.5 and no gravity, with its integrator and two
+/// oscillators: the frozen-time figure is the exact H∞ norm of the closed form
+/// G(s) = (s + α) / (I s² + Kd s + Kp + (s + α)(KI/s + Σ_k Q² s/(s² + (kω)²))).
+TEST(L2Linearised, OneJointEqualsTheClosedFormsHInfinityNorm) {
+  const std::string robot = test::private_temp("lin_one_joint") + ".json";
+  write_file_atomic(robot, R"({"schema_version": 1, "name": "one", "convention": "standard-dh", "gravity": [0, 0, -9.81],
+    "joints": [{"name": "j", "type": "revolute", "dh": {"d": 0, "a": 0, "alpha": 0, "offset": 0},
+      "link": {"mass": 0, "com": [0, 0, 0], "inertia": {"xx": 0.25, "yy": 0.25, "zz": 0.5, "xy": 0, "yz": 0, "xz": 0}}}]})");
+  json doc = {{"robot", robot},
+              {"reference", {{"omega", 1.0}, {"a0", {0.2}}, {"harmonics", json::array()}}},
+              {"gains", {{"alpha", 2.0}, {"Kp", 50}, {"Kd", 5}, {"kD1", 1e-9}, {"KI", 10}, {"Q", 3}, {"N", 2}}}};
+  const Case c = case_from_json(doc, "<one-joint>");
+  const CaseSimulation cs = case_simulation(c);
+  const double I = 0.5, a = 2, Kp = 50, Kd = 5, KI = 10, Q = 3;
+  auto G = [&](double nu) {
+    const std::complex<double> s(0, nu);
+    std::complex<double> h = KI / s;
+    for (int k = 1; k <= 2; ++k) h += Q * Q * s / (s * s + double(k * k));
+    return std::abs((s + a) / (I * s * s + Kd * s + Kp + (s + a) * h));
+  };
+  double dense = 0, at = 0;
+  for (int k = 0; k <= 200000; ++k) {
+    const double nu = 0.1 * std::pow(1000.0, k / 200000.0);
+    if (G(nu) > dense) dense = G(nu), at = nu;
+  }
+  const LinearisedGain lin = linearised_l2_gain(cs.loop, 0.1, 100);
+  EXPECT_GE(lin.hinf, dense * (1 - 1e-9));
+  EXPECT_LE(lin.hinf, dense * (1 + 1e-6));
+  EXPECT_NEAR(lin.frequency, at, 1e-3 * at);
+  ASSERT_EQ(lin.direction.size(), 1u);
+  EXPECT_NEAR(std::abs(lin.direction[0]), 1.0, 1e-12);
+  // in coordinates x = q / s the figure is of S⁻¹ G S⁻¹ = G/s², the direction S⁻¹v
+  json scaled = doc;
+  scaled["coordinates"] = {{"scale", {2.0}}};
+  const LinearisedGain lx = linearised_l2_gain(case_simulation(case_from_json(scaled, "<scaled>")).loop, 0.1, 100);
+  EXPECT_NEAR(lx.hinf, lin.hinf / 4, 1e-9 * lin.hinf);
+  EXPECT_NEAR(std::abs(lx.direction[0]), 0.5, 1e-12);
+  std::remove(robot.c_str());
+}
+
+TEST(L2Linearised, TheWorstDirectionRaisesThePaperLoopsMeasuredRatioToTheLinearFigure) {
+  // tune's paper-case gains: all joints in phase the sweep's largest ratio is 7.95e-3; along the
+  // linearisation's worst direction at its frequency (46.5 rad/s) 8.41e-3, 2 % under the
+  // frozen-time figure 8.58e-3
+  Case c = test::paper_case();
+  c.gains.alpha = 0.994568;
+  c.gains.Kp.assign(3, 2803.7);
+  c.gains.Kd.assign(3, 119.462);
+  c.gains.kD1 = 16.0389;
+  CaseSimulation cs = case_simulation(c);
+  cs.loop.gains = c.gains;
+  const L2Measurement m = measure_l2_gain(cs, 0);
+  ASSERT_TRUE(m.linearised);
+  double in_phase = 0, worst = 0;
+  for (const L2Experiment& e : m.experiments) {
+    if (e.name.rfind("sine", 0) == 0) in_phase = std::max(in_phase, e.ratio);
+    if (e.name.rfind("worst direction", 0) == 0) worst = e.ratio;
+  }
+  EXPECT_GT(worst, 1.03 * in_phase);
+  EXPECT_NEAR(worst, m.linearised->hinf, 0.05 * m.linearised->hinf);
+  EXPECT_NEAR(m.linearised->frequency, 46.5, 1.0);
+  EXPECT_EQ(m.max_ratio(), worst);
+  const json j = l2_measurement_json(m);
+  EXPECT_DOUBLE_EQ(j["linearised"]["hinf"].get<double>(), m.linearised->hinf);
 }
 
 // ---- the spot check of bounds files ---------------------------------------------------------

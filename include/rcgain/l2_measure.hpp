@@ -15,11 +15,13 @@
 // ‖y1‖₂/‖w‖₂ by the trapezoidal rule on the simulation's sample grid.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "rcgain/l2_linearised.hpp"
 #include "rcgain/simulate.hpp"
 
 namespace rcgain {
@@ -50,6 +52,9 @@ struct L2Measurement {
   /// The sweep's planned top frequency 4√(max s²Kp/μ_x) and, when that is beyond what the metric
   /// grid can sample (40 samples a cycle, at most kMaxSamples a run), the frequency it stopped at.
   double sweep_top = 0, sweep_cap = 0;
+  /// With the default sweep: the frozen-time linearisation's figure (l2_linearised.hpp), whose worst
+  /// direction and frequency are also run as the experiment "worst direction".
+  std::optional<LinearisedGain> linearised;
   double max_ratio() const;
   /// Every run completed and, when γ is given, every ratio ≤ γ — a ratio above γ counts only once
   /// it is resolved (a numerically unresolved figure fails as unresolved, never as the theorem).
@@ -78,7 +83,8 @@ FeedforwardHarmonics feedforward_harmonics(const Model& plant, const Reference& 
 Scenario equilibrium_scenario(const ClosedLoop& loop, const FeedforwardHarmonics& h);
 
 /// Runs the experiments (friction alone with the case's friction; sines and a step on every
-/// joint with friction off) from the equilibrium.
+/// joint with friction off; with the default sweep, a sine along the linearisation's worst
+/// direction at its worst frequency) from the equilibrium.
 L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2MeasureOptions& options = {});
 
 nlohmann::json l2_measurement_json(const L2Measurement& m);
