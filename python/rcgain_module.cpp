@@ -122,11 +122,23 @@ PYBIND11_MODULE(rcgain, m) {
           [](rcgain::RepetitiveController& c, std::vector<double> q, std::vector<double> qd) {
             check_size(q, c.dof(), "q");
             check_size(qd, c.dof(), "qd");
+            // a non-finite measurement would enter the oscillator bank and every later torque:
+            // refused before the controller sees it (its state and time unchanged)
+            for (const auto* v : {&q, &qd})
+              for (std::size_t i = 0; i < v->size(); ++i)
+                if (!std::isfinite((*v)[i]))
+                  throw py::value_error(std::string(v == &q ? "q" : "qd") + "[" + std::to_string(i) +
+                                        "] is not finite: the controller's state is left as it was");
             const double* u = c.update(q.data(), qd.data());
             return std::vector<double>(u, u + c.dof());
           },
           py::arg("q"), py::arg("qd"), "u for the measured q, qd at the next sample; advances one sample")
-      .def("reset", [](rcgain::RepetitiveController& c, double t0) { c.reset(t0); }, py::arg("t0") = 0.0)
+      .def("reset",
+           [](rcgain::RepetitiveController& c, double t0) {
+             if (!std::isfinite(t0)) throw py::value_error("t0 must be finite");
+             c.reset(t0);
+           },
+           py::arg("t0") = 0.0)
       .def_property_readonly("time", &rcgain::RepetitiveController::time)
       .def_property_readonly("sample_time", &rcgain::RepetitiveController::sample_time)
       .def_property_readonly("samples", &rcgain::RepetitiveController::samples)
@@ -358,6 +370,7 @@ PYBIND11_MODULE(rcgain, m) {
   m.def(
       "tune",
       [](const py::object& case_file, const std::string& solver, bool strict) {
+        if (solver != "ipopt" && solver != "nlopt") throw py::value_error("solver must be 'ipopt' or 'nlopt', not '" + solver + "'");
         rcgain::Case c = read_case(case_file, strict);
         rcgain::TuneOptions o;
         o.solver = solver;

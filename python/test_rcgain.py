@@ -195,6 +195,17 @@ refused(lambda: rcgain.verify(doc, rate=2e6), ["rate"])
 refused(lambda: rcgain.verify(doc, constants="maybe"), ["constants"])
 refused(lambda: rcgain.Controller(doc, sample_time=1e-3, law="lqr"), ["law"])
 refused(lambda: rcgain.Controller(doc, sample_time=1e-3).update([0, 0], [0, 0, 0]), ["q", "3"])
+# a non-finite measurement is refused and leaves the controller as it was; reset(nan) too
+nc = rcgain.Controller(doc, sample_time=1e-3)
+u0 = nc.update([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+for bad in ([float("nan"), 0.0, 0.0], [0.0, float("inf"), 0.0]):
+    refused(lambda: nc.update(bad, [0.0, 0.0, 0.0]), ["q[", "not finite"])
+refused(lambda: nc.update([0.0] * 3, [0.0, 0.0, float("nan")]), ["qd[2]", "not finite"])
+assert nc.samples == 1, nc.samples
+u1 = nc.update([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+assert all(math.isfinite(x) for x in u1), u1
+refused(lambda: nc.reset(float("nan")), ["t0", "finite"])
+refused(lambda: rcgain.tune(doc, solver="bogus"), ["solver", "bogus"])
 refused(lambda: rcgain.dynamics(robot, [0, 0]), ["q", "3"])
 refused(lambda: rcgain.load_robot(os.path.join(DATA, "cases")), ["is a directory"])
 refused(lambda: rcgain.tune(with_("/gains/alpha", "fast")), ["/gains/alpha", "number"])

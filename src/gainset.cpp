@@ -65,6 +65,14 @@ CaseAndGains load_case_or_gainset(const std::string& path, bool accept_changed_i
 }
 
 CertifyOptions recertify_options(const CaseAndGains& cg) {
+  // the constants the record names: a gain set tuned on the case's reported constants is
+  // certified again on them (every verdict says which constants it rests on)
+  const ConstantsSource source = cg.gamma_constants == "reported" ? ConstantsSource::Reported : ConstantsSource::Certified;
+  if (source == ConstantsSource::Reported) {
+    CertifyOptions o = case_certify_options(cg.c);
+    o.source = source;
+    return o;
+  }
   if (!cg.recorded_bounds_file.empty() && std::filesystem::is_regular_file(cg.recorded_bounds_file)) {
     CertifyOptions o;
     o.bounds.form = cg.c.bounds_form;

@@ -145,6 +145,12 @@ std::string pointer_token(const std::string& key) {
 /// Where the parser is, as a JSON pointer, and the keys seen in each open object: a certifying
 /// tool refuses a duplicate key (nlohmann keeps the last silently, so two readers of one file
 /// could disagree on what it says).
+/// Deeper nesting than any rcgain document has (its deepest is 6 levels) by far.
+constexpr int kMaxJsonDepth = 256;
+struct TooDeep {
+  std::string pointer;
+};
+
 struct KeyTracker {
   struct Frame {
     bool object;
@@ -163,8 +169,11 @@ struct KeyTracker {
   void element_done() {
     if (!frames.empty() && !frames.back().object) ++frames.back().index;
   }
-  bool operator()(int, nlohmann::json::parse_event_t ev, nlohmann::json& parsed) {
+  bool operator()(int depth, nlohmann::json::parse_event_t ev, nlohmann::json& parsed) {
     using E = nlohmann::json::parse_event_t;
+    // the parser is iterative, but what reads a document afterwards (dump, comparison, the
+    // recursive walks of the readers) recurses once per level: 10⁵ levels overflowed the stack
+    if ((ev == E::object_start || ev == E::array_start) && depth + 1 > kMaxJsonDepth) throw TooDeep{pointer()};
     switch (ev) {
       case E::object_start: frames.push_back({true, {}, "", 0}); break;
       case E::array_start: frames.push_back({false, {}, "", 0}); break;
@@ -193,6 +202,10 @@ nlohmann::json parse_json(const std::string& text, const std::string& file) {
   try {
     // NaN and Infinity are not JSON; nlohmann rejects them as syntax errors, which is what we want.
     doc = nlohmann::json::parse(text, std::ref(keys));
+  } catch (const TooDeep& d) {
+    throw InputError(file, d.pointer.substr(0, 40) + (d.pointer.size() > 40 ? "..." : ""),
+                     "nested deeper than " + std::to_string(kMaxJsonDepth) +
+                         " levels (an rcgain file nests 6 at most): refused before it is read");
   } catch (const nlohmann::json::parse_error& e) {
     throw InputError(file, "", "not valid JSON: " + clean_message(e.what()));
   } catch (const nlohmann::json::out_of_range& e) {

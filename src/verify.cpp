@@ -29,8 +29,8 @@ std::string VerifyReport::simulation_failure() const {
     if (s.status != "completed") return s.name + ": the run ended " + s.status;
     if (!s.torque_ok && !s.violations.empty()) {
       const TorqueViolation& v = s.violations.front();
-      std::snprintf(buf, sizeof buf, "%s: joint %d's torque |u| = %.4g N m exceeds its limit %.4g N m at t = %.4g s",
-                    s.name.c_str(), v.joint + 1, v.peak, v.limit, v.time);
+      std::snprintf(buf, sizeof buf, "%s: joint %d's torque |u| = %.6g N m exceeds %.6g N m (its limit less the margin) by %.3g N m at t = %.4g s",
+                    s.name.c_str(), v.joint + 1, v.peak, v.limit, v.excess(), v.time);
       return buf;
     }
     if (!s.error_ok) {

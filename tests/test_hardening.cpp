@@ -88,5 +88,35 @@ TEST(Hardening, JsonSyntaxErrorsReadAsOneCleanLine) {
   for (char c : std::string(e.what())) EXPECT_TRUE(c >= 0x20 && c < 0x7f) << int(c);
 }
 
+TEST(Hardening, DeepNestingIsRefusedByEveryReaderNotACrash) {
+  // 10⁵ levels overflowed the stack of whatever read the document after the parser (a SIGSEGV in
+  // certify); 257 levels are refused at parse time, 256 parse
+  const InputError e = json_error(std::string(100000, '[') + std::string(100000, ']'));
+  EXPECT_NE(e.reason().find("nested deeper than 256 levels"), std::string::npos) << e.reason();
+  EXPECT_LE(std::string(e.what()).size(), 240u);
+  EXPECT_NO_THROW(parse_json(std::string(256, '[') + std::string(256, ']'), "ok.json"));
+  EXPECT_THROW(parse_json(std::string(257, '[') + std::string(257, ']'), "deep.json"), InputError);
+  std::string objects;  // {"a":{"a":…1…}} 300 deep: objects count as arrays do
+  for (int i = 0; i < 300; ++i) objects += "{\"a\":";
+  objects += "1" + std::string(300, '}');
+  EXPECT_THROW(parse_json(objects, "deep.json"), InputError);
+  // through every command that reads a case or a gain set: exit 2, the file named, nothing written
+  const fs::path dir = test::private_temp("deep");
+  fs::create_directories(dir);
+  const std::string deep = (dir / "deep.json").string(), out = (dir / "out.json").string();
+  write_file_atomic(deep, std::string(100000, '[') + std::string(100000, ']'));
+  for (const std::string& args : {"certify " + deep + " --json " + out, "simulate " + deep + " --json " + out,
+                                  "verify " + deep + " --json " + out, "bounds --case " + deep + " --json " + out,
+                                  "tune " + deep + " --no-plots --out " + (dir / "o").string(),
+                                  "dynamics --robot " + deep + " --q 0 --json " + out}) {
+    SCOPED_TRACE(args);
+    const test::CliRun r = test::rcgain_cli(args, dir);
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_NE(r.err.find(deep), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(out));
+  }
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace rcgain

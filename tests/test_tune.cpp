@@ -184,6 +184,12 @@ TEST(TuneCli, WritesAValidGainSet) {
   EXPECT_NEAR(j["gains"]["alpha"].get<double>(), 2.4603, 3e-3);
   EXPECT_TRUE(j["verification"].contains("pass"));
   EXPECT_EQ(j["solver"]["name"].get<std::string>(), "ipopt");
+  // verify certifies it again on the constants its certificate names (the case's reported ones)
+  const std::string v = (dir / "verify.json").string();
+  EXPECT_EQ(run("verify " + (out / "certified_gains.json").string() + " --no-agreement --no-l2 --quiet --json " + v), 0);
+  const nlohmann::json vj = nlohmann::json::parse(read_file(v));
+  EXPECT_EQ(vj["certification"]["constants"], "the case's reported constants");
+  EXPECT_EQ(vj["certification"]["gamma"].get<double>(), j["certificate"]["gamma"].get<double>());
 }
 
 TEST(Tune, CaseBoundsAreHonoured) {

@@ -178,6 +178,40 @@ TEST(Verdicts, TheLibraryVerifyCertifiesAgainAndTheRateSearchKeepsTheCertificate
   EXPECT_FALSE(at.pass());
 }
 
+TEST(Verdicts, ARealArmsGainsBelowC1AreRefusedByVerifyAndTheController) {
+  // the UR5 case in its inertia coordinates, certified from its bounds file; its gains with Kp a
+  // hundredth: λm{S Kp S} below c1, (39) fails, in verify and in the controller
+  const std::string case_file = test::data_path("cases/ur5.json");
+  const Case c = load_case(case_file);
+  VerifyOptions vo;
+  vo.check_agreement = false;
+  vo.initial = "moving";
+  Gains low = c.gains;
+  for (double& k : low.Kp) k *= 0.01;
+  const Certificate own = certify(c, case_certify_options(c));
+  ASSERT_TRUE(own.certified);
+  ASSERT_LT(low.lambda_min_Kp_x(), own.value("c1"));
+  vo.certificate.reset();
+  const VerifyReport r = verify(c, low, vo);
+  EXPECT_FALSE(r.certification.certified);
+  EXPECT_EQ(r.certification.failing.rfind("(39) fails", 0), 0u) << r.certification.failing;
+  EXPECT_NE(r.certification.constants.find("bounds/ur5.json"), std::string::npos) << r.certification.constants;
+  EXPECT_FALSE(r.pass());
+  EXPECT_TRUE(every_line_starts_with(verify_text(r), "UNCERTIFIED | "));
+  // a gain set of those gains whose record claims a certificate: the controller certifies again
+  const fs::path dir = test::private_temp("ur5_low");
+  fs::create_directories(dir);
+  const std::string gs = (dir / "g.json").string();
+  write_file_atomic(gs, json{{"case", case_file},
+                             {"gains", gains_json(low)},
+                             {"status", "certified"},
+                             {"certificate", {{"inputs", {{"sha256", c.sha256}}}, {"certified", true}, {"gamma", 0.003}}}}
+                            .dump());
+  EXPECT_THROW(controller_from_file(gs), UncertifiedGains);
+  EXPECT_EQ(controller_from_file(gs, 0, Law::Repetitive, false, true).sample_time(), 1e-3);
+  fs::remove_all(dir);
+}
+
 TEST(Verdicts, ADivergedRunReportsItsErrorsAsAbsent) {
   // the paper's gains under a 1 kHz controller diverge (Kd T/mu = 7.2 > 2)
   Case c = test::paper_case();

@@ -39,7 +39,8 @@ struct CaseAndGains {
   bool recorded_uncertified() const { return from_gainset && (recorded_status != "certified" || !gamma); }
 };
 
-/// How to certify the gains of `cg` again: from the bounds file its certificate names when that
+/// How to certify the gains of `cg` again: on the constants its certificate names (a gain set
+/// tuned on the case's reported constants, on them), from the bounds file it names when that
 /// file is still there (read, checked against the robot's SHA-256, the case's form and coordinates,
 /// and spot-checked: bounds_spot_check.hpp), else from the case's own (case_certify_options).
 CertifyOptions recertify_options(const CaseAndGains& cg);

@@ -162,7 +162,7 @@ void add_verify(CLI::App& app, int& exit_code) {
   sub->add_flag("--no-l2", o->no_l2, "skip the L2-gain measurement (Proposition 4) from the equilibrium");
   sub->add_option("--constants", o->constants,
                   "constants the gains are certified on again (and the measured L2 gain held to their gamma): "
-                  "certified (default) or reported")
+                  "certified or reported (default: those a gain set's certificate names; a case: certified)")
       ->check(CLI::IsMember({"certified", "reported"}));
   add_bounds_source(sub, o->bounds);
   sub->add_flag("--lowest-rate", o->lowest_rate, "also find by bisection the lowest controller rate at which the gains pass");
@@ -198,7 +198,7 @@ void add_verify(CLI::App& app, int& exit_code) {
     if (!o->bounds.file.empty() || o->bounds.search_asked() || !o->bounds.form.empty() || !cg.from_gainset ||
         co.bounds_file.empty())
       apply_bounds_source(o->bounds, cg.c, o->quiet, co);
-    co.source = o->constants == "reported" ? ConstantsSource::Reported : ConstantsSource::Certified;
+    if (!o->constants.empty()) co.source = o->constants == "reported" ? ConstantsSource::Reported : ConstantsSource::Certified;
     {
       Case c = cg.c;
       c.gains = cg.gains;
