@@ -9,6 +9,7 @@
 #include <pybind11/stl.h>
 
 #include "rcgain/batch.hpp"
+#include "rcgain/json_field.hpp"
 #include "rcgain/bounds.hpp"
 #include "rcgain/bounds_json.hpp"
 #include "rcgain/io.hpp"
@@ -25,7 +26,7 @@ namespace py = pybind11;
 
 namespace {
 
-py::object to_python(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
+py::object to_python(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(rcgain::dump_json(j)); }
 
 std::vector<std::vector<double>> square(const std::vector<double>& v, int n) {
   std::vector<std::vector<double>> m(n, std::vector<double>(n));

@@ -1,4 +1,5 @@
 #include "rcgain/case.hpp"
+#include "rcgain/json_field.hpp"
 
 #include <filesystem>
 
@@ -38,7 +39,7 @@ Case case_from_json(const nlohmann::json& doc, const std::string& origin, const 
                     const RobotReadOptions& robot_options) {
   Case c;
   c.file = origin;
-  c.sha256["case"] = sha256_hex(doc.dump());
+  c.sha256["case"] = sha256_hex(dump_json(doc));
   const std::string path = (std::filesystem::path(base_dir.empty() ? "." : base_dir) / "case.json").string();
   Field root(doc, origin);
   root.allow_only({"schema_version", "description", "robot", "reference", "gains", "reported_constants", "simulation",

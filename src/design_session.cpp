@@ -319,7 +319,7 @@ json DesignSession::save(const json& request) const {
   }
   const std::string path = (std::filesystem::absolute(options_.out_dir) / (name + ".json")).lexically_normal().string();
   std::filesystem::create_directories(options_.out_dir);
-  write_file_atomic(path, gs.dump(2) + "\n");
+  write_file_atomic(path, dump_json(gs, 2) + "\n");
   out["path"] = path;
   out["message"] = "certified and verified; wrote " + path;
   return out;

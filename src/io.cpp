@@ -1,5 +1,6 @@
 #include "rcgain/io.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <filesystem>
 #include <cstdio>
@@ -22,12 +23,43 @@ namespace rcgain {
 std::string read_file(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) throw InputError(path, "", "is a directory, not a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", std::string("cannot open file: ") + std::strerror(errno));
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (in.bad()) throw InputError(path, "", "cannot read file");
-  return s.str();
+  // O_NONBLOCK: opening a FIFO must not wait for a writer (it is refused just below); the flag
+  // changes nothing for the regular files that are read
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) throw InputError(path, "", std::string("cannot open file: ") + std::strerror(errno));
+  struct FdCloser {
+    int fd;
+    ~FdCloser() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw InputError(path, "", std::string("cannot read file: ") + std::strerror(errno));
+  // inputs are read whole: a FIFO could block forever and a device (/dev/zero) never ends
+  if (!S_ISREG(st.st_mode))
+    throw InputError(path, "", "is not a regular file (a FIFO, device or socket): rcgain reads its inputs whole, from regular files only");
+  if (static_cast<unsigned long long>(st.st_size) > kMaxInputBytes)
+    throw InputError(path, "", "is " + std::to_string(static_cast<long long>(st.st_size)) + " bytes; an rcgain input is at most " +
+                                   std::to_string(kMaxInputBytes >> 20) + " MiB");
+  std::string text;
+  text.resize(static_cast<std::size_t>(st.st_size));
+  std::size_t got = 0;
+  for (;;) {
+    if (got == text.size()) {
+      if (text.size() > kMaxInputBytes)  // grown past the cap while being read
+        throw InputError(path, "", "grew beyond " + std::to_string(kMaxInputBytes >> 20) + " MiB while being read");
+      text.resize(std::min<std::size_t>(kMaxInputBytes + 1, text.size() + 65536));
+    }
+    const ssize_t k = ::read(fd, text.data() + got, text.size() - got);
+    if (k < 0) {
+      if (errno == EINTR) continue;
+      throw InputError(path, "", std::string("cannot read file: ") + std::strerror(errno));
+    }
+    if (k == 0) break;
+    got += static_cast<std::size_t>(k);
+  }
+  if (got > kMaxInputBytes)
+    throw InputError(path, "", "grew beyond " + std::to_string(kMaxInputBytes >> 20) + " MiB while being read");
+  text.resize(got);
+  return text;
 }
 
 void check_writable(const std::string& path) {

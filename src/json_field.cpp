@@ -219,4 +219,8 @@ nlohmann::json parse_json(const std::string& text, const std::string& file) {
   return doc;
 }
 
+std::string dump_json(const nlohmann::json& j, int indent) {
+  return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 }  // namespace rcgain

@@ -128,6 +128,14 @@ CaseSimulation case_simulation(const Case& c) {
     }
   };
   if (s.has("t_end")) check_samples(o.t_end, s.at("t_end"));
+  // an RK4 step too small for any run of t_end, refused here with the field (the simulator's own
+  // check names no file)
+  if (s.has("dt") && o.integrator == Integrator::RK4 && o.t_end / o.dt > double(o.max_steps)) {
+    std::ostringstream m;
+    m << "RK4 at dt = " << o.dt << " s needs " << o.t_end / o.dt << " steps for t_end = " << o.t_end << " s; at most "
+      << o.max_steps;
+    s.at("dt").fail(m.str());
+  }
   if (auto sc = s.find("scenarios")) {
     if (sc->size() == 0) sc->fail("at least one scenario (or leave \"scenarios\" out: one at rest)");
     for (std::size_t k = 0; k < sc->size(); ++k) {

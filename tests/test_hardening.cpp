@@ -1,8 +1,11 @@
 // Issue 14 (hardening), the parts done so far: no user text is ever run by a shell.
+#include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -115,6 +118,67 @@ TEST(Hardening, DeepNestingIsRefusedByEveryReaderNotACrash) {
     EXPECT_NE(r.err.find(deep), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(out));
   }
+  fs::remove_all(dir);
+}
+
+TEST(Hardening, FileReferencesThatNeverEndAreRefusedAtOnce) {
+  // a FIFO (which blocked forever), /dev/zero and a 2 GB sparse file (read whole, then bad_alloc,
+  // exit 4), named as a case's bounds, as --bounds, as a robot: exit 2 naming the file, at once
+  const fs::path dir = test::private_temp("never_end");
+  fs::create_directories(dir);
+  const std::string fifo = (dir / "fifo.json").string(), sparse = (dir / "sparse.json").string();
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  {
+    std::ofstream f(sparse, std::ios::binary);
+  }
+  ASSERT_EQ(::truncate(sparse.c_str(), 2ll << 30), 0);
+  for (const std::string& bad : {fifo, std::string("/dev/zero"), sparse}) {
+    SCOPED_TRACE(bad);
+    try {
+      read_file(bad);
+      ADD_FAILURE() << "read";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.file(), bad);
+      EXPECT_TRUE(e.reason().find("not a regular file") != std::string::npos || e.reason().find("at most 64 MiB") != std::string::npos)
+          << e.reason();
+    }
+    // a case whose bounds file is it, the same through --bounds, and a robot
+    nlohmann::json c = nlohmann::json::parse(read_file(test::data_path("cases/ur5.json")));
+    c["robot"] = test::data_path("robots/ur5.urdf");
+    c["bounds"] = bad;
+    const std::string case_file = (dir / "case.json").string();
+    write_file_atomic(case_file, c.dump());
+    const auto t0 = std::chrono::steady_clock::now();
+    for (const std::string& args : {"certify " + case_file, "certify " + test::data_path("cases/paper.json") + " --bounds " + bad,
+                                    "dynamics --robot " + bad + " --q 0"}) {
+      const test::CliRun r = test::rcgain_cli(args, dir);
+      EXPECT_EQ(r.code, 2) << args << ": " << r.err;
+      EXPECT_NE(r.err.find(bad), std::string::npos) << r.err;
+    }
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 20.0);
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Hardening, FileNamesInAnyEncodingAreWrittenAndNamedOnOneLine) {
+  // a case under a name that is not UTF-8 (Latin-1 "é", 0xE9): a valid input, certified, its JSON
+  // written with U+FFFD for the byte (it gave exit 4, nlohmann's type_error 316); a newline in a
+  // missing file's name is written \x0a, the error on one line
+  const fs::path dir = test::private_temp("names");
+  fs::create_directories(dir);
+  nlohmann::json c = nlohmann::json::parse(read_file(test::data_path("cases/paper.json")));
+  c["robot"] = test::data_path("robots/paper-3dof.json");
+  const std::string latin1 = (dir / "caf\xe9.json").string(), out = (dir / "out.json").string();
+  write_file_atomic(latin1, c.dump());
+  const test::CliRun r = test::rcgain_cli("certify '" + latin1 + "' --quiet --json " + out, dir);
+  EXPECT_EQ(r.code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(read_file(out));  // valid UTF-8 throughout
+  EXPECT_NE(j.dump().find("caf\xef\xbf\xbd.json"), std::string::npos);  // U+FFFD where 0xE9 was
+  const std::string newline = (dir / "two\nlines.json").string();
+  const test::CliRun m = test::rcgain_cli("certify '" + newline + "'", dir);
+  EXPECT_EQ(m.code, 2);
+  EXPECT_NE(m.err.find("two\\x0alines.json"), std::string::npos) << m.err;
+  EXPECT_EQ(std::count(m.err.begin(), m.err.end(), '\n'), 1) << m.err;
   fs::remove_all(dir);
 }
 

@@ -24,7 +24,19 @@ class InputError : public std::runtime_error {
   /// "file: pointer: reason" (an empty part left out), at most kMaxMessage bytes: a message
   /// never echoes a megabyte of input back (cut at a UTF-8 character boundary).
   static std::string format(const std::string& file, const std::string& pointer, const std::string& reason) {
-    std::string s = file;
+    // a file name may hold any byte but '/' and NUL: its control characters (a newline would split
+    // the message over two lines) are written as \xNN
+    std::string s;
+    for (char c : file) {
+      if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+        static const char* hex = "0123456789abcdef";
+        s += "\\x";
+        s += hex[(static_cast<unsigned char>(c) >> 4) & 0xf];
+        s += hex[static_cast<unsigned char>(c) & 0xf];
+      } else {
+        s += c;
+      }
+    }
     if (!pointer.empty()) s += (s.empty() ? "" : ": ") + pointer;
     s += (s.empty() ? "" : ": ") + reason;
     constexpr std::size_t kMaxMessage = 480;

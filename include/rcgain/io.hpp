@@ -7,7 +7,13 @@
 
 namespace rcgain {
 
-/// Reads a whole file; a missing or unreadable file is an InputError naming it.
+/// The largest input file rcgain reads (64 MiB: its largest real input, a front or a bounds file,
+/// is a few hundred kB).
+constexpr unsigned long long kMaxInputBytes = 64ull << 20;
+
+/// Reads a whole regular file of at most kMaxInputBytes; a missing or unreadable file, a FIFO, a
+/// device or socket, or a larger file is an InputError naming it (never a wait or an allocation
+/// failure).
 std::string read_file(const std::string& path);
 
 /// Writes `content` to `path` atomically: a temporary file in the same directory, flushed, then

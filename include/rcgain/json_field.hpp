@@ -70,4 +70,9 @@ std::string pointer_escape(const std::string& key);
 /// Parses JSON text; syntax errors become InputError naming the file and the byte offset.
 nlohmann::json parse_json(const std::string& text, const std::string& file);
 
+/// j as text (indent < 0: one line), every string that is not valid UTF-8 (a file name in another
+/// encoding) written with U+FFFD for its bad bytes instead of nlohmann's type_error 316: every
+/// document rcgain writes or hashes goes through here. Valid UTF-8 is written unchanged.
+std::string dump_json(const nlohmann::json& j, int indent = -1);
+
 }  // namespace rcgain

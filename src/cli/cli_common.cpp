@@ -1,4 +1,5 @@
 #include "cli_common.hpp"
+#include "rcgain/json_field.hpp"
 
 #include <cmath>
 #include <memory>
@@ -50,7 +51,7 @@ std::vector<double> parse_list(const std::string& text, const std::string& optio
   return v;
 }
 
-void write_json(const std::string& path, const nlohmann::json& j) { write_file_atomic(path, j.dump(2) + "\n"); }
+void write_json(const std::string& path, const nlohmann::json& j) { write_file_atomic(path, dump_json(j, 2) + "\n"); }
 
 namespace {
 

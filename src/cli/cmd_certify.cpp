@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "cli_common.hpp"
+#include "rcgain/json_field.hpp"
 #include "rcgain/case.hpp"
 #include "rcgain/certificate.hpp"
 #include "rcgain/contour.hpp"
@@ -113,7 +114,7 @@ void add_contour(CLI::App& app, int& exit_code) {
     nlohmann::json j = contour_json(c, design, grid);
     std::vector<std::pair<std::string, std::string>> out;
     if (!o->csv.empty()) out.emplace_back(o->csv, contour_csv(grid));
-    if (!o->json.empty()) out.emplace_back(o->json, j.dump(2) + "\n");
+    if (!o->json.empty()) out.emplace_back(o->json, dump_json(j, 2) + "\n");
     write_files_atomic(out);
     if (o->json != "-" && o->csv != "-") {
       std::printf("gamma on %d x %d grid, alpha in [%g, %g], lambda_min(Kd) in [%g, %g], lambda_min(Kp) = %g\n", ax.n, kx.n,

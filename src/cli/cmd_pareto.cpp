@@ -9,6 +9,7 @@
 #include <iostream>
 
 #include "cli_common.hpp"
+#include "rcgain/json_field.hpp"
 #include "rcgain/io.hpp"
 #include "rcgain/pareto.hpp"
 
@@ -58,8 +59,8 @@ void add_pareto(CLI::App& app, int& exit_code) {
     }
     std::filesystem::create_directories(o->out + "/pareto");
     const nlohmann::json j = pareto_json(c, r);
-    std::vector<std::pair<std::string, std::string>> files{{o->out + "/pareto.json", j.dump(2) + "\n"}};
-    for (std::size_t k = 0; k < j["points"].size(); ++k) files.push_back({point_file(o->out, k), j["points"][k]["gain_set"].dump(2) + "\n"});
+    std::vector<std::pair<std::string, std::string>> files{{o->out + "/pareto.json", dump_json(j, 2) + "\n"}};
+    for (std::size_t k = 0; k < j["points"].size(); ++k) files.push_back({point_file(o->out, k), dump_json(j["points"][k]["gain_set"], 2) + "\n"});
     write_files_atomic(files);
     // a longer front from an earlier run must not leave its extra points beside this one
     for (std::size_t k = j["points"].size(); std::filesystem::exists(point_file(o->out, k)); ++k) std::filesystem::remove(point_file(o->out, k));

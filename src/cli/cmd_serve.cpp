@@ -18,6 +18,7 @@
 #include <stdexcept>
 
 #include "cli_common.hpp"
+#include "rcgain/json_field.hpp"
 #include "http_server.hpp"
 #include "module_loader.hpp"
 #include "rcgain/design_session.hpp"
@@ -45,11 +46,11 @@ struct ServeCliOptions : DesignCommandOptions {
 template <class F>
 HttpReply answer(F&& f) {
   try {
-    return {200, f().dump()};
+    return {200, dump_json(f())};
   } catch (const InputError& e) {
-    return {400, nlohmann::json{{"error", e.what()}}.dump()};
+    return {400, dump_json(nlohmann::json{{"error", e.what()}})};
   } catch (const std::exception& e) {
-    return {500, nlohmann::json{{"error", std::string("internal error: ") + e.what()}}.dump()};
+    return {500, dump_json(nlohmann::json{{"error", std::string("internal error: ") + e.what()}})};
   }
 }
 
@@ -60,8 +61,8 @@ void add_serve(CLI::App& app, int& exit_code) {
   CLI::App* sub = app.add_subcommand("serve", "the design page: a local web server (127.0.0.1) for the design loop");
   sub->add_option("--port", o->port, "TCP port on 127.0.0.1 (default 8050; 0: any free port, printed)")->check(CLI::Range(0, 65535));
   add_design_command_options(sub, *o, "where the page's Save button writes gain sets (default out/)");
-  sub->add_option("--pareto", o->pareto, "show this front (rcgain pareto's pareto.json) instead of computing one");
-  sub->add_flag("--no-pareto", o->no_pareto, "no front");
+  CLI::Option* front = sub->add_option("--pareto", o->pareto, "show this front (rcgain pareto's pareto.json) instead of computing one");
+  sub->add_flag("--no-pareto", o->no_pareto, "no front")->excludes(front);  // one or the other, never both
   sub->callback([o, &exit_code] {
     DesignSessionOptions so;
     Case c = read_design_case(*o, so.tune);

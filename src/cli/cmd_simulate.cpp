@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "cli_common.hpp"
+#include "rcgain/json_field.hpp"
 #include "rcgain/case.hpp"
 #include "rcgain/certificate.hpp"
 #include "rcgain/error.hpp"
@@ -103,7 +104,7 @@ void add_simulate(CLI::App& app, int& exit_code) {
     j["N"] = cs.loop.gains.N;
     std::vector<std::pair<std::string, std::string>> out;
     if (!o->csv.empty()) out.emplace_back(o->csv, simulation_csv(r, o->samples));
-    if (!o->json.empty()) out.emplace_back(o->json, j.dump(2) + "\n");
+    if (!o->json.empty()) out.emplace_back(o->json, dump_json(j, 2) + "\n");
     write_files_atomic(out);
     if (o->json != "-" && o->csv != "-") {
       std::printf("%s, %s controller %s, friction %s, %s: %s at t = %.4g s\n", sc->name.c_str(), controller_name(so.controller),
