@@ -155,10 +155,7 @@ PYBIND11_MODULE(rcgain, m) {
         if (constants != "reported" && constants != "certified")
           throw py::value_error("constants must be 'certified' or 'reported'");
         rcgain::CaseAndGains cg = read_case_or_gainset(spec, strict);
-        if (cg.from_gainset && cg.recorded_status != "certified" && !allow_uncertified)
-          throw rcgain::UncertifiedGains(cg.c.file + ": the gain set records \"status\": \"" + cg.recorded_status +
-                                         "\" (tune's closest attempt): its gains are not certified; allow_uncertified=True "
-                                         "simulates them anyway");
+        if (!allow_uncertified) rcgain::refuse_recorded_failure(cg, "allow_uncertified=True");
         rcgain::VerifyOptions vo;
         vo.check_agreement = agreement;
         if (!rate.is_none()) vo.control_rate = checked_rate(rate);
@@ -170,10 +167,7 @@ PYBIND11_MODULE(rcgain, m) {
           py::gil_scoped_release release;
           return rcgain::verify(cg.c, cg.gains, vo);
         }();
-        if (cg.from_gainset) {
-          r.certification.recorded_status = cg.recorded_status;
-          r.certification.recorded_gamma = cg.gamma;
-        }
+        r.certification.take_record(cg);
         return to_python(rcgain::verify_json(r));
       },
       py::arg("case"), py::arg("rate") = py::none(), py::arg("agreement") = true, py::arg("l2") = true,

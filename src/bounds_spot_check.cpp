@@ -25,7 +25,9 @@ double largest_magnitude(const std::vector<double>& v) {
 }
 
 /// v (a flat tensor of `rank` indices over n joints, the first index fastest) with each entry
-/// times the product of s over its indices: the scaled model's entries.
+/// times the product of s over its indices: the scaled model's entries. In double and apart from
+/// tensor_weights (coordinates.hpp, the searches' interval weights) on purpose: the soundness tests
+/// sample this function to check those searches, weights included.
 std::vector<double> weighted(std::vector<double> v, int n, int rank, const Coordinates& coords) {
   if (coords.identity()) return v;
   for (std::size_t e = 0; e < v.size(); ++e) {

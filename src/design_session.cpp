@@ -257,7 +257,7 @@ json DesignSession::simulate(const json& request) const {
     scen.push_back({{"name", setup_.sim.scenarios[s].name},
                     {"status", r.status},
                     {"message", r.message},  // why a run did not complete (the page shows it over its empty plots)
-                    {"final_period_max_error", num(r.ok() && !r.periods.empty() ? r.final_period_max_error : NAN)},
+                    {"final_period_max_error", num(r.errors_measured() ? r.final_period_max_error : NAN)},
                     {"peak_torque", r.peak_torque},
                     {"torque_fraction", frac},
                     {"torques_within_limits", tok},

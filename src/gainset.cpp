@@ -28,6 +28,7 @@ CaseAndGains load_case_or_gainset(const std::string& path, bool accept_changed_i
                        "the gains are for the coordinates " + out.gains.coordinates.describe() + ", the case " + case_file +
                            " is in " + out.c.coordinates.describe() + ": re-run rcgain tune on the case");
     out.from_gainset = true;
+    out.gainset_file = path;
     const nlohmann::json* rec = nullptr;
     const nlohmann::json& cert = doc["certificate"];
     if (cert.is_object() && cert.contains("inputs") && cert["inputs"].is_object() && cert["inputs"].contains("sha256") &&
@@ -77,6 +78,11 @@ CertifyOptions recertify_options(const CaseAndGains& cg) {
     CertifyOptions o;
     o.bounds.form = cg.c.bounds_form;
     o.bounds_file = cg.recorded_bounds_file;
+    std::error_code ec;
+    if (cg.c.bounds && std::filesystem::equivalent(cg.recorded_bounds_file, cg.c.bounds_file, ec)) {
+      o.given_bounds = *cg.c.bounds;  // the case's own file, read and checked with the case
+      return o;
+    }
     o.given_bounds = load_bounds_file(o.bounds_file, cg.c.sha256.at("robot"));
     check_bounds_fit(*o.given_bounds, cg.c.bounds_form, cg.c.coordinates, o.bounds_file);
     spot_check_bounds(*o.given_bounds, cg.c.robot, o.bounds_file);
@@ -91,15 +97,18 @@ Certificate recertify(const CaseAndGains& cg) {
   return certify(c, recertify_options(cg));
 }
 
+void refuse_recorded_failure(const CaseAndGains& cg, const std::string& how_to_allow) {
+  if (cg.records_failure())
+    throw UncertifiedGains(cg.gainset_file + ": /status: the gain set records \"status\": \"" + cg.recorded_status +
+                           "\" (tune's closest attempt): its gains are not certified; " + how_to_allow + " runs them anyway");
+}
+
 void require_certified(const CaseAndGains& cg, bool allow_uncertified) {
   if (allow_uncertified) return;
-  const std::string file = cg.c.file;
-  if (cg.from_gainset && cg.recorded_status != "certified")
-    throw UncertifiedGains("the gain set records \"status\": \"" + cg.recorded_status +
-                           "\" (tune's closest attempt): its gains are not certified; allow_uncertified runs them anyway");
+  refuse_recorded_failure(cg, "allow_uncertified");
   const Certificate cert = recertify(cg);
   if (!cert.certified)
-    throw UncertifiedGains("the gains " + std::string(cg.from_gainset ? "of the gain set for " : "of ") + file +
+    throw UncertifiedGains("the gains " + std::string(cg.from_gainset ? "of the gain set for " : "of ") + cg.c.file +
                            " are not certified: (" + cert.failing + ") fails; allow_uncertified runs them anyway");
 }
 

@@ -120,6 +120,14 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
   // r(t) = τ_d(t) − τ_d,N(t) on joint i, evaluated inside each run
   // residual() and the simulation's workspace are per call: runs may go side by side
   // one experiment: its run (job), then its norms from the run's samples (evaluate)
+  // a run's metric grid as the simulator accepts it: samples_per_period (at most 0.9·kMaxSamples),
+  // the horizon shortened so that the run keeps at most as many samples
+  auto fit_to_grid = [&](BatchJob& jb, double samples_per_period) {
+    SimulationOptions& o = *jb.options;
+    o.samples_per_period = static_cast<int>(std::min<double>(samples_per_period, 0.9 * kMaxSamples));
+    const double longest = (0.9 * double(kMaxSamples) - 1) * ref.period() / o.samples_per_period;
+    o.t_end = jb.scenario.t_end = std::min(jb.scenario.t_end, longest);
+  };
   auto job = [&](bool friction, const std::vector<DisturbanceTerm>& terms, double nu) {
     SimulationOptions o = cs.options;
     o.controller = ControllerKind::RC;
@@ -131,14 +139,13 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
     double horizon = mo.horizon > 0 ? mo.horizon : ref.period();
     if (mo.horizon <= 0 && nu > 0) horizon = std::max(horizon, std::min(20 * 2 * M_PI / nu, 4 * ref.period()));
     o.t_end = horizon;
-    // at least 40 samples per cycle of the sine, 1000 per reference period (a frequency the user
-    // gave beyond the grid is sampled as densely as it allows)
-    o.samples_per_period = static_cast<int>(std::min<double>(std::max(1000.0, std::ceil(40 * nu / ref.omega)), 0.9 * kMaxSamples));
-    const double grid_horizon = (0.9 * double(kMaxSamples) - 1) * ref.period() / o.samples_per_period;
-    if (horizon > grid_horizon) horizon = grid_horizon;
     Scenario sc = eq;
     sc.t_end = horizon;
-    return BatchJob{std::nullopt, sc, o};
+    BatchJob jb{std::nullopt, sc, o};
+    // at least 40 samples per cycle of the sine, 1000 per reference period (a frequency the user
+    // gave beyond the grid is sampled as densely as it allows)
+    fit_to_grid(jb, std::max(1000.0, std::ceil(40 * nu / ref.omega)));
+    return jb;
   };
   auto evaluate = [&](const std::string& name, const BatchJob& jb, const SimulationResult& run) {
     Data data(n);
@@ -269,9 +276,9 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
     }
   }
   // The figures that decide the verdict, resolved: the largest ratio and every ratio above γ, each
-  // re-run tighter until it changes by less than kL2Resolution. A ratio above γ is integration
-  // error as often as it is a counterexample (the paper case at rtol 1e-6 measured 1.108 against
-  // γ 8.4e-5 where rtol 1e-11 gives 5.0e-5): only a resolved one may fail the certificate.
+  // re-run tighter until it changes by less than kL2Resolution. A ratio above γ may be integration
+  // error rather than a counterexample (on the paper case at rtol 1e-2 the deciding ratio settles
+  // only after tightening, tests/test_verdicts.cpp): only a resolved one may fail the certificate.
   std::vector<std::size_t> decide;
   std::size_t top = 0;
   for (std::size_t k = 0; k < m.experiments.size(); ++k) {
@@ -293,9 +300,7 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
       o.rtol = std::max(1e-13, o.rtol / 100);
       o.atol = std::max(1e-15, o.atol / 100);
       o.dt /= 4;
-      o.samples_per_period = static_cast<int>(std::min<double>(2.0 * o.samples_per_period, 0.9 * kMaxSamples));
-      const double grid_horizon = (0.9 * double(kMaxSamples) - 1) * ref.period() / o.samples_per_period;
-      if (o.t_end > grid_horizon) o.t_end = jb.scenario.t_end = grid_horizon;
+      fit_to_grid(jb, 2.0 * o.samples_per_period);
       current[d] = jb;
       open.push_back(d);
       tighter.push_back(jb);

@@ -186,8 +186,7 @@ nlohmann::json simulation_json(const SimulationResult& r, const SimulationOption
     per.push_back({{"max_error", p.max_error}, {"rms_error", p.rms_error}, {"max_error_per_joint", p.max_per_joint},
                    {"rms_error_per_joint", p.rms_per_joint}});
   j["periods"] = per;
-  // a run that did not complete a whole period has no such errors: absent (null), never zeros
-  const bool measured = r.ok() && !r.periods.empty();
+  const bool measured = r.errors_measured();
   j["final_period_max_error"] = measured ? json(r.final_period_max_error) : json(nullptr);
   j["final_period_max_error_per_joint"] = measured ? json(r.final_period_max_error_per_joint) : json(nullptr);
   j["peak_torque"] = r.peak_torque;

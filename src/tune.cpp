@@ -673,16 +673,7 @@ std::string failure_diagnosis(const TuneResult& r) {
   std::snprintf(head, sizeof head, "; the closest attempt (alpha %.6g, lambda_min(Kp_x) %.6g, lambda_min(Kd_x) %.6g):\n",
                 r.certificate.gains.alpha, r.certificate.gains.kp, r.certificate.gains.kd);
   s += head;
-  if (!r.certificate.certified) {
-    for (const Condition& cd : r.certificate.conditions)
-      if (!cd.holds) {
-        char buf[300];
-        std::snprintf(buf, sizeof buf, "    - (%s) fails: %s, with %.8g against %.8g\n", cd.id.c_str(), cd.statement.c_str(),
-                      cd.lhs, cd.rhs);
-        s += buf;
-        break;
-      }
-  }
+  if (!r.certificate.certified) s += "    - " + certification_check(r.certificate).failing + "\n";
   if (r.verification) {
     const std::string f = r.verification->simulation_failure();
     s += "    - in simulation: " + (f.empty() ? std::string("passes") : f) + "\n";

@@ -47,6 +47,12 @@ std::string VerifyReport::simulation_failure() const {
   return "";
 }
 
+void CertificationCheck::take_record(const CaseAndGains& cg) {
+  if (!cg.from_gainset) return;
+  recorded_status = cg.recorded_status;
+  recorded_gamma = cg.gamma;
+}
+
 bool CertificationCheck::record_disagrees() const {
   if (recorded_status.empty() && !recorded_gamma) return false;  // a case: no record
   if (recorded_status == "certified" && !certified) return true;
@@ -253,11 +259,11 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
     v.torque_limits = cs.loop.torque_limits;
     v.violations = torque_violations(r, cs.loop.torque_limits, margin);
     v.torque_ok = v.violations.empty();
-    v.error_measured = r.ok() && !r.periods.empty();
+    v.error_measured = r.errors_measured();
     v.final_period_max_error = v.error_measured ? r.final_period_max_error : 0;
     v.first_period_max_error = v.error_measured ? r.periods.front().max_error : 0;
     v.error_tolerance = cs.error_tolerance;
-    v.error_ok = r.ok() && !r.periods.empty() && r.final_period_max_error <= cs.error_tolerance &&
+    v.error_ok = v.error_measured && r.final_period_max_error <= cs.error_tolerance &&
                  r.final_period_max_error <= v.first_period_max_error;
     v.convergence_rate = v.error_measured ? r.convergence_rate : 0;
     v.agreement_tolerance = cs.agreement_tolerance;
@@ -355,12 +361,11 @@ LowestRate lowest_passing_rate(const Case& c, const Gains& gains, const VerifyOp
   vo.measure_l2 = false;
   vo.certificate = certificate_of(c, gains, options);  // once: the rate does not change it
   LowestRate out;
-  auto why = [](const VerifyReport& r) { return r.simulation_failure(); };
   auto passes = [&](double rate, std::string* reason) {
     vo.control_rate = rate;
     VerifyReport r = verify(c, gains, vo);
     ++out.evaluations;
-    if (reason) *reason = why(r);
+    if (reason) *reason = r.simulation_failure();
     return r.simulation_pass();
   };
   std::string reason;

@@ -34,9 +34,10 @@ struct CaseAndGains {
   /// bounds file its certificate names ("" when computed at tune time). A record, never a verdict:
   /// verify and the controllers certify the gains again (recertify below).
   std::string recorded_status, recorded_bounds_file;
-  /// A gain set whose record says it is not a result: "status" other than "certified", or a
-  /// certificate that says it is not certified.
-  bool recorded_uncertified() const { return from_gainset && (recorded_status != "certified" || !gamma); }
+  std::string gainset_file;  ///< the gain set read ("" for a case)
+  /// A gain set whose record says it is not a result: "status" other than "certified" (tune's
+  /// closest attempt).
+  bool records_failure() const { return from_gainset && recorded_status != "certified"; }
 };
 
 /// How to certify the gains of `cg` again: on the constants its certificate names (a gain set
@@ -54,6 +55,10 @@ class UncertifiedGains : public std::runtime_error {
  public:
   explicit UncertifiedGains(const std::string& what) : std::runtime_error(what) {}
 };
+
+/// Throws UncertifiedGains (naming the gain set and /status) when `cg` records_failure();
+/// `how_to_allow` says how the caller asks to run it anyway ("--allow-uncertified").
+void refuse_recorded_failure(const CaseAndGains& cg, const std::string& how_to_allow);
 
 /// Throws UncertifiedGains unless the gains of `cg` are certified now and, for a gain set, its
 /// record says "certified" — or `allow_uncertified`.

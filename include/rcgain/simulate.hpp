@@ -152,6 +152,9 @@ struct SimulationResult {
   long control_samples = 0;
 
   bool ok() const { return status == "completed"; }
+  /// The per-period errors and the convergence rate exist: the run completed a whole period. A
+  /// diverged or stopped run has none (reported as absent, never as zeros).
+  bool errors_measured() const { return ok() && !periods.empty(); }
 };
 
 /// A joint whose peak commanded torque exceeds its (margin-reduced) limit in a run.

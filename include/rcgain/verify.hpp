@@ -59,6 +59,8 @@ struct CertificationCheck {
   /// The record disagrees with the certificate made now: the gains were edited after tune wrote
   /// them, or the record is of other constants. The verdict follows the certificate made now.
   bool record_disagrees() const;
+  /// Takes the record of the gain set `cg` was read from (nothing for a case).
+  void take_record(const CaseAndGains& cg);
   /// What a verdict may rest on: certified now, and no record saying the gain set is not a result.
   bool holds() const { return certified && (recorded_status.empty() || recorded_status == "certified"); }
 };

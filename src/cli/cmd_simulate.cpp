@@ -111,7 +111,7 @@ void add_simulate(CLI::App& app, int& exit_code) {
                   timing_name(so).c_str(), friction_name(so.friction), integrator_name(so.integrator), r.status.c_str(),
                   r.t_final);
       if (!r.message.empty()) std::printf("  %s\n", r.message.c_str());
-      if (r.ok() && !r.periods.empty())
+      if (r.errors_measured())
         std::printf("  final-period max error %.4e rad, convergence rate %.4g 1/s\n", r.final_period_max_error, r.convergence_rate);
       else
         std::printf("  final-period max error: not measured (the run ended %s before a whole period)\n", r.status.c_str());
@@ -180,10 +180,11 @@ void add_verify(CLI::App& app, int& exit_code) {
     if (o->lowest_rate) range = parse_rate_range(o->rate_range);
     CaseAndGains cg = load_case_or_gainset(o->file, o->accept_changed, robot_read_options());
     print_warnings(cg.c.robot);
-    if (cg.from_gainset && cg.recorded_status != "certified" && !o->allow_uncertified) {
+    try {
+      if (!o->allow_uncertified) refuse_recorded_failure(cg, "--allow-uncertified");
+    } catch (const UncertifiedGains& e) {
       // refused before any simulation, nothing written: the file says it is not a result
-      std::cerr << "rcgain: refused: " << o->file << ": /status: the gain set records \"" << cg.recorded_status
-                << "\" (tune's closest attempt): its gains are not certified; --allow-uncertified simulates them anyway\n";
+      std::cerr << "rcgain: refused: " << e.what() << "\n";
       exit_code = kNegative;
       return;
     }
@@ -208,10 +209,7 @@ void add_verify(CLI::App& app, int& exit_code) {
     }
     VerifyReport r = verify(cg.c, cg.gains, vo);
     r.inputs = cg.inputs;
-    if (cg.from_gainset) {
-      r.certification.recorded_status = cg.recorded_status;
-      r.certification.recorded_gamma = cg.gamma;
-    }
+    r.certification.take_record(cg);
     nlohmann::json j = verify_json(r);
     std::optional<LowestRate> low;
     if (o->lowest_rate) {
