@@ -40,8 +40,8 @@ find_package(Threads REQUIRED)
 find_package(NLopt REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
-# rcgain serve's HTTP server (Debian's libcpp-httplib-dev, built as a library); its module only
-pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+# rcgain serve's HTTP server: Boost.Beast and Boost.Asio (header-only, in libboost-dev), its module only
+find_package(Boost 1.74 REQUIRED)
 
 # Warnings for project code only.
 # -ffp-contract=off: the interval error-free transformations need every operation rounded as written.
@@ -144,7 +144,7 @@ add_library(rcgain_http MODULE src/cli/http_server.cpp)
 set_target_properties(rcgain_http PROPERTIES PREFIX "" OUTPUT_NAME rcgain_http
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR} CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_compile_options(rcgain_http PRIVATE ${RCGAIN_WARNINGS})
-target_link_libraries(rcgain_http PRIVATE PkgConfig::HTTPLIB Threads::Threads)
+target_link_libraries(rcgain_http PRIVATE Boost::headers Threads::Threads)
 add_dependencies(rcgain_cli rcgain_http)
 target_compile_definitions(rcgain_cli PRIVATE RCGAIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(rcgain_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
@@ -172,6 +172,9 @@ if(RCGAIN_BUILD_TESTS)
   if(RCGAIN_BUILD_PYTHON)
     add_test(NAME python_module COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/python/test_rcgain.py ${PROJECT_SOURCE_DIR}/data)
     set_tests_properties(python_module PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python")
+    # the Python family of the bad-input suite (tests/bad_inputs/python.json)
+    add_test(NAME python_bad_inputs COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/python_bad_inputs.py ${PROJECT_SOURCE_DIR}/data)
+    set_tests_properties(python_bad_inputs PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python" TIMEOUT 600)
   endif()
   add_subdirectory(tests)
 endif()

@@ -59,6 +59,10 @@ int main(int argc, char** argv) {
       for (int i = 0; i < n; ++i) e2 += (q[i] - qr[i]) * (q[i] - qr[i]);
       period_max = std::max(period_max, std::sqrt(e2));
       const double* u = controller.update(q.data(), qd.data());  // robot: read q, q̇ -> controller
+      if (u == nullptr) {  // a measurement that is not finite: the controller refused it unchanged
+        std::fprintf(stderr, "non-finite measurement at t = %g s; stopping\n", t);
+        return 1;
+      }
       // robot: apply u and hold it for one sample (here RK4 substeps of the model)
       for (int s = 0; s < substeps; ++s) {
         for (int i = 0; i < n; ++i) {

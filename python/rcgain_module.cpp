@@ -35,8 +35,108 @@ std::vector<std::vector<double>> square(const std::vector<double>& v, int n) {
   return m;
 }
 
+// Arguments are taken as Python objects and converted here, so that a wrong type names the
+// argument and the type expected (pybind11's own conversion says "incompatible function
+// arguments" and lists the signatures, or "Unable to cast Python instance to C++ type").
+
+std::string type_name(const py::handle& h) { return py::str(py::type::of(h).attr("__name__")).cast<std::string>(); }
+
+[[noreturn]] void wrong_type(const std::string& arg, const char* expected, const py::handle& h) {
+  throw py::type_error(arg + " must be " + expected + ", not " + type_name(h));
+}
+
+/// A number: int or float (numpy scalars included), not bool.
+double as_float(const py::handle& h, const std::string& arg) {
+  if (py::isinstance<py::bool_>(h) || !(py::isinstance<py::float_>(h) || py::isinstance<py::int_>(h) || py::hasattr(h, "__float__")) ||
+      py::isinstance<py::str>(h))
+    wrong_type(arg, "a number", h);
+  return py::float_(py::reinterpret_borrow<py::object>(h)).cast<double>();
+}
+
+int as_int(const py::handle& h, const std::string& arg) {
+  if (py::isinstance<py::bool_>(h) || !py::hasattr(h, "__index__")) wrong_type(arg, "an int", h);
+  const long long v = py::int_(py::reinterpret_borrow<py::object>(h)).cast<long long>();
+  if (v < -(1LL << 30) || v > (1LL << 30)) throw py::value_error(arg + " is out of range");
+  return static_cast<int>(v);
+}
+
+bool as_bool(const py::handle& h, const std::string& arg) {
+  if (!py::isinstance<py::bool_>(h)) wrong_type(arg, "a bool", h);
+  return h.cast<bool>();
+}
+
+std::string as_str(const py::handle& h, const std::string& arg) {
+  if (!py::isinstance<py::str>(h)) wrong_type(arg, "a str", h);
+  return h.cast<std::string>();
+}
+
+/// A file name: str or os.PathLike.
+std::string as_path(const py::handle& h, const std::string& arg) {
+  if (!py::isinstance<py::str>(h) && !py::hasattr(h, "__fspath__")) wrong_type(arg, "a file path (str or os.PathLike)", h);
+  py::object p = py::module_::import("os").attr("fspath")(h);
+  if (!py::isinstance<py::str>(p)) wrong_type(arg, "a file path (str or os.PathLike)", h);
+  return p.cast<std::string>();
+}
+
+/// A sequence of numbers (list, tuple, numpy array), each element checked and named.
+std::vector<double> as_floats(const py::handle& h, const std::string& arg) {
+  if (py::isinstance<py::str>(h) || py::isinstance<py::dict>(h) || !py::hasattr(h, "__len__") || !py::hasattr(h, "__iter__"))
+    wrong_type(arg, "a sequence of numbers", h);
+  std::vector<double> v;
+  std::size_t i = 0;
+  for (const py::handle& x : h) v.push_back(as_float(x, arg + "[" + std::to_string(i++) + "]"));
+  return v;
+}
+
+const rcgain::Robot& as_robot(const py::handle& h, const std::string& arg) {
+  if (!py::isinstance<rcgain::Robot>(h)) wrong_type(arg, "a Robot (from rcgain.load_robot)", h);
+  return h.cast<const rcgain::Robot&>();
+}
+
+/// A Python value (dicts, lists, tuples, numbers, str, bool, None; numpy arrays and scalars) as
+/// JSON, every element checked where it stands: a NaN or inf, a key that is not a string or a
+/// value JSON cannot hold is an InputError naming `where` and the JSON pointer, as a file would
+/// be. The same nesting limit as the files' (json_field.hpp).
+nlohmann::json json_of(const py::handle& h, const std::string& where, const std::string& pointer = "", int depth = 0) {
+  if (depth > rcgain::kMaxJsonDepth)
+    throw rcgain::InputError(where, pointer.substr(0, 40) + "...", "nested deeper than " + std::to_string(rcgain::kMaxJsonDepth) + " levels");
+  if (h.is_none()) return nullptr;
+  if (py::isinstance<py::bool_>(h)) return h.cast<bool>();
+  if (py::isinstance<py::int_>(h)) {
+    try {
+      return h.cast<long long>();
+    } catch (const py::cast_error&) {
+      return py::float_(py::reinterpret_borrow<py::object>(h)).cast<double>();
+    }
+  }
+  if (py::isinstance<py::float_>(h)) {
+    const double v = h.cast<double>();
+    if (!std::isfinite(v)) throw rcgain::InputError(where, pointer, "must be a finite number, not " + py::repr(h).cast<std::string>());
+    return v;
+  }
+  if (py::isinstance<py::str>(h)) return h.cast<std::string>();
+  if (py::isinstance<py::dict>(h)) {
+    nlohmann::json o = nlohmann::json::object();
+    for (const auto& kv : py::reinterpret_borrow<py::dict>(h)) {
+      if (!py::isinstance<py::str>(kv.first))
+        throw rcgain::InputError(where, pointer, "keys must be strings, not " + type_name(kv.first) + " " + py::repr(kv.first).cast<std::string>());
+      const std::string key = kv.first.cast<std::string>();
+      o[key] = json_of(kv.second, where, pointer + "/" + rcgain::pointer_escape(key), depth + 1);
+    }
+    return o;
+  }
+  if (py::isinstance<py::list>(h) || py::isinstance<py::tuple>(h)) {
+    nlohmann::json a = nlohmann::json::array();
+    std::size_t i = 0;
+    for (const py::handle& x : h) a.push_back(json_of(x, where, pointer + "/" + std::to_string(i++), depth + 1));
+    return a;
+  }
+  if (py::hasattr(h, "tolist")) return json_of(h.attr("tolist")(), where, pointer, depth);  // numpy arrays and scalars
+  throw rcgain::InputError(where, pointer, "a " + type_name(h) + " cannot be written in the case's JSON");
+}
+
 double checked_rate(const py::object& rate) {
-  const double r = rate.cast<double>();
+  const double r = as_float(rate, "rate");
   if (!(r >= 0) || !(r <= 1e6)) throw py::value_error("rate must be in [0, 1e6] Hz (0: continuous)");
   return r;
 }
@@ -55,13 +155,12 @@ void emit_warnings(const rcgain::Robot& r) {
 /// names resolve against the working directory, errors point into the dict as "<dict>").
 rcgain::Case read_case(const py::object& spec, bool strict) {
   rcgain::Case c;
-  if (py::isinstance<py::str>(spec)) {
-    c = rcgain::load_case(spec.cast<std::string>(), {strict});
-  } else if (py::isinstance<py::dict>(spec)) {
-    const std::string text = py::module_::import("json").attr("dumps")(spec).cast<std::string>();
-    c = rcgain::case_from_json(rcgain::parse_json(text, "<dict>"), "<dict>", "", {strict});
+  if (py::isinstance<py::dict>(spec)) {
+    c = rcgain::case_from_json(json_of(spec, "<dict>"), "<dict>", "", {strict});
+  } else if (py::isinstance<py::str>(spec) || py::hasattr(spec, "__fspath__")) {
+    c = rcgain::load_case(as_path(spec, "case"), {strict});
   } else {
-    throw py::type_error("case must be a file path (str) or a dict in the case schema");
+    wrong_type("case", "a file path (str or os.PathLike) or a dict in the case schema", spec);
   }
   emit_warnings(c.robot);
   return c;
@@ -69,8 +168,10 @@ rcgain::Case read_case(const py::object& spec, bool strict) {
 
 /// A gain set or case file (its gains), or a case dict.
 rcgain::CaseAndGains read_case_or_gainset(const py::object& spec, bool strict) {
-  if (py::isinstance<py::str>(spec)) {
-    rcgain::CaseAndGains cg = rcgain::load_case_or_gainset(spec.cast<std::string>(), false, {strict});
+  if (!py::isinstance<py::dict>(spec)) {
+    if (!py::isinstance<py::str>(spec) && !py::hasattr(spec, "__fspath__"))
+      wrong_type("case", "a gain set or case file path (str or os.PathLike) or a case dict", spec);
+    rcgain::CaseAndGains cg = rcgain::load_case_or_gainset(as_path(spec, "case"), false, {strict});
     emit_warnings(cg.c.robot);
     return cg;
   }
@@ -93,15 +194,17 @@ PYBIND11_MODULE(rcgain, m) {
   py::class_<rcgain::RepetitiveController>(m, "Controller",
                                            "The repetitive controller (11)-(13) at a fixed sample time, torque held "
                                            "between samples (controller.hpp)")
-      .def(py::init([](const py::object& spec, py::object sample_time, const std::string& law, bool clamp, bool strict,
-                       bool allow_uncertified) {
-             rcgain::CaseAndGains cg = read_case_or_gainset(spec, strict);
-             rcgain::require_certified(cg, allow_uncertified);
-             rcgain::ControllerOptions o;
+      .def(py::init([](const py::object& spec, const py::object& sample_time, const py::object& law_arg,
+                       const py::object& clamp_arg, const py::object& strict, const py::object& allow_uncertified) {
+             const std::string law = as_str(law_arg, "law");
+             const bool clamp = as_bool(clamp_arg, "clamp");
              if (law != "rc" && law != "pid") throw py::value_error("law must be 'rc' or 'pid', not '" + law + "'");
+             rcgain::CaseAndGains cg = read_case_or_gainset(spec, as_bool(strict, "strict"));
+             rcgain::require_certified(cg, as_bool(allow_uncertified, "allow_uncertified"));
+             rcgain::ControllerOptions o;
              o.law = law == "pid" ? rcgain::Law::PID : rcgain::Law::Repetitive;
              if (!sample_time.is_none()) {
-               o.sample_time = sample_time.cast<double>();
+               o.sample_time = as_float(sample_time, "sample_time");
                if (!(o.sample_time > 0) || !std::isfinite(o.sample_time))
                  throw py::value_error("sample_time must be positive and finite");
              } else if (cg.c.control_rate > 0) {
@@ -120,22 +223,29 @@ PYBIND11_MODULE(rcgain, m) {
            "'certified') raise UncertifiedError unless allow_uncertified")
       .def(
           "update",
-          [](rcgain::RepetitiveController& c, std::vector<double> q, std::vector<double> qd) {
+          [](rcgain::RepetitiveController& c, const py::object& q_arg, const py::object& qd_arg) {
+            const std::vector<double> q = as_floats(q_arg, "q"), qd = as_floats(qd_arg, "qd");
             check_size(q, c.dof(), "q");
             check_size(qd, c.dof(), "qd");
-            // a non-finite measurement would enter the oscillator bank and every later torque:
-            // refused before the controller sees it (its state and time unchanged)
+            // the controller refuses a non-finite measurement, or one whose torque or next state
+            // overflows, and stays as it was (controller.hpp); the element is named here
             for (const auto* v : {&q, &qd})
               for (std::size_t i = 0; i < v->size(); ++i)
                 if (!std::isfinite((*v)[i]))
                   throw py::value_error(std::string(v == &q ? "q" : "qd") + "[" + std::to_string(i) +
                                         "] is not finite: the controller's state is left as it was");
             const double* u = c.update(q.data(), qd.data());
+            if (u == nullptr)
+              throw py::value_error("the torque or the controller's next state for this q, qd is not finite (a measurement "
+                                    "this large overflows): the controller's state is left as it was");
             return std::vector<double>(u, u + c.dof());
           },
-          py::arg("q"), py::arg("qd"), "u for the measured q, qd at the next sample; advances one sample")
+          py::arg("q"), py::arg("qd"),
+          "u for the measured q, qd at the next sample; advances one sample. A measurement that is not finite, or whose "
+          "torque is not, raises ValueError and leaves the controller as it was.")
       .def("reset",
-           [](rcgain::RepetitiveController& c, double t0) {
+           [](rcgain::RepetitiveController& c, const py::object& t0_arg) {
+             const double t0 = as_float(t0_arg, "t0");
              if (!std::isfinite(t0)) throw py::value_error("t0 must be finite");
              c.reset(t0);
            },
@@ -150,16 +260,18 @@ PYBIND11_MODULE(rcgain, m) {
 
   m.def(
       "verify",
-      [](const py::object& spec, py::object rate, bool agreement, bool l2, const std::string& constants, bool strict,
-         bool allow_uncertified) {
+      [](const py::object& spec, const py::object& rate, const py::object& agreement, const py::object& l2,
+         const py::object& constants_arg, const py::object& strict, const py::object& allow_uncertified) {
+        const std::string constants = as_str(constants_arg, "constants");
         if (constants != "reported" && constants != "certified")
           throw py::value_error("constants must be 'certified' or 'reported'");
-        rcgain::CaseAndGains cg = read_case_or_gainset(spec, strict);
-        if (!allow_uncertified) rcgain::refuse_recorded_failure(cg, "allow_uncertified=True");
         rcgain::VerifyOptions vo;
-        vo.check_agreement = agreement;
+        vo.check_agreement = as_bool(agreement, "agreement");
+        vo.measure_l2 = as_bool(l2, "l2");
+        const bool allow = as_bool(allow_uncertified, "allow_uncertified");
         if (!rate.is_none()) vo.control_rate = checked_rate(rate);
-        vo.measure_l2 = l2;
+        rcgain::CaseAndGains cg = read_case_or_gainset(spec, as_bool(strict, "strict"));
+        if (!allow) rcgain::refuse_recorded_failure(cg, "allow_uncertified=True");
         // the gains certified again from the constants (the gain set's bounds file, else the case's)
         vo.certify_options = rcgain::recertify_options(cg);
         vo.certify_options->source = constants == "reported" ? rcgain::ConstantsSource::Reported : rcgain::ConstantsSource::Certified;
@@ -193,8 +305,8 @@ PYBIND11_MODULE(rcgain, m) {
       });
   m.def(
       "load_robot",
-      [](const std::string& path, bool strict) {
-        rcgain::Robot r = rcgain::load_robot(path, {strict});
+      [](const py::object& path, const py::object& strict) {
+        rcgain::Robot r = rcgain::load_robot(as_path(path, "path"), {as_bool(strict, "strict")});
         emit_warnings(r);
         return r;
       },
@@ -203,26 +315,40 @@ PYBIND11_MODULE(rcgain, m) {
       "InputError with strict=True.");
   m.def(
       "dynamics",
-      [](const rcgain::Robot& r, std::vector<double> q, std::vector<double> qd) {
+      [](const py::object& robot, const py::object& q_arg, const py::object& qd_arg) {
+        const rcgain::Robot& r = as_robot(robot, "robot");
+        const std::vector<double> q = as_floats(q_arg, "q");
+        std::vector<double> qd = qd_arg.is_none() ? std::vector<double>{} : as_floats(qd_arg, "qd");
         const int n = r.dof();
         if (qd.empty()) qd.assign(n, 0.0);
         check_size(q, n, "q");
         check_size(qd, n, "qd");
         rcgain::Model model = rcgain::build_model(r);
         rcgain::Data data(n);
+        for (const std::vector<double>* v : {&q, static_cast<const std::vector<double>*>(&qd)})
+          for (std::size_t i = 0; i < v->size(); ++i)
+            if (!std::isfinite((*v)[i])) throw py::value_error(std::string(v == &q ? "q" : "qd") + "[" + std::to_string(i) + "] is not finite");
         rcgain::dynamics_terms(model, data, q.data(), qd.data());
+        for (const auto* v : {&data.M, &data.tau, &data.g})
+          for (double x : *v)
+            if (!std::isfinite(x)) throw py::value_error("M(q), C(q, qd)qd or g(q) is not finite at this state: it overflows double range");
         py::dict d;
         d["M"] = square(data.M, n);
         d["C_qd"] = data.tau;
         d["g"] = data.g;
         return d;
       },
-      py::arg("robot"), py::arg("q"), py::arg("qd") = std::vector<double>{},
+      py::arg("robot"), py::arg("q"), py::arg("qd") = py::none(),
       "M(q), C(q, qd) qd and g(q) as {'M', 'C_qd', 'g'}.");
   m.def(
       "bounds",
-      [](const rcgain::Robot& r, double tol, double max_seconds, const std::string& method, double lambda_min_tol,
-         const std::string& form, const std::vector<double>& scale) {
+      [](const py::object& robot, const py::object& tol_arg, const py::object& max_seconds_arg, const py::object& method_arg,
+         const py::object& lambda_min_tol_arg, const py::object& form_arg, const py::object& scale_arg) {
+        const rcgain::Robot& r = as_robot(robot, "robot");
+        const double tol = as_float(tol_arg, "tol"), max_seconds = as_float(max_seconds_arg, "max_seconds");
+        const double lambda_min_tol = as_float(lambda_min_tol_arg, "lambda_min_tol");
+        const std::string method = as_str(method_arg, "method"), form = as_str(form_arg, "form");
+        const std::vector<double> scale = scale_arg.is_none() ? std::vector<double>{} : as_floats(scale_arg, "scale");
         rcgain::BoundsOptions o;
         if (form != "norm" && form != "paper") throw py::value_error("form must be 'norm' or 'paper'");
         o.form = rcgain::bound_form_from_string(form);
@@ -247,7 +373,7 @@ PYBIND11_MODULE(rcgain, m) {
         return to_python(rcgain::bounds_json(r, rcgain::read_file(r.source), rep)["constants"]);
       },
       py::arg("robot"), py::arg("tol") = 1e-6, py::arg("max_seconds") = 0.0, py::arg("method") = "trig",
-      py::arg("lambda_min_tol") = 0.0, py::arg("form") = "norm", py::arg("scale") = std::vector<double>{},
+      py::arg("lambda_min_tol") = 0.0, py::arg("form") = "norm", py::arg("scale") = py::none(),
       "Certified kg, kM, kc1, kc2, lambda_max_M (upper bounds) and lambda_min_M (lower bound); form 'norm' (default: "
       "Frobenius norms of dg/dq, dM/dq, c, dc/dq) or 'paper' (n^k times the largest entry, the paper's (8)-(9)), "
       "named in each constant's 'form' and 'definition'; scale = [s_1, ..., s_n]: the constants of the model in "
@@ -256,8 +382,9 @@ PYBIND11_MODULE(rcgain, m) {
       "> 0: lambda_min_M searched to that tolerance.");
   m.def(
       "certify",
-      [](const py::object& case_file, const std::string& constants, bool strict) {
-        rcgain::Case c = read_case(case_file, strict);
+      [](const py::object& case_file, const py::object& constants_arg, const py::object& strict) {
+        const std::string constants = as_str(constants_arg, "constants");
+        rcgain::Case c = read_case(case_file, as_bool(strict, "strict"));
         rcgain::CertifyOptions o = rcgain::case_certify_options(c);  // the case's bounds file, if it names one
         if (constants == "reported") o.source = rcgain::ConstantsSource::Reported;
         else if (constants != "certified") throw py::value_error("constants must be 'certified' or 'reported'");
@@ -270,9 +397,11 @@ PYBIND11_MODULE(rcgain, m) {
       py::arg("case"), py::arg("constants") = "certified", py::arg("strict") = false, "The certificate of a case's gains, as rcgain certify --json writes it.");
   m.def(
       "simulate",
-      [](const py::object& case_file, const std::string& controller, const std::string& friction,
-         const std::string& integrator, bool strict, py::object rate) {
-        rcgain::Case c = read_case(case_file, strict);
+      [](const py::object& case_file, const py::object& controller_arg, const py::object& friction_arg,
+         const py::object& integrator_arg, const py::object& strict, const py::object& rate) {
+        const std::string controller = as_str(controller_arg, "controller"), friction = as_str(friction_arg, "friction");
+        const std::string integrator = as_str(integrator_arg, "integrator");
+        rcgain::Case c = read_case(case_file, as_bool(strict, "strict"));
         rcgain::CaseSimulation cs = rcgain::case_simulation(c);
         if (controller != "rc" && controller != "pid" && controller != "ct")
           throw py::value_error("controller must be 'rc', 'pid' or 'ct', not '" + controller + "'");
@@ -306,8 +435,10 @@ PYBIND11_MODULE(rcgain, m) {
       "them, plus t, error, u samples. rate: the controller's sample rate in Hz (0: continuous; None: the case's).");
   m.def(
       "simulate_batch",
-      [](const py::object& case_file, py::object gains, py::object scenarios, py::object rate, int threads, bool strict) {
-        rcgain::Case c = read_case(case_file, strict);
+      [](const py::object& case_file, const py::object& gains, const py::object& scenarios, const py::object& rate,
+         const py::object& threads_arg, const py::object& strict) {
+        const int threads = as_int(threads_arg, "threads");
+        rcgain::Case c = read_case(case_file, as_bool(strict, "strict"));
         rcgain::CaseSimulation cs = rcgain::case_simulation(c);
         if (!rate.is_none()) cs.options.control_rate = checked_rate(rate);
         // gain sets: dicts in the case's "gains" form, each over the case's own gains
@@ -322,8 +453,7 @@ PYBIND11_MODULE(rcgain, m) {
             if (!py::isinstance<py::dict>(g)) throw py::type_error("gains[" + std::to_string(k) + "] must be a dict");
             const std::string where = "<gains[" + std::to_string(k++) + "]>";
             nlohmann::json merged = rcgain::gains_json(c.gains);
-            const nlohmann::json given =
-                rcgain::parse_json(py::module_::import("json").attr("dumps")(g).cast<std::string>(), where);
+            const nlohmann::json given = json_of(g, where);
             for (auto it = given.begin(); it != given.end(); ++it) merged[it.key()] = it.value();
             sets.push_back(rcgain::parse_gains(rcgain::Field(merged, where), c.robot.dof()));
           }
@@ -332,8 +462,11 @@ PYBIND11_MODULE(rcgain, m) {
         if (scenarios.is_none()) {
           chosen = cs.scenarios;
         } else {
+          if (!py::isinstance<py::list>(scenarios) && !py::isinstance<py::tuple>(scenarios))
+            wrong_type("scenarios", "a list of scenario names", scenarios);
+          std::size_t k = 0;
           for (const py::handle& h : scenarios) {
-            const std::string name = h.cast<std::string>();
+            const std::string name = as_str(h, "scenarios[" + std::to_string(k++) + "]");
             auto it = std::find_if(cs.scenarios.begin(), cs.scenarios.end(), [&](const auto& sc) { return sc.name == name; });
             if (it == cs.scenarios.end()) throw py::value_error("no scenario named '" + name + "' in the case");
             chosen.push_back(*it);
@@ -364,9 +497,10 @@ PYBIND11_MODULE(rcgain, m) {
       "simulate --json writes them, gain-set major, each with 'gain_set' (its index) and 'scenario'.");
   m.def(
       "tune",
-      [](const py::object& case_file, const std::string& solver, bool strict) {
+      [](const py::object& case_file, const py::object& solver_arg, const py::object& strict) {
+        const std::string solver = as_str(solver_arg, "solver");
         if (solver != "ipopt" && solver != "nlopt") throw py::value_error("solver must be 'ipopt' or 'nlopt', not '" + solver + "'");
-        rcgain::Case c = read_case(case_file, strict);
+        rcgain::Case c = read_case(case_file, as_bool(strict, "strict"));
         rcgain::TuneOptions o;
         o.solver = solver;
         const rcgain::CertifyOptions own = rcgain::case_certify_options(c);  // the case's bounds file, if it names one

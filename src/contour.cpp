@@ -80,14 +80,15 @@ nlohmann::json contour_json(const Case& c, const Certificate& design, const Cont
 std::string contour_csv(const ContourGrid& grid) {
   std::ostringstream o;
   o.precision(12);
-  o << "alpha,kd,gamma\n";
+  // a point where (38)-(40) do not hold has no γ: its field is empty and `certified` says 0 (no
+  // "inf", which CSV readers take for a number)
+  o << "alpha,kd,gamma,certified\n";
   for (int i = 0; i < grid.alpha.n; ++i)
     for (int m = 0; m < grid.kd.n; ++m) {
-      double v = grid.gamma[static_cast<std::size_t>(i) * grid.kd.n + m];
+      const double v = grid.gamma[static_cast<std::size_t>(i) * grid.kd.n + m];
       o << grid.alpha.at(i) << "," << grid.kd.at(m) << ",";
-      if (std::isfinite(v)) o << v;
-      else o << "inf";
-      o << "\n";
+      if (std::isfinite(v)) o << v << ",1\n";
+      else o << ",0\n";
     }
   return o.str();
 }

@@ -29,9 +29,11 @@ RepetitiveController::RepetitiveController(const Gains& gains, const Reference& 
     one_minus_cos_over2_.push_back((1 - c) / (W * W));
     omega_sin_.push_back(W * s);
   }
-  for (auto* v : {&z0_, &qr_, &vr_, &e_, &ed_, &raw_, &u_, &memory_}) v->assign(n_, 0.0);
+  for (auto* v : {&z0_, &qr_, &vr_, &e_, &ed_, &raw_, &u_, &memory_, &z0_next_, &raw_next_, &memory_next_}) v->assign(n_, 0.0);
   z_.assign(static_cast<std::size_t>(N_) * n_, 0.0);
   zd_ = z_;
+  z_next_ = z_;
+  zd_next_ = z_;
 }
 
 void RepetitiveController::reset(double t0) noexcept {
@@ -52,29 +54,39 @@ void RepetitiveController::reset(double t0, const double* z0, const double* z, c
 
 const double* RepetitiveController::update(const double* q, const double* qd) noexcept {
   const int n = n_;
+  for (int i = 0; i < n; ++i)
+    if (!std::isfinite(q[i]) || !std::isfinite(qd[i])) return nullptr;
   reference_.eval(time(), qr_.data(), vr_.data(), static_cast<double*>(nullptr));
   for (int i = 0; i < n; ++i) {
     e_[i] = q[i] - qr_[i];
     ed_[i] = qd[i] - vr_[i];
   }
-  control_torque(gains_, law_, n, e_.data(), ed_.data(), z0_.data(), zd_.data(), raw_.data(), memory_.data());
-  for (int i = 0; i < n; ++i)
-    u_[i] = limits_.empty() ? raw_[i] : std::max(-limits_[i], std::min(limits_[i], raw_[i]));
+  // the update is made in the *_next_ buffers and committed only when all of it is finite
+  bool finite = true;
+  control_torque(gains_, law_, n, e_.data(), ed_.data(), z0_.data(), zd_.data(), raw_next_.data(), memory_next_.data());
+  for (int i = 0; i < n; ++i) finite = finite && std::isfinite(raw_next_[i]);
   // the bank over [t_j, t_j + T] with w2 held (exact)
   const double a = gains_.alpha;
   for (int i = 0; i < n; ++i) {
     const double w2 = ed_[i] + a * e_[i];
-    z0_[i] += T_ * w2;
+    z0_next_[i] = z0_[i] + T_ * w2;
+    finite = finite && std::isfinite(z0_next_[i]);
     for (int k = 0; k < N_; ++k) {
-      double& z = z_[k * n + i];
-      double& zd = zd_[k * n + i];
-      const double qw = gains_.Q[k][i] * w2;
-      const double z1 = cos_[k] * z + sin_over_[k] * zd + one_minus_cos_over2_[k] * qw;
-      const double zd1 = -omega_sin_[k] * z + cos_[k] * zd + sin_over_[k] * qw;
-      z = z1;
-      zd = zd1;
+      const std::size_t at = static_cast<std::size_t>(k) * n + i;
+      const double z = z_[at], zd = zd_[at], qw = gains_.Q[k][i] * w2;
+      z_next_[at] = cos_[k] * z + sin_over_[k] * zd + one_minus_cos_over2_[k] * qw;
+      zd_next_[at] = -omega_sin_[k] * z + cos_[k] * zd + sin_over_[k] * qw;
+      finite = finite && std::isfinite(z_next_[at]) && std::isfinite(zd_next_[at]);
     }
   }
+  if (!finite) return nullptr;
+  // swaps of equal-sized vectors: no allocation
+  z0_.swap(z0_next_);
+  z_.swap(z_next_);
+  zd_.swap(zd_next_);
+  raw_.swap(raw_next_);
+  memory_.swap(memory_next_);
+  for (int i = 0; i < n; ++i) u_[i] = limits_.empty() ? raw_[i] : std::max(-limits_[i], std::min(limits_[i], raw_[i]));
   ++j_;
   return u_.data();
 }

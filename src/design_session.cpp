@@ -56,7 +56,10 @@ DesignSession::DesignSession(Case c, DesignSessionOptions options) : case_(std::
       std::error_code ec;
       if (!std::filesystem::equivalent(cf, case_.file, ec))
         gs.at("case").fail("is " + cf + ", not the case being served (" + case_.file + ")");
-      pareto_points_.push_back({{"gamma", p.at("gamma").json()},
+      // γ: a positive number, or null for a point the front kept without a certificate
+      const Field gamma = p.at("gamma");
+      if (!gamma.json().is_null()) gamma.positive();
+      pareto_points_.push_back({{"gamma", gamma.json()},
                                 {"error", p.at("final_period_max_error").number()},
                                 {"role", p.at("role").string()},
                                 {"torque_fraction", p.at("torque_fraction").numbers()},
@@ -318,8 +321,15 @@ json DesignSession::save(const json& request) const {
     return out;
   }
   const std::string path = (std::filesystem::absolute(options_.out_dir) / (name + ".json")).lexically_normal().string();
-  std::filesystem::create_directories(options_.out_dir);
-  write_file_atomic(path, dump_json(gs, 2) + "\n");
+  try {
+    std::error_code ec;
+    if (std::filesystem::exists(options_.out_dir, ec) && !std::filesystem::is_directory(options_.out_dir, ec))
+      throw DesignStateError("it is not a directory");
+    std::filesystem::create_directories(options_.out_dir);
+    write_file_atomic(path, dump_json(gs, 2) + "\n");
+  } catch (const std::exception& e) {
+    throw DesignStateError("cannot save to --out " + options_.out_dir + ": " + e.what() + "; nothing written");
+  }
   out["path"] = path;
   out["message"] = "certified and verified; wrote " + path;
   return out;
@@ -328,6 +338,39 @@ json DesignSession::save(const json& request) const {
 json DesignSession::pareto() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return {{"status", pareto_status_}, {"message", pareto_message_}, {"points", pareto_points_}};
+}
+
+const std::vector<std::string>& DesignSession::get_routes() {
+  static const std::vector<std::string> r{"info", "pareto"};
+  return r;
+}
+
+const std::vector<std::string>& DesignSession::post_routes() {
+  static const std::vector<std::string> r{"contour", "certify", "simulate", "save"};
+  return r;
+}
+
+DesignSession::Reply DesignSession::answer(const std::string& route, const std::string& body) const {
+  auto error = [](int status, const std::string& message) { return Reply{status, dump_json(json{{"error", message}})}; };
+  try {
+    if (route == "info") return {200, dump_json(info())};
+    if (route == "pareto") return {200, dump_json(pareto())};
+    json (DesignSession::*post)(const json&) const = route == "contour"    ? &DesignSession::contour
+                                                     : route == "certify"  ? &DesignSession::certify
+                                                     : route == "simulate" ? &DesignSession::simulate
+                                                     : route == "save"     ? &DesignSession::save
+                                                                           : nullptr;
+    if (post == nullptr) return error(404, "no such API route: " + route);
+    return {200, dump_json((this->*post)(parse_json(body, "<" + route + " request>")))};
+  } catch (const InputError& e) {
+    return error(400, e.what());
+  } catch (const DesignStateError& e) {
+    return error(409, e.what());
+  } catch (const std::exception& e) {
+    return error(500, std::string("internal error: ") + e.what());
+  } catch (...) {
+    return error(500, "internal error");
+  }
 }
 
 }  // namespace rcgain

@@ -145,8 +145,6 @@ std::string pointer_token(const std::string& key) {
 /// Where the parser is, as a JSON pointer, and the keys seen in each open object: a certifying
 /// tool refuses a duplicate key (nlohmann keeps the last silently, so two readers of one file
 /// could disagree on what it says).
-/// Deeper nesting than any rcgain document has (its deepest is 6 levels) by far.
-constexpr int kMaxJsonDepth = 256;
 struct TooDeep {
   std::string pointer;
 };

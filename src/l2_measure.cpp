@@ -14,7 +14,8 @@ namespace rcgain {
 
 double L2Measurement::max_ratio() const {
   double m = 0;
-  for (const auto& e : experiments) m = std::max(m, e.ratio);
+  for (const auto& e : experiments)
+    if (e.status == "completed") m = std::max(m, e.ratio);
   return m;
 }
 
@@ -324,21 +325,25 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
 nlohmann::json l2_measurement_json(const L2Measurement& m) {
   using nlohmann::json;
   json ex = json::array();
-  for (const auto& e : m.experiments)
+  for (const auto& e : m.experiments) {
+    // a run that did not complete has no norms and no ratio: null, never zeros
+    const bool done = e.status == "completed";
+    auto measured = [done](double v) { return done ? json(v) : json(nullptr); };
     ex.push_back({{"tightenings", e.tightenings},
                   {"ratio_change", e.ratio_change},
                   {"resolved", e.resolved},
                   {"name", e.name},
                   {"status", e.status},
                   {"horizon", e.horizon},
-                  {"y1_norm", e.y1_norm},
-                  {"w_norm", e.w_norm},
-                  {"residual_norm", e.residual_norm},
-                  {"ratio", e.ratio},
-                  {"within_gamma", m.gamma > 0 ? json(e.ratio <= m.gamma) : json(nullptr)}});
+                  {"y1_norm", measured(e.y1_norm)},
+                  {"w_norm", measured(e.w_norm)},
+                  {"residual_norm", measured(e.residual_norm)},
+                  {"ratio", measured(e.ratio)},
+                  {"within_gamma", m.gamma > 0 && done ? json(e.ratio <= m.gamma) : json(nullptr)}});
+  }
   return {{"gamma", m.gamma > 0 ? json(m.gamma) : json(nullptr)},
           {"constants", m.constants},
-          {"max_ratio", m.max_ratio()},
+          {"max_ratio", m.max_ratio() > 0 ? json(m.max_ratio()) : json(nullptr)},  // null: no run completed
           {"gamma_over_max_ratio", m.max_ratio() > 0 && m.gamma > 0 ? json(m.gamma / m.max_ratio()) : json(nullptr)},
           {"ok", m.ok()},
           {"unresolved", m.unresolved()},
@@ -369,6 +374,12 @@ std::string l2_measurement_text(const L2Measurement& m) {
   }
   o << ":\n";
   for (const auto& e : m.experiments) {
+    if (e.status != "completed") {
+      std::snprintf(buf, sizeof buf, "  %-22s %s: no ratio (the run did not complete over its %.3g s)\n", e.name.c_str(),
+                    e.status.c_str(), e.horizon);
+      o << buf;
+      continue;
+    }
     std::snprintf(buf, sizeof buf, "  %-22s |y1| %.4e  |w| %.4e (|r| %.3e)  ratio %.4e  over %.3g s%s%s\n", e.name.c_str(),
                   e.y1_norm, e.w_norm, e.residual_norm, e.ratio, e.horizon,
                   e.status == "completed" ? "" : ("  " + e.status).c_str(),

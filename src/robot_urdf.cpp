@@ -7,10 +7,14 @@
 #include <optional>
 #include <map>
 #include <sstream>
+#include <mutex>
+#include <string>
+#include <vector>
 
 #include <algorithm>
 
 #include <tinyxml2.h>
+#include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
 #include "rcgain/error.hpp"
@@ -264,6 +268,37 @@ std::vector<std::string> links_with_inertial(const std::string& text) {
 
 }  // namespace
 
+/// urdfdom reports why it refused a file through console_bridge, as multi-line console output
+/// with its own source locations ("Error: ... at line 461 in ./urdf_parser/src/joint.cpp"). While
+/// one of these is alive, those messages are kept here instead (console_bridge's handler is
+/// process-wide, hence the lock), so that the refusal is one InputError line that quotes them.
+class UrdfdomMessages : public console_bridge::OutputHandler {
+ public:
+  UrdfdomMessages() : lock_(mutex()) { console_bridge::useOutputHandler(this); }
+  ~UrdfdomMessages() override { console_bridge::restorePreviousOutputHandler(); }
+  UrdfdomMessages(const UrdfdomMessages&) = delete;
+  UrdfdomMessages& operator=(const UrdfdomMessages&) = delete;
+  void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR) errors_.push_back(text);
+  }
+  /// The first two errors, "; "-joined, at most 300 characters.
+  std::string summary() const {
+    std::string s;
+    for (std::size_t k = 0; k < errors_.size() && k < 2; ++k) s += (k ? "; " : "") + errors_[k];
+    for (char& c : s)
+      if (c == '\n' || c == '\r' || c == '\t') c = ' ';
+    return s.size() > 300 ? s.substr(0, 297) + "..." : s;
+  }
+
+ private:
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  std::lock_guard<std::mutex> lock_;
+  std::vector<std::string> errors_;
+};
+
 Robot parse_robot_urdf(const std::string& text, const std::string& file) {
   // names end up in JSON output, which must be UTF-8
   if (const auto bad = invalid_utf8_offset(text))
@@ -272,8 +307,14 @@ Robot parse_robot_urdf(const std::string& text, const std::string& file) {
   r.source = file;
   r.convention = Convention::Frames;
   r.gravity = read_gravity(text, file);
-  urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(text);
-  if (!model) throw InputError(file, "/robot", "urdfdom could not parse this URDF (see the message above)");
+  urdf::ModelInterfaceSharedPtr model;
+  std::string why;
+  {
+    UrdfdomMessages messages;
+    model = urdf::parseURDF(text);
+    why = messages.summary();
+  }
+  if (!model) throw InputError(file, "/robot", "urdfdom could not parse this URDF" + (why.empty() ? std::string() : ": " + why));
   r.name = model->getName();
   urdf::LinkConstSharedPtr root = model->getRoot();
   if (!root) throw InputError(file, "/robot", "the URDF has no root link");

@@ -163,7 +163,9 @@ SolverSummary minimize_kd(const DesignScalars& c, double kp, double gamma_target
   };
   // γ ≤ γ*  ⇔  den − γ* num ≤ 0 (with num > 0, implied when den > 0)
   auto t0 = l2_gain_terms<double>(c.c1, c.c2, c.lambda_max_M, P.x0[0], kp, P.x0[1]);
-  const double sg = 1.0 / std::max(1.0, std::fabs(t0.num));
+  // scaled by 1/max(1, γ*) as well: a target of 1e300 (which any gain set meets) otherwise makes
+  // the constraint and its gradient 1e300 times the others and the solver fails
+  const double sg = 1.0 / (std::max(1.0, std::fabs(t0.num)) * std::max(1.0, gamma_target));
   P.constraints.push_back({"gamma", [c, kp, gamma_target, sg](const double* x, double* g) {
                              const double a = x[0], kd = x[1];
                              auto t = l2_gain_terms<double>(c.c1, c.c2, c.lambda_max_M, a, kp, kd);
@@ -307,7 +309,7 @@ std::pair<double, double> rate_gain_caps(double rate, double mu, double margin) 
   return {kp_max, kd_max};
 }
 
-TuneSetup tune_setup(const Case& c, const TuneOptions& options) {
+TuneSetup tune_setup(const Case& c, const TuneOptions& options, const TuneSetup* same_constants) {
   TuneSetup s;
   s.options = options;
   TuneOptions& o = s.options;  // the case's gain bounds replace the defaults
@@ -350,8 +352,15 @@ TuneSetup tune_setup(const Case& c, const TuneOptions& options) {
   co.form = o.form;
   co.given_bounds = o.given_bounds;
   co.bounds_file = o.bounds_file;
-  say(o.given_bounds ? "bound constants from " + o.bounds_file : "certifying the bound constants");
-  s.constants = design_constants(c, co, &s.qd, &s.qdd);
+  if (same_constants) {
+    // the same robot, reference and constants options (another rate or α floor): nothing to search again
+    s.constants = same_constants->constants;
+    s.qd = same_constants->qd;
+    s.qdd = same_constants->qdd;
+  } else {
+    say(o.given_bounds ? "bound constants from " + o.bounds_file : "certifying the bound constants");
+    s.constants = design_constants(c, co, &s.qd, &s.qdd);
+  }
   s.design = certify_gains(s.constants, gain_scalars(c.gains), o.constants).design();
   s.sim = case_simulation(c);
   s.torque_margin = o.torque_margin >= 0 ? o.torque_margin : (s.sim.torque_margin > 0 ? s.sim.torque_margin : 0.01);
@@ -404,6 +413,7 @@ VerifyOptions TuneSetup::verify_options(const Certificate& cert) const {
   VerifyOptions vo;
   vo.check_agreement = options.verify_agreement;
   vo.torque_margin = torque_margin;
+  vo.max_wall_seconds = max_wall_seconds;
   // the certificate made from the setup's constants for exactly these gains; its γ is held to the
   // L2 gain measured from the equilibrium (Proposition 4)
   vo.certificate = cert;
@@ -540,9 +550,8 @@ void certify_and_verify(const Case& c, const TuneSetup& setup, const std::vector
 namespace {
 
 /// One tuning run with the options' box (tune below adds the search on α's lower end).
-TuneResult tune_with_box(const Case& c, const TuneOptions& options) {
+TuneResult tune_with_setup(const Case& c, const TuneSetup& setup) {
   const auto t0 = std::chrono::steady_clock::now();
-  const TuneSetup setup = tune_setup(c, options);
   const TuneOptions& o = setup.options;
   const DesignScalars& dc = setup.design;
   const CaseSimulation& cs = setup.sim;
@@ -624,6 +633,16 @@ TuneResult tune_with_box(const Case& c, const TuneOptions& options) {
   return res;
 }
 
+TuneResult tune_with_box(const Case& c, const TuneOptions& options, const TuneSetup* same_constants) {
+  return tune_with_setup(c, tune_setup(c, options, same_constants));
+}
+
+std::string fmt_rate(double hz) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.4g Hz", hz);
+  return buf;
+}
+
 /// The gains are certified and every scenario completed within its torque limits, but some
 /// scenario missed the tracking criterion (its error had not come down within the run).
 bool only_tracking_missed(const TuneResult& r) {
@@ -638,9 +657,57 @@ bool only_tracking_missed(const TuneResult& r) {
 
 }  // namespace
 
+/// The rate remedy followed before it is printed: tune again with the case's control rate set to
+/// the rate the necessary conditions need (the same constants, every scenario sampled at that rate;
+/// no agreement run or L2 measurement, which do not depend on the rate), and while that fails at
+/// four times the rate, up to 1 MHz. The remedy then says what happened at each rate tried:
+/// checked where tune succeeded, necessary only where it did not.
+void check_rate_remedy(const Case& c, const TuneOptions& options, const TuneSetup& setup, TuneResult& r) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(options.remedy_check_seconds);
+  for (Remedy& m : r.diagnosis.remedies) {
+    if (m.kind != "control-rate" || !(m.value > 0)) continue;
+    std::ostringstream note;
+    for (double rate = m.value; rate <= 1e6 * (1 + 1e-12); rate = std::min(4 * rate, rate < 1e6 ? 1e6 : 4e6)) {
+      const double left = std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
+      if (left <= 0) {
+        note << "not followed to " << fmt_rate(rate) << " (the " << options.remedy_check_seconds
+             << " s budget for following the advice ran out); ";
+        break;
+      }
+      if (options.progress) options.progress("following the diagnosis: tuning again at " + fmt_rate(rate));
+      Case at = c;
+      at.control_rate = rate;
+      TuneOptions o = options;
+      o.verify_agreement = false;
+      o.check_rate_remedy = false;
+      TuneSetup s = tune_setup(at, o, &setup);
+      s.sim.options.max_wall_seconds = std::min(s.sim.options.max_wall_seconds > 0 ? s.sim.options.max_wall_seconds : left, left);
+      s.max_wall_seconds = s.sim.options.max_wall_seconds;
+      const TuneResult t = tune_with_setup(at, s);
+      m.tried.push_back(rate);
+      if (t.success) {
+        m.checked_rate = rate;
+        char buf[300];
+        std::snprintf(buf, sizeof buf, "checked: at %s tune certifies alpha %.4g, lambda_min(Kp_x) %.4g, lambda_min(Kd_x) %.4g and their sampled simulation passes",
+                      fmt_rate(rate).c_str(), t.gains.alpha, t.certificate.gains.kp, t.certificate.gains.kd);
+        note << buf;
+        break;
+      }
+      note << "at " << fmt_rate(rate) << " tune still fails (" << t.message << "); ";
+    }
+    m.check = note.str();
+    if (m.checked_rate == 0) m.check += "necessary only: no rate tried gave a gain set that passes";
+    m.text += "; " + m.check;
+  }
+}
+
 TuneResult tune(const Case& c, const TuneOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
-  TuneResult r = tune_with_box(c, options);
+  const TuneSetup first = tune_setup(c, options);
+  TuneResult r = tune_with_setup(c, first);
+  if (!r.success && r.diagnosis.infeasible() && !options.diagnose_only && options.check_rate_remedy &&
+      options.remedy_check_seconds > 0)
+    check_rate_remedy(c, options, first, r);
   // γ is nearly flat in α (the Panda at β = 0.5 with bounds of 60 s: 0.0214 at α = 0.5, 0.0250 at 2),
   // while α is the rate at which the memory learns: ż0 = q̃̇ + αq̃ drives the integrator and the
   // oscillators, so at the γ-optimal α on the box's lower end the error of a real arm may still be
@@ -656,7 +723,7 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
     if (options.progress) options.progress("the tracking error had not converged: alpha >= " + std::to_string(floor));
     TuneOptions o = options;
     o.alpha_floor = floor;
-    TuneResult next = tune_with_box(c, o);
+    TuneResult next = tune_with_box(c, o, &first);
     if (next.success || only_tracking_missed(next)) r = std::move(next);
     else break;
   }

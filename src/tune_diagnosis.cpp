@@ -312,7 +312,7 @@ std::string Diagnosis::text() const {
   for (const Finding& f : findings) s << "    - " << f.text << "\n";
   if (!remedies.empty())
     s << "  what the necessary conditions need (each checked against them before it is printed; necessary, not "
-         "sufficient: tune there may still fail in simulation, and then says why):\n";
+         "sufficient, unless it says it was followed and checked):\n";
   for (const Remedy& r : remedies) s << "    - " << r.text << "\n";
   return s.str();
 }
@@ -331,6 +331,10 @@ nlohmann::json Diagnosis::json() const {
   for (const Remedy& r : remedies) {
     nlohmann::json x = {{"kind", r.kind}, {"value", r.value}, {"text", r.text}};
     if (r.joint >= 0) x["joint"] = r.joint + 1;
+    if (!r.tried.empty())
+      x["followed"] = {{"rates_tuned", r.tried},
+                       {"checked_rate", r.checked_rate > 0 ? nlohmann::json(r.checked_rate) : nlohmann::json(nullptr)},
+                       {"result", r.check}};
     rs.push_back(x);
   }
   j["findings"] = fs;

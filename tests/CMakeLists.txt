@@ -5,8 +5,11 @@ find_library(KDL_PARSER_LIBRARY kdl_parser REQUIRED)
 find_path(KDL_PARSER_INCLUDE_DIR kdl_parser/kdl_parser.hpp REQUIRED)
 find_package(urdfdom REQUIRED)
 # OpenSSL: test_sha256.cpp checks the library's own SHA-256 against it (the library does not link it);
-# cpp-httplib's client: test_design_session.cpp talks to a live rcgain serve
+# cpp-httplib's client (an independent HTTP implementation): test_design_session.cpp talks to a
+# live rcgain serve with it
 find_package(OpenSSL REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 include(GoogleTest)
 
 add_executable(rcgain_tests
@@ -69,6 +72,15 @@ target_compile_definitions(rcgain_soundness PRIVATE RCGAIN_DATA_DIR="${PROJECT_S
 add_test(NAME soundness_campaign
          COMMAND rcgain_soundness --small 48 --large 6 --seed 7 --tol 1e-3 --max-seconds 0.5 --samples 1000 --quiet)
 
+# rcgain serve over loopback sockets: the server family of the bad-input suite
+# (tests/bad_inputs/server.json), a bounded load with idle and slow clients held, and the stop on
+# SIGINT/SIGTERM (tests/server_checks.py; Python's standard library only)
+foreach(mode table load stop)
+  add_test(NAME server_${mode} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server_checks.py
+           $<TARGET_FILE:rcgain_cli> ${PROJECT_SOURCE_DIR}/data ${mode})
+  set_tests_properties(server_${mode} PROPERTIES TIMEOUT 300)
+endforeach()
+
 add_test(NAME schemas COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/schema_check.sh $<TARGET_FILE:rcgain_cli> ${PROJECT_SOURCE_DIR})
 
 # update() of the controller allocates nothing: a binary of its own, since it replaces operator new.
@@ -92,4 +104,9 @@ if(NODE_EXECUTABLE)
            COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/design_loop.mjs $<TARGET_FILE:rcgain_cli>
                    ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/design-page.png)
   set_tests_properties(browser_design_loop PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+  # the page where nothing is certified at first: the map ranged, the diagnosis, a diverged run
+  add_test(NAME browser_design_diagnosis
+           COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/design_diagnosis.mjs $<TARGET_FILE:rcgain_cli>
+                   ${PROJECT_SOURCE_DIR})
+  set_tests_properties(browser_design_diagnosis PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()

@@ -125,6 +125,7 @@ TEST_P(BadInputs, RefusedWithFileFieldReasonAndNothingWritten) {
   EXPECT_LE(longest, 600u) << GetParam().label();
   EXPECT_EQ(r.err.find("[json.exception"), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find(".cpp"), std::string::npos) << r.err;  // no library's own source locations (urdfdom's)
   // nothing written: only the input file is in the directory
   for (const auto& f : fs::recursive_directory_iterator(dir))
     EXPECT_TRUE(inputs.count(f.path().filename().string())) << GetParam().label() << ": wrote " << f.path();

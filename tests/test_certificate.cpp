@@ -7,6 +7,8 @@
 #include <fstream>
 #include <tuple>
 
+#include <sstream>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <sys/wait.h>
@@ -150,6 +152,26 @@ TEST(Contour, GridMatchesPointEvaluationsAndMarksUncertified) {
     }
   EXPECT_GT(g.certified_points, 0);
   EXPECT_FALSE(g.levels.empty());
+  // the CSV: one row a point, γ as computed where certified, empty (never "inf") where not
+  std::istringstream csv(contour_csv(g));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "alpha,kd,gamma,certified");
+  int rows = 0, certified = 0;
+  while (std::getline(csv, line)) {
+    EXPECT_EQ(line.find("inf"), std::string::npos) << line;
+    const double v = g.gamma[static_cast<std::size_t>(rows++)];
+    if (line.back() == '1') {
+      ++certified;
+      const std::size_t c2 = line.find(',', line.find(',') + 1);
+      EXPECT_NEAR(std::stod(line.substr(c2 + 1)), v, 1e-11 * v) << line;
+    } else {
+      EXPECT_NE(line.find(",,0"), std::string::npos) << line;
+      EXPECT_TRUE(std::isinf(v));
+    }
+  }
+  EXPECT_EQ(rows, a.n * k.n);
+  EXPECT_EQ(certified, g.certified_points);
 }
 
 int run(const std::string& args) {

@@ -115,6 +115,38 @@ TEST(Controller, OscillatorBankMatchesTheMatrixExponential) {
   EXPECT_LT(worst, 1e-12);
 }
 
+// A measurement that is not finite, or a finite one whose torque overflows (1e308 · Kp), is
+// refused with nullptr and leaves the controller exactly as it was: its next torque is the one a
+// twin that never saw the bad sample gives.
+TEST(Controller, RefusesNonFiniteMeasurementsAndOverflowUnchanged) {
+  const int n = 2, N = 3;
+  Gains g = bank_gains(n, N);
+  RepetitiveController ctl(g, constant_reference(n, 2.3), every(1e-3)), twin(g, constant_reference(n, 2.3), every(1e-3));
+  const std::vector<double> q0{0.12, 0.09}, qd0{0.3, -0.2}, q1{0.11, 0.1}, qd1{-0.1, 0.05};
+  ctl.update(q0.data(), qd0.data());
+  twin.update(q0.data(), qd0.data());
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  const std::vector<std::pair<std::vector<double>, std::vector<double>>> bad{
+      {{nan, 0.1}, qd0}, {q0, {0.0, inf}}, {{-inf, 0.1}, qd0}, {{1e308, 0.1}, qd0}, {q0, {-1e308, 1e308}}};
+  for (const auto& [q, qd] : bad) {
+    EXPECT_EQ(ctl.update(q.data(), qd.data()), nullptr) << q[0] << " " << qd[1];
+    EXPECT_EQ(ctl.samples(), 1);
+    EXPECT_EQ(ctl.z0(), twin.z0());
+    EXPECT_EQ(ctl.z(), twin.z());
+    EXPECT_EQ(ctl.zd(), twin.zd());
+  }
+  const double* u = ctl.update(q1.data(), qd1.data());
+  const double* v = twin.update(q1.data(), qd1.data());
+  ASSERT_NE(u, nullptr);
+  for (int i = 0; i < n; ++i) {
+    EXPECT_EQ(u[i], v[i]);
+    EXPECT_TRUE(std::isfinite(u[i]));
+  }
+  // the largest finite measurement that does not overflow is served: Kp 30 · 1e306 is finite
+  const std::vector<double> big{1e306, 0.1};
+  EXPECT_NE(ctl.update(big.data(), qd1.data()), nullptr);
+}
+
 TEST(Controller, ClampPidResetAndBadSampleTime) {
   const int n = 2;
   Gains g = bank_gains(n, 2);

@@ -223,6 +223,22 @@ TEST(DesignSession, FrontFromAFileOfTheSameCaseOnly) {
   write_file_atomic(dir + "/other.json", json{{"schema_version", 1}, {"points", {other}}}.dump());
   o.pareto_file = dir + "/other.json";
   expect_refused([&] { DesignSession s(c, o); }, "/points/0/gain_set/case");
+  // a γ that is not a positive number (a string, zero) is refused; null (no certificate) is served
+  for (const json& bad : {json("0.0145"), json(0), json(-1.0)}) {
+    json p = point;
+    p["gamma"] = bad;
+    write_file_atomic(dir + "/bad.json", json{{"schema_version", 1}, {"points", {p}}}.dump());
+    o.pareto_file = dir + "/bad.json";
+    expect_refused([&] { DesignSession s(c, o); }, "/points/0/gamma");
+  }
+  json uncertified = point;
+  uncertified["gamma"] = nullptr;
+  write_file_atomic(dir + "/null.json", json{{"schema_version", 1}, {"points", {uncertified}}}.dump());
+  o.pareto_file = dir + "/null.json";
+  {
+    DesignSession s(c, o);
+    EXPECT_TRUE(s.pareto()["points"][0]["gamma"].is_null());
+  }
   std::filesystem::remove_all(dir);
 }
 

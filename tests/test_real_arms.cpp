@@ -188,8 +188,11 @@ TEST(RealArms, Ur5AndPandaAtOneKilohertzAreDiagnosedInThePapersForm) {
     const std::string out = (dir / robot).string();
     const std::string joint = (dir / (std::string(robot) + "-joint.json")).string();
     write_file_atomic(joint, joint_case_doc(robot, BoundForm::Paper).dump(2));
+    // the advice printed as necessary only (--check-advice-seconds 0): following it to 1 MHz on
+    // these arms takes minutes (TheRateAdviceIsFollowedBeforeItIsPrinted follows it)
     const CliRun r = rcgain_cli(std::string("tune ") + joint + " --form paper --bounds " +
-                                    test::data_path(std::string("bounds/") + robot + ".paper.json") + " --no-plots --quiet --out " + out,
+                                    test::data_path(std::string("bounds/") + robot + ".paper.json") +
+                                    " --no-plots --quiet --check-advice-seconds 0 --out " + out,
                                 dir);
     EXPECT_EQ(r.code, 1) << robot << r.out << r.err;
     EXPECT_NE(r.out.find("(39) with the margin needs lambda_min(Kp) >= "), std::string::npos) << r.out;
@@ -208,7 +211,9 @@ TEST(RealArms, Ur5AndPandaAtOneKilohertzAreDiagnosedInThePapersForm) {
   }
   // the numbers: Kp's bound is 1.01 c1 and the rate is where the cap reaches it
   const Case c = joint_case("ur5", BoundForm::Paper);
-  const TuneResult r = tune(c, options_with_bounds(c, "ur5", BoundForm::Paper));
+  TuneOptions po = options_with_bounds(c, "ur5", BoundForm::Paper);
+  po.check_rate_remedy = false;
+  const TuneResult r = tune(c, po);
   ASSERT_FALSE(r.success);
   ASSERT_EQ(r.diagnosis.findings.size(), 1u);
   const Finding& f = r.diagnosis.findings[0];
@@ -289,6 +294,40 @@ TEST(RealArms, TheNormFormMovesBothArmsTowardTheirRate) {
     }
   }
   fs::remove_all(dir);
+}
+
+// Advice that holds when followed: the UR5 in joint coordinates at 1 kHz fails (39); the rate the
+// necessary conditions need is followed by tune itself before it is printed (tuned again there,
+// and at four times it while that fails), and the rate it reports as checked, tuned again here
+// independently, certifies and passes the sampled simulation.
+TEST(RealArms, TheRateAdviceIsFollowedBeforeItIsPrinted) {
+  const Case c = joint_case("ur5");
+  const TuneResult r = tune(c, options_with_bounds(c, "ur5"));
+  ASSERT_FALSE(r.success);
+  const Remedy* rate = nullptr;
+  for (const Remedy& m : r.diagnosis.remedies)
+    if (m.kind == "control-rate") rate = &m;
+  ASSERT_NE(rate, nullptr);
+  ASSERT_FALSE(rate->tried.empty());
+  EXPECT_DOUBLE_EQ(rate->tried.front(), rate->value);  // the necessary rate first, then 4x at a time
+  for (std::size_t k = 1; k < rate->tried.size(); ++k) EXPECT_NEAR(rate->tried[k], std::min(4 * rate->tried[k - 1], 1e6), 1e-6);
+  ASSERT_GT(rate->checked_rate, 0) << rate->text;
+  EXPECT_DOUBLE_EQ(rate->checked_rate, rate->tried.back());
+  EXPECT_NE(rate->text.find("checked: at "), std::string::npos) << rate->text;
+  EXPECT_NE(failure_diagnosis(r).find("checked: at "), std::string::npos);
+  EXPECT_TRUE(r.diagnosis.json()["remedies"].back().contains("followed")) << r.diagnosis.json().dump();
+  // followed independently: the case at the checked rate tunes, certifies and passes sampled
+  nlohmann::json doc = joint_case_doc("ur5");
+  doc["control"]["rate"] = rate->checked_rate;
+  const Case at = case_from_json(doc, "ur5-at-rate.json", test::data_path("cases"));
+  TuneOptions o = options_with_bounds(at, "ur5");
+  o.verify_agreement = false;
+  const TuneResult t = tune(at, o);
+  ASSERT_TRUE(t.success) << t.message;
+  EXPECT_TRUE(t.certificate.certified);
+  ASSERT_TRUE(t.verification);
+  EXPECT_DOUBLE_EQ(t.verification->control_rate, rate->checked_rate);
+  EXPECT_TRUE(t.verification->pass());
 }
 
 // The bundled arms in their cases' coordinates (inertia-scaled, docs/coordinates.md) at 1 kHz:

@@ -33,6 +33,20 @@ TEST(Tune, PaperDesignProblemByBothSolvers) {
   }
 }
 
+// A target every gain set meets (1e300) leaves only (40): the least λm{Kd} is min over α of
+// r40(α, 1200), found here by a dense scan; the γ constraint's scale must not break the solver.
+TEST(Tune, DesignForAHugeTargetIsTheLeastKdOfCondition40) {
+  DesignScalars d = reported_design();
+  double best = INFINITY;
+  for (int k = 0; k <= 200000; ++k) best = std::min(best, condition40_rhs(d, 0.05 + (20 - 0.05) * k / 200000.0, 1200));
+  for (const char* solver : {"ipopt", "nlopt"})
+    for (double target : {1e300, 1e10}) {
+      SolverSummary s = minimize_kd(d, 1200, target, 0.0, GainBox{}, solver);
+      ASSERT_TRUE(s.success) << solver << " " << target << ": " << s.status;
+      EXPECT_NEAR(s.x[1], best, 1e-5 * best) << solver << " " << target;
+    }
+}
+
 TEST(Tune, SmoothProblemSolversAgree) {
   DesignScalars d = reported_design();
   GainBox box;

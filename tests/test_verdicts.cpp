@@ -231,6 +231,28 @@ TEST(Verdicts, ADivergedRunReportsItsErrorsAsAbsent) {
   EXPECT_EQ(text.find("first 0.000e+00"), std::string::npos) << text;
 }
 
+TEST(Verdicts, AnL2RunThatDidNotCompleteHasNoRatio) {
+  L2Measurement m;
+  m.gamma = 0.01;
+  m.constants = "certified";
+  L2Experiment done{"sine 1 rad/s", "completed", 25.1, 2e-3, 1.0, 1e-4, 2e-3};
+  L2Experiment diverged{"sine 3 rad/s", "diverged", 25.1, 0, 0, 0, 0};
+  m.experiments = {diverged};
+  json j = l2_measurement_json(m);
+  EXPECT_TRUE(j["max_ratio"].is_null());
+  for (const char* k : {"y1_norm", "w_norm", "residual_norm", "ratio", "within_gamma"}) EXPECT_TRUE(j["experiments"][0][k].is_null()) << k;
+  std::string text = l2_measurement_text(m);
+  EXPECT_NE(text.find("sine 3 rad/s           diverged: no ratio"), std::string::npos) << text;
+  EXPECT_EQ(text.find("ratio 0.0000e+00"), std::string::npos) << text;
+  EXPECT_FALSE(m.ok());
+  // beside a completed run, the largest ratio is the completed one's
+  m.experiments = {done, diverged};
+  j = l2_measurement_json(m);
+  EXPECT_DOUBLE_EQ(j["max_ratio"].get<double>(), 2e-3);
+  EXPECT_DOUBLE_EQ(j["experiments"][0]["ratio"].get<double>(), 2e-3);
+  EXPECT_TRUE(j["experiments"][1]["ratio"].is_null());
+}
+
 TEST(Verdicts, AFailedTuningWhoseNecessaryConditionsHoldSaysWhatFailed) {
   // the closest attempt of a tuning whose necessary conditions all hold: the diagnosis names the
   // condition it misses and its failure in simulation, with their numbers

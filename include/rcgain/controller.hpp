@@ -39,6 +39,12 @@ class RepetitiveController {
 
   /// The torque for the measured q(t_j), q̇(t_j) (n values each); advances to t_{j+1}. The
   /// returned buffer is the controller's own (valid until the next call).
+  ///
+  /// Returns nullptr, and leaves the controller exactly as it was (states, time, last torque),
+  /// when a measurement is not finite or when the torque or the next state it would give is not
+  /// (a finite but huge measurement, 1e308, overflows): a NaN taken into the oscillator bank would
+  /// poison every later torque. What to do then (hold the last torque, stop the arm) is the
+  /// caller's decision; the next finite measurement is served as if the bad one never came.
   const double* update(const double* q, const double* qd) noexcept;
 
   /// States to rest (z0 = z_k = ż_k = 0), the next sample at t0.
@@ -72,6 +78,7 @@ class RepetitiveController {
   std::vector<double> limits_;
   std::vector<double> cos_, sin_over_, one_minus_cos_over2_, omega_sin_;  ///< per oscillator
   std::vector<double> z0_, z_, zd_, qr_, vr_, e_, ed_, raw_, u_, memory_;
+  std::vector<double> z0_next_, z_next_, zd_next_, raw_next_, memory_next_;  ///< an update before it is committed
 };
 
 /// A controller for a gain set written by rcgain tune (or a case file: its own gains), on the

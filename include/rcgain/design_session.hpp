@@ -10,8 +10,10 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -28,6 +30,13 @@ struct DesignSessionOptions {
   bool compute_pareto = true;    ///< without pareto_file: compute the front in the background
   ParetoOptions pareto;          ///< for that computation
   double sim_max_seconds = 5;    ///< wall-clock budget of one simulate() request
+};
+
+/// A valid request the session cannot carry out as things stand on the machine: save() when out_dir
+/// has become a file or cannot be written. `rcgain serve` answers it 409, not as a bad field (400)
+/// nor as a fault of the server (500).
+struct DesignStateError : std::runtime_error {
+  using std::runtime_error::runtime_error;
 };
 
 class DesignSession {
@@ -52,10 +61,25 @@ class DesignSession {
   /// {"alpha", "kp", "kd", "kD1", "name"?}: certifies and verifies the gains as tune does (all
   /// scenarios, the RK4 agreement run, the L2 gain measured against γ) and, only when certified
   /// and verified, writes out_dir/NAME.json (default "design_gains"; [A-Za-z0-9_-], at most 64)
-  /// atomically; returns {"status", "path"?, "message", "gain_set"}.
+  /// atomically; returns {"status", "path"?, "message", "gain_set"}. Throws DesignStateError when
+  /// the file cannot be written there.
   nlohmann::json save(const nlohmann::json& request) const;
   /// {"status": "off" | "running" | "ready" | "failed", "message", "points": [...]}.
   nlohmann::json pareto() const;
+
+  /// The JSON API as `rcgain serve` answers it: `route` is "info" or "pareto" (GET; `body`
+  /// ignored) or "contour", "certify", "simulate", "save" (POST; `body` the request's JSON text).
+  /// Returns the status and the JSON reply: 200 with the method's result; 400 with {"error"} for
+  /// a body that is not JSON or a bad field (the JSON pointer named); 409 for DesignStateError; 404
+  /// for another route; 500 only for a fault of rcgain's own. Never throws.
+  struct Reply {
+    int status = 200;
+    std::string json;
+  };
+  Reply answer(const std::string& route, const std::string& body) const;
+  /// The routes answer() serves: GET and POST.
+  static const std::vector<std::string>& get_routes();
+  static const std::vector<std::string>& post_routes();
 
  private:
   Gains gains_of(const nlohmann::json& request, const std::string& where, bool allow_name) const;

@@ -67,7 +67,12 @@ class Field {
 /// Escapes a key for use in a JSON pointer (RFC 6901: ~ → ~0, / → ~1).
 std::string pointer_escape(const std::string& key);
 
-/// Parses JSON text; syntax errors become InputError naming the file and the byte offset.
+/// The deepest nesting of arrays and objects a document may have: far deeper than any rcgain
+/// document (its deepest is 6 levels), far shallower than what overflows a recursive reader.
+inline constexpr int kMaxJsonDepth = 256;
+
+/// Parses JSON text; syntax errors become InputError naming the file and the byte offset; a
+/// document nested deeper than kMaxJsonDepth is refused as it is read.
 nlohmann::json parse_json(const std::string& text, const std::string& file);
 
 /// j as text (indent < 0: one line), every string that is not valid UTF-8 (a file name in another

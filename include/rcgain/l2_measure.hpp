@@ -55,7 +55,7 @@ struct L2Measurement {
   /// With the default sweep: the frozen-time linearisation's figure (l2_linearised.hpp), whose worst
   /// direction and frequency are also run as the experiment "worst direction".
   std::optional<LinearisedGain> linearised;
-  double max_ratio() const;
+  double max_ratio() const;  ///< over the runs that completed (0: none did; null in the JSON)
   /// Every run completed and, when γ is given, every ratio ≤ γ — a ratio above γ counts only once
   /// it is resolved (a numerically unresolved figure fails as unresolved, never as the theorem).
   bool ok() const;

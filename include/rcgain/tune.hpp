@@ -59,6 +59,13 @@ struct TuneOptions {
   std::string bounds_file;                   ///< its path (reported in the certificate)
   bool verify_agreement = true;
   bool diagnose_only = false;  ///< stop after the necessary conditions (TuneResult::diagnosis)
+  /// When the necessary conditions fail and a control rate would satisfy them: follow that advice
+  /// before it is printed (tune again at that rate, then at four times it up to 1 MHz, with the
+  /// same constants) and say in the remedy what happened (Remedy::checked_rate, check).
+  bool check_rate_remedy = true;
+  /// The wall-clock budget for following it, s (each simulation of the tunes it runs gets what is
+  /// left of it; a rate not reached within it is reported as not followed).
+  double remedy_check_seconds = 120;
   /// A lower end on α above the box's (tune raises it when the γ-optimal α leaves the tracking
   /// unconverged within the run; 0: the box's).
   double alpha_floor = 0;
@@ -100,6 +107,7 @@ struct TuneSetup {
   double torque_margin = 0.01;
   std::vector<std::string> gain_caps;
   Diagnosis diagnosis;
+  double max_wall_seconds = 600;  ///< of each simulation of the tuning and its verification
   /// An empty result carrying the torque limits, the diagnosis and the gain caps.
   TuneResult result() const;
   /// The certificate of `g` against these constants, with ‖q̇d‖, ‖q̈d‖ and the bounds file named.
@@ -109,7 +117,9 @@ struct TuneSetup {
   VerifyOptions verify_options(const Certificate& cert) const;
 };
 
-TuneSetup tune_setup(const Case& c, const TuneOptions& options);
+/// `same_constants`: a setup of the same case and constants options (another control rate or α
+/// floor) whose constants, ‖q̇d‖ and ‖q̈d‖ are taken instead of certified again.
+TuneSetup tune_setup(const Case& c, const TuneOptions& options, const TuneSetup* same_constants = nullptr);
 
 /// The torque-constrained γ minimum: Ipopt on the smooth problem with linear torque cuts refined by
 /// simulation (Kelley's cutting planes, see above). Returns x = (α, λm{Kp}, λm{Kd}[, Kp_i, Kd_i]) of

@@ -61,8 +61,14 @@ struct Finding {
 struct Remedy {
   std::string kind;  ///< "speed-scale", "amplitude-scale", "torque-limit", "start-on-trajectory", "control-rate"
   int joint = -1;
-  double value = 0;  ///< the factor (≤ 1), or the torque limit in N m
+  double value = 0;  ///< the factor (≤ 1), the torque limit in N m, or the control rate in Hz
   std::string text;
+  /// A control rate followed by tune before it was printed (tune.hpp, TuneOptions::check_rate_remedy):
+  /// the rates tuned at, the first at which tune succeeded (0: none, the rate is only necessary),
+  /// and what happened, in words (also appended to `text`). Empty when not followed.
+  std::vector<double> tried;
+  double checked_rate = 0;
+  std::string check;
 };
 
 struct Diagnosis {

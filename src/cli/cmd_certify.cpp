@@ -94,7 +94,7 @@ void add_contour(CLI::App& app, int& exit_code) {
   sub->add_option("--kd", o->kd, "lambda_min(Kd) grid LO:HI:N")->required();
   sub->add_option("--kp", o->kp, "lambda_min(Kp) (default: the case's)")->check(positive_number());
   sub->add_option("--constants", o->constants, "certified (default) or reported");
-  sub->add_option("--csv", o->csv, "write alpha,kd,gamma rows here");
+  sub->add_option("--csv", o->csv, "write alpha,kd,gamma,certified rows here (gamma empty where not certified)");
   sub->add_option("--json", o->json, "write the grid as JSON here ('-' for stdout)");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
   add_bounds_source(sub, o->bounds);

@@ -1,4 +1,6 @@
 // rcgain dynamics --robot FILE --q v1,... [--qd v1,...] [--json OUT]
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 
@@ -33,6 +35,10 @@ void run_dynamics(const DynamicsOptions& o) {
   std::vector<double> M = mass_matrix(model, data, q.data());
   std::vector<double> cqd = coriolis_times_qd(model, data, q.data(), qd.data());
   std::vector<double> g = gravity_torque(model, data, q.data());
+  // a state this large overflows (C(q, qd)qd is quadratic in qd): refused, never printed as inf or nan
+  auto finite = [](const std::vector<double>& v) { return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); }); };
+  if (!finite(M) || !finite(g)) throw InputError("", "--q", "M(q) or g(q) is not finite at this q (outside double range)");
+  if (!finite(cqd)) throw InputError("", "--qd", "C(q, qd)qd is not finite at this qd: it overflows double range");
 
   nlohmann::json j;
   j["robot"] = robot.name;

@@ -1,15 +1,14 @@
 // rcgain serve [CASE] [--port P] [--out DIR] [--pareto FILE | --no-pareto] [--margin M]
 //   [--torque-margin M] [--constants certified|reported] [--bounds FILE | --tol T --max-seconds S]
 //   [--quiet]
-// The design page: an HTTP server (Debian's cpp-httplib, loaded at run time: http_server.hpp)
-// bound to 127.0.0.1 serving the page
-// (src/web/), its charting library (Plotly, installed from npm into tools/web/ by tools/setup.sh:
-// no CDN, works offline) and a JSON API over DesignSession (design_session.hpp):
+// The design page: an HTTP server (Boost.Beast, in the module rcgain_http.so loaded at run time:
+// http_server.hpp) bound to 127.0.0.1 serving the page (src/web/), its charting library (Plotly,
+// installed from npm into tools/web/ by tools/setup.sh: no CDN, works offline) and the JSON API of
+// DesignSession::answer (design_session.hpp):
 //   GET  /api/info, GET /api/pareto, POST /api/contour, /api/certify, /api/simulate, /api/save.
-// Requests from anything but the loopback interface are refused (403), as are requests whose Host
-// or Origin is not this server (DNS rebinding, cross-site pages) and POSTs that are not JSON
-// (415: a cross-site form cannot send application/json without a preflight this server never
-// answers). Bodies are limited to 64 KiB; bad fields are 400 with the JSON pointer.
+// The transport refuses what is not for this page (http_server.cpp: other hosts and origins,
+// non-JSON POSTs, heads over 16 KiB, bodies over 64 KiB, requests slower than 5 s); the API answers
+// bad fields 400 with the JSON pointer.
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -40,19 +39,6 @@ struct ServeCliOptions : DesignCommandOptions {
   int port = 8050;
   bool no_pareto = false;
 };
-
-/// A route's reply: the session's JSON, or its exception as 400 (bad field, with the JSON
-/// pointer) or 500.
-template <class F>
-HttpReply answer(F&& f) {
-  try {
-    return {200, dump_json(f())};
-  } catch (const InputError& e) {
-    return {400, dump_json(nlohmann::json{{"error", e.what()}})};
-  } catch (const std::exception& e) {
-    return {500, dump_json(nlohmann::json{{"error", std::string("internal error: ") + e.what()}})};
-  }
-}
 
 }  // namespace
 
@@ -97,17 +83,18 @@ void add_serve(CLI::App& app, int& exit_code) {
     HttpSite site;
     site.port = o->port;
     site.assets = std::move(assets);
-    site.gets.emplace_back("/api/info", [&session] { return answer([&] { return session.info(); }); });
-    site.gets.emplace_back("/api/pareto", [&session] { return answer([&] { return session.pareto(); }); });
-    auto post = [&](const std::string& path, nlohmann::json (DesignSession::*fn)(const nlohmann::json&) const) {
-      site.posts.emplace_back(path, [&session, fn, path](const std::string& body) {
-        return answer([&] { return (session.*fn)(parse_json(body, "<" + path.substr(5) + " request>")); });
+    // the JSON API (DesignSession::answer: 400 with the JSON pointer for a bad field, 409 when
+    // --out cannot be written, 500 only for rcgain's own faults)
+    for (const std::string& r : DesignSession::get_routes())
+      site.gets.emplace_back("/api/" + r, [&session, r] {
+        const DesignSession::Reply a = session.answer(r, "");
+        return HttpReply{a.status, a.json};
       });
-    };
-    post("/api/contour", &DesignSession::contour);
-    post("/api/certify", &DesignSession::certify);
-    post("/api/simulate", &DesignSession::simulate);
-    post("/api/save", &DesignSession::save);
+    for (const std::string& r : DesignSession::post_routes())
+      site.posts.emplace_back("/api/" + r, [&session, r](const std::string& body) {
+        const DesignSession::Reply a = session.answer(r, body);
+        return HttpReply{a.status, a.json};
+      });
     const std::string name = session.info()["case"].get<std::string>();
     site.on_bound = [&name](int port) {
       std::printf("rcgain serve: http://127.0.0.1:%d/ (%s; Ctrl-C stops)\n", port, name.c_str());

@@ -22,6 +22,7 @@ struct TuneCliOptions : DesignCommandOptions {
   double target_gamma = 0, kp = 0;
   bool diagonal = false, no_plots = false;
   std::vector<double> betas;
+  double check_advice_seconds = 120;
 };
 
 /// The table of a coordinate search, one line per β.
@@ -88,6 +89,11 @@ void add_tune(CLI::App& app, int& exit_code) {
       ->check(positive_number());
   sub->add_option("--kp", o->kp, "with --target-gamma: lambda_min(Kp) (default: the case's)")->check(positive_number());
   sub->add_flag("--no-plots", o->no_plots, "skip the contour and simulation figures");
+  sub->add_option("--check-advice-seconds", o->check_advice_seconds,
+                  "when tuning fails and a control rate would meet the necessary conditions: follow that advice (tune "
+                  "again at the rate, then at 4 times it up to 1 MHz) within this many seconds before printing it "
+                  "(default 120; 0: print it as necessary only)")
+      ->check(in_range(0.0, 86400.0));
   sub->add_option("--beta", o->betas,
                   "search the coordinates S_ii = M_ii(q_d(0))^(-beta/2) over these beta in [0, 1] (comma-separated): the "
                   "constants of each S M S are certified (--tol, default 1e-3; --max-seconds shared, default 30 s per "
@@ -99,6 +105,7 @@ void add_tune(CLI::App& app, int& exit_code) {
     Case c = read_design_case(*o, to);
     to.solver = o->solver;
     to.diagonal = o->diagonal;
+    to.remedy_check_seconds = o->check_advice_seconds;
     if (o->target_gamma > 0) to.target_gamma = o->target_gamma;
     if (o->kp > 0) to.kp = o->kp;
     const bool show = progress_enabled(o->quiet);

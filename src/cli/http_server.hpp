@@ -1,11 +1,10 @@
 // The interface between `rcgain serve` and the HTTP transport it loads at run time
-// (http_server.cpp, built as the module rcgain_http.so).
+// (http_server.cpp, Boost.Beast, built as the module rcgain_http.so).
 //
-// Why a module: Debian's cpp-httplib is a shared library built with OpenSSL, zlib and Brotli, and
-// linking it into the rcgain executable made every rcgain process load and relocate those six
-// libraries: about 5 ms of start-up on the benchmark machine (perf stat of an empty program with
-// and without them), a tenth of the 50 ms a whole `rcgain simulate` of the paper case may take
-// (issue 16). Only `serve` needs them, so only `serve` loads them (load_http_server).
+// Why a module: only `serve` needs a network server, its I/O thread and its thread pool; the other
+// commands neither link nor load any of it, and the transport can be rebuilt or replaced without
+// touching the CLI (it was Debian's cpp-httplib, which links OpenSSL, zlib and Brotli: about 5 ms
+// of start-up for every rcgain process when linked in).
 //
 // The module is pure transport: it knows nothing of rcgain's types. Routes are std::functions
 // returning a status and a JSON body; exceptions are turned into replies on rcgain's side.
@@ -38,8 +37,10 @@ struct HttpSite {
   std::function<void(int)> on_bound;
 };
 
-/// The module's entry point: binds 127.0.0.1 and serves until SIGINT or SIGTERM. Returns 0 when
-/// stopped, 1 when the port cannot be bound.
+/// The module's entry point: binds 127.0.0.1 and serves until SIGINT or SIGTERM, which end it
+/// within a second whatever the clients do. Returns 0 when stopped, 1 when the port cannot be
+/// bound. A route still computing at the stop is not waited for beyond half a second: the process
+/// then ends there (exit status 0), since the route holds the caller's objects.
 using HttpServeFn = int (*)(const HttpSite*);
 inline constexpr const char* kHttpServeSymbol = "rcgain_http_serve";
 

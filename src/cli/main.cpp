@@ -1,10 +1,31 @@
 // rcgain: tune and certify the gains of a passivity-based repetitive controller (Kasac et al. 2008).
+#include <filesystem>
 #include <iostream>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
 #include "cli_common.hpp"
 #include "rcgain/error.hpp"
+
+namespace {
+
+/// After a parse error: an argument like "-case.json" was taken for an option. Says how to name
+/// such a file when one exists by that name or the argument looks like an input file.
+void hint_dash_file_names(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--") break;
+    if (a.size() < 2 || a[0] != '-' || a[1] == '-') continue;
+    std::error_code ec;
+    const bool looks_like_file = std::filesystem::exists(a, ec) || a.find(".json") != std::string::npos || a.find(".urdf") != std::string::npos;
+    if (looks_like_file)
+      std::cerr << "rcgain: '" << a.substr(0, 60) << "' was read as an option; name a file that begins with '-' as ./"
+                << a.substr(0, 60) << " (or put -- before it)\n";
+  }
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace rcgain::cli;
@@ -40,9 +61,11 @@ int main(int argc, char** argv) {
       return kBadInput;
     }
     app.exit(e);
+    hint_dash_file_names(argc, argv);
     return kBadInput;
   } catch (const CLI::ParseError& e) {
     app.exit(e);
+    hint_dash_file_names(argc, argv);
     return kBadInput;
   } catch (const rcgain::InputError& e) {
     std::cerr << "rcgain: error: " << e.what() << "\n";

@@ -96,7 +96,7 @@ async function simulate() {
     const why = s.scenarios.filter((x) => x.status !== "completed").map((x) => x.name + " " + x.status + (x.message ? ": " + x.message : ""));
     $("sim-status").textContent = (s.completed ? "completed" : "did not complete: " + why.join("; ") + "; the plots end where the run ended") +
       ` (${s.controller}, ${s.scenarios.length} scenario(s), ${fmt(s.seconds, 2)} s)` + (s.torques_within_limits ? "" : "; a torque limit is exceeded");
-    $("sim-error").textContent = fmt(s.final_period_max_error, 4) + " rad";
+    $("sim-error").textContent = s.final_period_max_error === null ? "not measured (the run did not complete)" : fmt(s.final_period_max_error, 4) + " rad";
     $("sim-error").dataset.value = s.final_period_max_error === null ? "" : String(s.final_period_max_error);
     const frac = s.scenarios[0].torque_fraction.map((f, i) => (f === null ? "–" : f.toFixed(3)));
     $("sim-torque").textContent = frac.join(", ");
