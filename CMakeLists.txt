@@ -89,6 +89,8 @@ add_library(rcgain
   src/optimize.cpp
   src/module_loader.cpp
   src/tune.cpp
+  src/tune_report.cpp
+  src/tune_cuts.cpp
   src/tune_coordinates.cpp
   src/pareto.cpp
   src/design_session.cpp

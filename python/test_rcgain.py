@@ -87,7 +87,7 @@ try:
 except ValueError as e:
     assert "/joints/0/link/inertia" in str(e) and "triangle inequality" in str(e), str(e)
 
-# --- issue 13: cases built in code, the controller class, verify at a rate ---
+# --- cases built in code, the controller class, verify at a rate ---
 import json
 with open(case) as f:
     doc = json.load(f)
@@ -143,7 +143,7 @@ for badt in (0.0, -1.0, float("nan")):
         raise SystemExit("sample_time %r accepted" % badt)
     except ValueError as e:
         assert "sample_time" in str(e)
-# the paper's gains diverge under a 1 kHz controller and hold at 4 kHz (issue 13)
+# the paper's gains diverge under a 1 kHz controller and hold at 4 kHz
 s1 = rcgain.simulate(doc, rate=1000)
 assert s1["status"] == "diverged" and "unstable at this rate" in s1["message"], s1["message"]
 s4 = rcgain.simulate(doc, rate=4000)
@@ -154,7 +154,7 @@ v0 = rcgain.verify(doc, rate=0, agreement=False, constants="reported")
 assert v0["timing"] == "continuous"
 l2 = v0["l2_gain_measured"]
 assert l2["ok"] and 0 < l2["max_ratio"] < l2["gamma"] and abs(l2["gamma"] - c["gamma"]) < 1e-15, l2
-# the README's sweep: alpha at fixed Kp, Kd; gamma and the verdict at 1 kHz
+# docs/library.md's sweep: alpha at fixed Kp, Kd; gamma and the verdict at 1 kHz
 sweep = json.loads(json.dumps(doc))
 sweep["gains"].update({"Kp": 2800, "Kd": 120, "kD1": 18})
 got = []

@@ -1572,7 +1572,7 @@ BoundsReport compute_bounds(const Robot& robot, const BoundsOptions& options) {
     names.pop_back();
   }
   const int threads = thread_count(options);
-  // One budget for the whole call (issue 10): every search is set up first, then the searches
+  // One budget for the whole call: every search is set up first, then the searches
   // share what is left; a search stopped by it keeps a sound bound (complete = false).
   if (robot.dof() <= 4 && threads > 1) {
     // Small robots: each search is cheap per box, so run the constants side by side, one thread

@@ -1,7 +1,7 @@
 // rcgain's run-time modules: shared objects that only some commands need, loaded (dlopen) on
 // first use so that every other rcgain process starts without their dependencies.
 //   rcgain_ipopt.so  Ipopt and its chain (MUMPS, SCOTCH, LAPACK, gfortran): solve_ipopt (tune,
-//                    pareto). About 3 ms of every process's start-up when linked (issue 16).
+//                    pareto). About 3 ms of every process's start-up when linked.
 //   rcgain_http.so   cpp-httplib with OpenSSL, zlib, Brotli: rcgain serve (src/cli/http_server.hpp).
 // Internal to the library: not installed, not part of the API.
 #pragma once

@@ -16,7 +16,7 @@ void validate_inertial(const LinkInertial& l, const std::string& joint, const st
   for (double v : vals)
     if (!std::isfinite(v)) throw InputError(file, pointer, "mass, com and inertia must be finite numbers");
   if (l.mass < 0) throw InputError(file, pointer + "/mass", "mass must be >= 0");
-  // beyond these no arm exists, and the dynamics of such numbers overflow into inf (issue 14)
+  // beyond these no arm exists, and the dynamics of such numbers overflow into inf
   if (l.mass > kMaxMass) throw InputError(file, pointer + "/mass", "mass above 1e6 kg is not a robot link");
   if (std::fabs(l.com.x) > kMaxLength || std::fabs(l.com.y) > kMaxLength || std::fabs(l.com.z) > kMaxLength)
     throw InputError(file, pointer + "/com", "a centre of mass beyond 1e3 m is not a robot link");

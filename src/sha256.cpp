@@ -4,7 +4,7 @@
 // Written here rather than taken from OpenSSL's libcrypto: linking libcrypto (4.5 MB) cost every
 // rcgain process about 3 ms of start-up on the benchmark machine (loading and relocating it,
 // measured with perf stat on an empty program linked with and without it), a tenth of the 50 ms
-// a whole `rcgain simulate` of the paper case may take (issue 16); hashing a case file is a few
+// a whole `rcgain simulate` of the paper case may take; hashing a case file is a few
 // microseconds either way. tests/test_sha256.cpp checks it against FIPS 180-2's examples and
 // against OpenSSL's EVP_sha256 on random messages of every length around the block boundaries.
 #include <array>

@@ -258,7 +258,7 @@ bool within_limit(const std::vector<double>& x, double limit) {
 /// unchanged), and adds the free rotation e^{τA}x_b(t0) in closed form: the oscillators' phase
 /// no longer costs steps (with the bank in the error norm as it stood, ż of harmonics 11 and 12
 /// set 58 % of the paper case's steps). Unlike a Lawson frame e^{−Aτ} rotating the whole bank
-/// (tried in session 17: more steps), σ stays in physical coordinates and obeys the bank's own
+/// (tried: it took more steps), σ stays in physical coordinates and obeys the bank's own
 /// equation, so the right-hand side of (robot, σ) is the original one evaluated on σ, except
 /// that the law's memory Σ Qk ż_k also takes the free part Σ Qk ż_k,free(τ)
 /// (ClosedLoopRhs::set_shift).

@@ -408,7 +408,7 @@ TrigMaxSummary max_abs_over_torus(const std::vector<TrigPoly>& functions, int n_
     std::fill(s.at.begin(), s.at.end(), 0.0);
     for (int l = 0; l < f.d; ++l) s.at[f.vars[l]] = x[l];
   };
-  // One queue for the whole family (issue 11): the box with the largest bound of any polynomial is
+  // One queue for the whole family: the box with the largest bound of any polynomial is
   // refined next, so the certified maximum falls as fast as it can and a search stopped by the
   // time limit is as tight as it can be everywhere, instead of finishing one polynomial after
   // another while the rest keep their first bound. Boxes of a polynomial whose bound falls below

@@ -15,6 +15,7 @@
 #include "rcgain/error.hpp"
 #include "rcgain/gainset.hpp"
 #include "rcgain/simulate.hpp"
+#include "tune_cuts.hpp"
 
 namespace rcgain {
 
@@ -217,89 +218,6 @@ Gains gains_from(const Gains& base, const std::vector<double>& x, double kc1, do
   g.kD1 = (1 + margin) * x[0] * kc1;
   return g;
 }
-
-TorqueCut torque_cut(const Gains& g, int joint, double e, const double* ed, int n, double memory, double limit) {
-  const double w = damping_weight(g, joint);
-  return {joint, w * e, w * ed[joint], damping_norm(g, n, ed), memory, limit};
-}
-
-std::vector<TorqueCut> initial_torque_cuts(const Case& c, const CaseSimulation& cs, double tm) {
-  const int n = c.robot.dof();
-  std::vector<TorqueCut> cuts;
-  for (const Scenario& sc : cs.scenarios) {
-    std::vector<double> qr(n), vr(n);
-    c.reference.eval(0.0, qr.data(), vr.data(), static_cast<double*>(nullptr));
-    std::vector<double> ed(n);
-    for (int i = 0; i < n; ++i) ed[i] = sc.qd0[i] - vr[i];
-    for (int i = 0; i < n; ++i)
-      if (std::isfinite(cs.loop.torque_limits[i]))
-        cuts.push_back(torque_cut(cs.loop.gains, i, sc.q0[i] - qr[i], ed.data(), n, 0.0, 0.995 * (1 - tm) * cs.loop.torque_limits[i]));
-  }
-  return cuts;
-}
-
-namespace {
-
-struct TorqueCheck {
-  bool ok = true;
-  std::vector<double> peak;
-  std::vector<SimulationResult> runs;
-};
-
-TorqueCheck check_torques(const CaseSimulation& cs, const Gains& g, double tm) {
-  TorqueCheck t;
-  ClosedLoop L = cs.loop;
-  L.gains = g;
-  const int n = static_cast<int>(L.torque_limits.size());
-  t.peak.assign(n, 0.0);
-  SimulationOptions o = cs.options;
-  o.controller = ControllerKind::RC;
-  std::vector<BatchJob> jobs;
-  for (const Scenario& sc : cs.scenarios) jobs.push_back({std::nullopt, sc, o});
-  BatchOptions keep;
-  keep.keep_samples = true;  // the cuts are taken at the largest sampled torques as well
-  for (SimulationResult& r : simulate_batch(L, jobs, o, keep)) {
-    if (!r.ok() || !torque_violations(r, L.torque_limits, tm).empty()) t.ok = false;
-    for (int i = 0; i < n; ++i) t.peak[i] = std::max(t.peak[i], r.peak_torque[i]);
-    t.runs.push_back(std::move(r));
-  }
-  return t;
-}
-
-/// Cuts at the largest torques of each joint that comes near its limit: its true peak, then up to
-/// 3 more of the largest samples, at least a tenth of a period apart.
-void add_cuts(const TorqueCheck& t, const Gains& g, const std::vector<double>& limits, double tm, double period,
-              std::vector<TorqueCut>& cuts) {
-  const int n = static_cast<int>(limits.size());
-  for (const SimulationResult& r : t.runs)
-    for (int i = 0; i < n; ++i) {
-      const double lim = (1 - tm) * limits[i];
-      if (!std::isfinite(lim) || r.peak_torque[i] < 0.8 * lim) continue;
-      std::vector<std::size_t> order(r.t.size());
-      for (std::size_t s = 0; s < order.size(); ++s) order[s] = s;
-      std::sort(order.begin(), order.end(), [&](auto a, auto b) { return std::fabs(r.u[a][i]) > std::fabs(r.u[b][i]); });
-      std::vector<double> taken;
-      // first the true peak (maximised within its integration step), then the largest samples
-      if (!r.peak_error.empty()) {
-        taken.push_back(r.peak_torque_time[i]);
-        cuts.push_back(torque_cut(g, i, r.peak_error[i][i], r.peak_error_rate[i].data(), n, r.peak_memory[i][i], 0.995 * lim));
-      }
-      for (std::size_t s : order) {
-        if (taken.size() >= 4 || std::fabs(r.u[s][i]) < 0.8 * lim) break;
-        bool far = true;
-        for (double tt : taken) far = far && std::fabs(tt - r.t[s]) > 0.1 * period;
-        if (!far) continue;
-        taken.push_back(r.t[s]);
-        std::vector<double> ed(n);
-        for (int k = 0; k < n; ++k) ed[k] = r.error_rate[s][k];
-        // aim half a percent inside the limit: the frozen-state cut misses how the trajectory
-        // itself moves with the gains, and undershooting the limit ends the loop sooner
-        cuts.push_back(torque_cut(g, i, r.error[s][i], ed.data(), n, r.u_memory[s][i], 0.995 * lim));
-      }
-    }
-}
-
-}  // namespace
 
 std::pair<double, double> rate_gain_caps(double rate, double mu, double margin) {
   const double T = 1 / rate;
@@ -730,55 +648,6 @@ TuneResult tune(const Case& c, const TuneOptions& options) {
   r.alpha_floors = std::move(tried);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
-}
-
-std::string failure_diagnosis(const TuneResult& r) {
-  if (r.diagnosis.infeasible()) return r.diagnosis.text();
-  std::string s = "  every necessary condition holds, so none of them is what failed";
-  if (!r.have_attempt) return s + "; no gain set was tried\n";
-  char head[200];
-  std::snprintf(head, sizeof head, "; the closest attempt (alpha %.6g, lambda_min(Kp_x) %.6g, lambda_min(Kd_x) %.6g):\n",
-                r.certificate.gains.alpha, r.certificate.gains.kp, r.certificate.gains.kd);
-  s += head;
-  if (!r.certificate.certified) s += "    - " + certification_check(r.certificate).failing + "\n";
-  if (r.verification) {
-    const std::string f = r.verification->simulation_failure();
-    s += "    - in simulation: " + (f.empty() ? std::string("passes") : f) + "\n";
-    if (r.verification->control_rate > 0 && r.verification->velocity_loop_min_rate > 0) {
-      char buf[200];
-      std::snprintf(buf, sizeof buf, "    - sampled at %.5g Hz: max Kd_x T / (2 mu_x) = %.3g (the velocity loop needs < 1)\n",
-                    r.verification->control_rate, r.verification->velocity_loop_min_rate / r.verification->control_rate);
-      s += buf;
-    }
-  }
-  return s;
-}
-
-nlohmann::json gainset_json(const Case& c, const TuneResult& r) {
-  nlohmann::json j;
-  j["schema_version"] = 1;
-  j["case"] = std::filesystem::absolute(c.file).lexically_normal().string();  // verify reads it from anywhere
-  j["gains"] = gains_json(r.gains);
-  j["certificate"] = certificate_json(c, r.certificate);
-  j["solver"] = {{"name", r.solver.solver},
-                 {"status", r.solver.status},
-                 {"iterations", r.solver.iterations},
-                 {"outer_iterations", r.outer_iterations},
-                 {"seconds", r.solver.seconds}};
-  nlohmann::json v = r.verification ? verify_json(*r.verification) : nlohmann::json::object();
-  nlohmann::json lim = nlohmann::json::array();
-  for (double l : r.torque_limits) lim.push_back(std::isfinite(l) ? nlohmann::json(l) : nlohmann::json(nullptr));
-  v["torque_limits"] = lim;
-  j["verification"] = v;
-  j["seconds"] = r.seconds;
-  // a failed run writes its closest attempt so a user can see it, marked as such
-  j["status"] = r.success ? "certified" : "failed";
-  if (!r.success) j["message"] = r.message;
-  j["diagnosis"] = r.diagnosis.json();
-  j["gain_limits"] = r.gain_caps;
-  j["at_box"] = r.at_box;
-  j["alpha_floors"] = r.alpha_floors;  // lower ends on alpha tried after the tracking criterion was missed
-  return j;
 }
 
 }  // namespace rcgain

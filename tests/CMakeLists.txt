@@ -62,7 +62,7 @@ endif()
 # some parameters, so names changed from build to build and ctest's cost data never matched).
 gtest_discover_tests(rcgain_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 
-# The soundness campaign (issue 10): random DH and URDF robots, certified bounds against KDL and
+# The soundness campaign: random DH and URDF robots, certified bounds against KDL and
 # dense sampling. A short run here; tools/soundness-campaign.sh runs it at scale.
 add_executable(rcgain_soundness soundness_campaign.cpp)
 target_compile_options(rcgain_soundness PRIVATE ${RCGAIN_WARNINGS})
@@ -95,7 +95,7 @@ gtest_discover_tests(rcgain_controller_alloc DISCOVERY_TIMEOUT 60 NO_PRETTY_VALU
 add_test(NAME example_embed_controller COMMAND embed_controller ${PROJECT_SOURCE_DIR}/data/cases/puma560.json 63)
 set_tests_properties(example_embed_controller PROPERTIES PASS_REGULAR_EXPRESSION "period 6: max \\|q - q_d\\| = [0-9.]+e-0[3-9]")
 
-# The design page in a real browser (issue 15): Debian's chromium driven by playwright-core from
+# The design page in a real browser: Debian's chromium driven by playwright-core from
 # npm (tools/setup.sh installs both); exit 77 (skipped, with a message) where neither can be had.
 # tools/make_design_screenshot.sh runs the same test to refresh reports/figures/design-page.png.
 find_program(NODE_EXECUTABLE node)

@@ -1,4 +1,4 @@
-// The property-based soundness campaign (issue 10): random DH robots (standard and modified DH,
+// The property-based soundness campaign: random DH robots (standard and modified DH,
 // motors, payload ranges) and random URDF robots (axes and frames drawn near ±x, ±y, ±z on
 // purpose, fixed links merged), n = 2..7. For each robot:
 //   1. the double-precision model against KDL's, built independently (KDL::Frame::DH /

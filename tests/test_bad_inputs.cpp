@@ -1,4 +1,4 @@
-// The bad-input suite (issue 14): tests/bad_inputs/cases.json lists malformed robots (JSON and
+// The bad-input suite: tests/bad_inputs/cases.json lists malformed robots (JSON and
 // URDF), cases, references, gain sets, options of every subcommand and unwritable outputs. Each
 // entry is a base file from data/ (or none) with mutations (JSON pointers set or removed, a text
 // replacement, or a raw text), the command line, and what must come back: the exit code, the

@@ -68,7 +68,7 @@ BoundsReport* PaperBounds::report = nullptr;
 
 TEST_F(PaperBounds, GravityConstant) {
   expect_closed_form("kg", 3 * g0 * (A + B));
-  EXPECT_NEAR(report->get("kg").bound, 214.655, 5e-4);  // PAPER.md: the paper's 214.65
+  EXPECT_NEAR(report->get("kg").bound, 214.655, 5e-4);  // docs/method.md: the paper's 214.65
 }
 TEST_F(PaperBounds, InertiaDerivativeConstant) { expect_closed_form("kM", 9 * (a + b + c)); }
 TEST_F(PaperBounds, ChristoffelConstant) { expect_closed_form("kc1", 4.5 * (a + b + c)); }
@@ -76,7 +76,7 @@ TEST_F(PaperBounds, ChristoffelDerivativeConstant) { expect_closed_form("kc2", 2
 TEST_F(PaperBounds, LargestEigenvalue) { expect_closed_form("lambda_max_M", std::max(I1 + a + b + c, planar_lambda_max_at_zero())); }
 
 TEST_F(PaperBounds, PaperReportsFourTimesTheTrueChristoffelMaxima) {
-  // PAPER.md: the reported kc1 = 63.86 and kc2 = 383.20 are four times the true maxima.
+  // docs/method.md: the reported kc1 = 63.86 and kc2 = 383.20 are four times the true maxima.
   EXPECT_NEAR(63.86 / report->get("kc1").bound, 4.0, 1e-3);
   EXPECT_NEAR(383.20 / report->get("kc2").bound, 4.0, 1e-3);
 }

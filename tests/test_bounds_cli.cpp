@@ -1,4 +1,4 @@
-// Issue 11: a time limit is not an error (bounds writes its JSON and exits 3), bounds files feed
+// A time limit is not an error (bounds writes its JSON and exits 3), bounds files feed
 // certify, design and tune (--bounds FILE, checked against the robot's SHA-256), outputs are
 // checked writable before any work.
 #include <filesystem>

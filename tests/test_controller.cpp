@@ -1,5 +1,5 @@
 // The sampled controller class (controller.hpp), the sampled-data simulation and verification
-// at a control rate (issue 13).
+// at a control rate.
 #include <cmath>
 #include <filesystem>
 #include <complex>
@@ -212,7 +212,7 @@ TEST(SampledData, ConvergesToTheContinuousLoopAtFirstOrder) {
 }
 
 // The paper's gains at 1 kHz: Kd T / λmin(M) ≈ 7 on the path, the sampled velocity loop is
-// unstable (the issue's measurement: divergence within 6 ms); at 4 kHz (≈ 1.8) it holds.
+// unstable (measured: divergence within 6 ms); at 4 kHz (≈ 1.8) it holds.
 TEST(SampledData, PaperGainsDivergeAt1kHzWithAClearStatus) {
   PaperLoop p;
   SimulationResult s = p.run(1000, 1.0);

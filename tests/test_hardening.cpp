@@ -1,4 +1,4 @@
-// Issue 14 (hardening), the parts done so far: no user text is ever run by a shell.
+// Hardening: no user text is ever run by a shell.
 #include <algorithm>
 #include <chrono>
 #include <filesystem>

@@ -1,4 +1,4 @@
-// Real arms end to end (issue 12): the bundled cases tune or fail with a diagnosis whose numbers
+// Real arms end to end: the bundled cases tune or fail with a diagnosis whose numbers
 // are checked against the certificate code (random admissible gain sets) and against tune itself
 // (the remedy it proposes makes the case tunable); the control rate caps the gains.
 #include <algorithm>

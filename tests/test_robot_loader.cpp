@@ -290,7 +290,7 @@ const BadUrdf kBadUrdf[] = {
      "/robot/joint[@name=", "branching tree"},
     {"gravity", "<rcgain gravity=\"0 0 -9.8\"/>", "<rcgain gravity=\"0 0\"/>", "/robot/rcgain/@gravity", "three finite numbers"},
     // urdfdom drops an <inertial> whose mass it cannot read (the link would load massless) and
-    // takes a negative effort: both are refused against the XML itself (issue 10, item 2)
+    // takes a negative effort: both are refused against the XML itself
     {"mass not a number", "<mass value=\"17.4\"/>", "<mass value=\"heavy\"/>",
      "/robot/link[@name='link2']/inertial/mass/@value", "not a finite number"},
     {"mass trailing junk", "<mass value=\"17.4\"/>", "<mass value=\"17.4kg\"/>",

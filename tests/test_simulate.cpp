@@ -421,7 +421,7 @@ TEST(PaperCase, AnOscillatorsErrorIsMeasuredAgainstTheMemoryItMoves) {
 }
 
 TEST(PaperCase, SmoothedFrictionCostsUnderTwiceTheExactSignAtTheSameAccuracy) {
-  // Issue 16's item 2, in step attempts (each costs about the same; wall time is benchmarked):
+  // The simulator's step-count target, in step attempts (each costs about the same; wall time is benchmarked):
   // tanh(q̇/ε) at ε = 1e-3 against the exact, event-driven sign, each against Dormand–Prince at
   // rtol 1e-11 on its own friction law, at the same accuracy: the smoothed run's rtol is halved
   // from the exact run's until its error is within 10 % of the exact run's (the steep tanh band

@@ -1,4 +1,4 @@
-// Issue 10: every way found so far in which a certificate or a verification could say more than it
+// Every way found so far in which a certificate or a verification could say more than it
 // knows, each pinned by a test that failed before its fix.
 #include <cmath>
 #include <filesystem>
@@ -104,7 +104,7 @@ TEST(Soundness, AxesNearMinusZMatchKdlAndKeepTheirBounds) {
   o.tolerance = 1e-6;
   const Robot exact = parse_robot_urdf(paper_urdf_with_axes(0.0), "exact.urdf");
   const BoundsReport ref = compute_bounds(exact, o);
-  // the paper arm's kg, joints reversed: its maximum 214.654986 (at q2 = −π/2; PAPER.md: the
+  // the paper arm's kg, joints reversed: its maximum 214.654986 (at q2 = −π/2; docs/method.md: the
   // paper's 214.65), and the bound within the 1e-6 tolerance above it
   EXPECT_GE(ref.get("kg").bound, 214.654986);
   EXPECT_LE(ref.get("kg").bound, 214.654986 * (1 + 1e-6) + 1e-6);

@@ -19,7 +19,7 @@ namespace rcgain::test {
 inline std::string data_path(const std::string& rel) { return std::string(RCGAIN_DATA_DIR) + "/" + rel; }
 
 /// A path in the temp directory private to this process: ctest runs each test in its own process,
-/// in parallel, so fixed names there race (issue 14).
+/// in parallel, so fixed names there race.
 inline std::string private_temp(const std::string& stem) {
   return ::testing::TempDir() + "/" + stem + "_" + std::to_string(::getpid());
 }

@@ -301,7 +301,9 @@ TEST(L2Resolution, ALooseRunIsTightenedUntilItsRatioSettles) {
     EXPECT_TRUE(e.resolved) << e.name;
     EXPECT_LT(e.ratio_change, kL2Resolution) << e.name;
     for (const L2Experiment& f : b.experiments)
-      if (f.name == e.name) EXPECT_NEAR(e.ratio, f.ratio, 0.02 * f.ratio) << e.name;
+      if (f.name == e.name) {
+        EXPECT_NEAR(e.ratio, f.ratio, 0.02 * f.ratio) << e.name;
+      }
   }
   EXPECT_EQ(tightened, 1);  // the largest ratio only: no γ given
   EXPECT_FALSE(a.unresolved());

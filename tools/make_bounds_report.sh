@@ -22,8 +22,7 @@ for k, label in names.items():
     v = c.get("upper", c.get("lower"))
     print(f"| {label} | {v:.8g} | {c['attained']:.8g} | {c['gap']:.2e} | {c['boxes']} | {c['seconds']:.1f} | {'yes' if c['complete'] else 'no (time limit; the bound is still sound)'} |")
 print("\nkg, kM, kc1, kc2: trigonometric-polynomial form of M(q) and g(q) with Taylor-form boxes; λM{M}, λm{M}: "
-      "the same Taylor forms for the entries of V̂ᵀM V̂, Ostrowski's theorem, scaled Gershgorin discs and a Schur-complement cluster bound (README, "
-      "\"How the numbers are made sound\").")
+      "the same Taylor forms for the entries of V̂ᵀM V̂, Ostrowski's theorem, scaled Gershgorin discs and a Schur-complement cluster bound (docs/soundness.md).")
 print(f"\nTotal {b['seconds']:.0f} s; the searches branch on joints {b['constants']['kM']['free_joints']} for the inertia terms "
       f"and {b['constants']['kg']['free_joints']} for gravity (0-based). Where the time limit stopped a search the bound "
       "is still an upper bound of the true maximum; only its distance to the attained value (the gap) is larger than asked.")

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerates reports/robustness.md: the bad-input suite by family, its Python and server families
 # and the server's load and stop checks (run now), the hostile requests
-# of issue 14 with their exit code, wall time and message (run now), the fuzzing figures
+# (runaway and crashing requests) with their exit code, wall time and message (run now), the fuzzing figures
 # (reports/fuzz/*.txt, from tools/fuzz.sh) and the sanitizer result (reports/sanitizer.txt, from
 # tools/run-tests-sanitized.sh).
 #   tools/make_robustness_report.sh   (after cmake --build build)

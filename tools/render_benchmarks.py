@@ -88,7 +88,7 @@ def setup(rs):
 
 
 def growth_section(path):
-    """The growth table of tools/bench/bounds_growth.sh (issue 11): all six constants per process."""
+    """The growth table of tools/bench/bounds_growth.sh: all six constants per process."""
     if not path.exists():
         return []
     lines = [json.loads(l) for l in path.read_text().splitlines() if l.strip()]
@@ -137,7 +137,7 @@ def growth_section(path):
 
 
 def simulator_section(get, extra):
-    """The simulator's benchmarks (tools/bench/bench_simulate.cpp) against issue 16's targets."""
+    """The simulator's benchmarks (tools/bench/bench_simulate.cpp) against its targets."""
     out = ["", "## Simulator", "",
            "Each run's accuracy is max |q − q_ref| over its metric samples against Dormand–Prince at rtol 1e-11 "
            "(1e-10 for the Panda) on the same model and friction law. Times are the fastest of repeated single "
@@ -167,7 +167,7 @@ def simulator_section(get, extra):
         out.append(f"| panda case 30 s from rest, its gains, continuous controller, rosw | {ms(p):.1f} ms | "
                    f"{p['steps']:.0f} ({p['rejected']:.0f}) | {p['events']:.0f} | {p['max_q_error']:.2g} rad | "
                    f"{p['simulated_seconds'] / (ms(p) / 1e3):.0f}× |")
-    out += ["", "| target (issue 16) | measured | met |", "| --- | --- | --- |"]
+    out += ["", "| target | measured | met |", "| --- | --- | --- |"]
     exact = sim(0, 2, 0)
     scipy, proc = extra.get("scipy_baseline"), extra.get("process_simulate_paper")
 

@@ -62,7 +62,7 @@ def main(argv):
         if case == "paper":
             verdict = "met" if secs <= 120 else "NOT met"
             w("")
-            w(f"The issue's target for the paper case, at most 2 minutes: {verdict} ({secs:.1f} s).")
+            w(f"The target for the paper case, at most 2 minutes: {verdict} ({secs:.1f} s).")
         ctl = pts[0].get("controller", "continuous") if pts else "continuous"
         w("")
         w(f"Controller in the verifications: {ctl}.")

@@ -15,7 +15,7 @@ D = str(ROOT / "data")
 
 
 def hostile(w):
-    """The runaway and crash requests of issue 14, each run with a 120 s guard."""
+    """The runaway and crash requests, each run with a 120 s guard."""
     stiff = pathlib.Path(w) / "stiff.json"
     c = json.load(open(f"{D}/cases/paper.json"))
     c["robot"] = f"{D}/robots/paper-3dof.json"

@@ -22,7 +22,7 @@ if [ "$keep_growth" = 0 ] || [ ! -f reports/bench/bounds_growth.jsonl ]; then
   echo "running tools/bench/bounds_growth.sh (about 40 minutes)" >&2
   tools/bench/bounds_growth.sh build
 fi
-# whole processes, and the hand-written scipy loop the simulator is measured against (issue 16),
+# whole processes, and the hand-written scipy loop the simulator is measured against,
 # measured here in the same run rather than quoted
 echo "running process timings and tools/scipy_baseline.py (about 2 minutes)" >&2
 /usr/bin/python3 tools/bench/process_time.py reports/bench/process_simulate_paper.json 20 -- \

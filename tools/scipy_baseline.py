@@ -1,10 +1,10 @@
 #!/usr/bin/python3
-"""The baseline rcgain's simulator is measured against (issue 16): the paper case's closed loop
+"""The baseline rcgain's simulator is measured against: the paper case's closed loop
 written the way a researcher would write it by hand in numpy, integrated by scipy's LSODA.
 
 Independent of rcgain's code: the dynamics are a Newton-Euler recursion over the robot file's
 standard DH frames, written here from the textbook (Craig, Introduction to Robotics, 6.5), M(q)
-by unit accelerations; the controller is (11)-(13) of PAPER.md; Coulomb friction is smoothed,
+by unit accelerations; the controller is (11)-(13) of docs/method.md; Coulomb friction is smoothed,
 tanh(qdot/eps), because LSODA cannot integrate the exact sign. It also runs `rcgain simulate`
 on the same smoothed problem and prints the largest difference of q between the two over the
 CSV's rows: the comparison is only meaningful if both solve the same equations.

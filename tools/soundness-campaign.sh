@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The soundness campaign at scale (issue 10): random DH and URDF robots (axes and frames near
+# The soundness campaign at scale: random DH and URDF robots (axes and frames near
 # ±x, ±y, ±z on purpose), n = 2..7; every certified constant against KDL's model and against
 # dense sampling refined by local search. Writes reports/soundness.md; exit 1 on any violation.
 #

@@ -1,4 +1,4 @@
-// Certified bound constants of Property 2 (the README, "How the numbers are made sound"), in one of two forms (BoundForm):
+// Certified bound constants of Property 2 (docs/soundness.md), in one of two forms (BoundForm):
 //   the paper's entrywise form, expressions (8)–(9):
 //     kg  = n  · max |∂g_i/∂q_j|,        kM  = n² · max |∂M_ij/∂q_k|,
 //     kc1 = n² · max |c_ijk|,             kc2 = n³ · max |∂c_ijk/∂q_l|,
@@ -45,7 +45,7 @@ enum class BoundForm {
   Norm,   ///< Frobenius norms of ∂g/∂q, ∂M/∂q, c and ∂c/∂q
 };
 
-/// Why the norm form satisfies Property 2 (the README repeats it).
+/// Why the norm form satisfies Property 2 (docs/soundness.md repeats it).
 /// Property 2 asks, with Euclidean norms, for all x, y, z, v, w ∈ ℝⁿ:
 ///   (a) ‖g(x) − g(y)‖ ≤ kg‖x − y‖,           (b) ‖(M(x) − M(y))z‖ ≤ kM‖x − y‖‖z‖,
 ///   (c) ‖C(x, y)z‖ ≤ kc1‖y‖‖z‖,              (d) ‖C(x, z)w − C(y, v)w‖ ≤ kc1‖z − v‖‖w‖ + kc2‖z‖‖x − y‖‖w‖.

@@ -1,4 +1,4 @@
-// The stability certificate of a gain set (PAPER.md): c1, c2 from the bound constants and the
+// The stability certificate of a gain set (docs/method.md): c1, c2 from the bound constants and the
 // reference (18), conditions (38)–(40) with margins (and the positive definiteness of (52) they imply), and the L2 gain γ, δ of (52)–(53).
 // Every comparison is made in interval arithmetic: a condition holds only when it holds for the
 // rounded-outward values, and γ is an upper bound.

@@ -4,7 +4,7 @@
 //
 //   u = −Kp q̃ − Kd q̃̇ − kD1 ‖q̃̇‖ q̃̇ − y2,    y2 = KI z0 + Σ_k Qk ż_k        (11)
 //
-// PID is the special case kD1 = 0, Qk = 0 (PAPER.md). In coordinates x = S⁻¹q (coordinates.hpp)
+// PID is the special case kD1 = 0, Qk = 0 (docs/method.md). In coordinates x = S⁻¹q (coordinates.hpp)
 // the gains are joint-space (S⁻¹ times those in x times S⁻¹) and the damping term is the x law's,
 //   kD1 ‖S⁻¹q̃̇‖ S⁻² q̃̇:   ν = ‖S⁻¹q̃̇‖ and joint i's kD1 weighted by 1/s_i² (damping_weight);
 // with S = I (or no scale) both are the paper's exactly.

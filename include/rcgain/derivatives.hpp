@@ -1,6 +1,6 @@
 // Exact derivatives of the dynamics by forward-mode automatic differentiation of the same
 // templated kernels (dynamics.hpp): ∂M/∂q_k, ∂²M/∂q_k∂q_l, ∂g/∂q; and from them the
-// Christoffel symbols of the first kind, their derivatives and C(q, q̇) (PAPER.md, (1)).
+// Christoffel symbols of the first kind, their derivatives and C(q, q̇) (docs/method.md, (1)).
 //
 // Index layout (row-major, n joints):
 //   dM [(k·n + i)·n + j]         = ∂M_ij/∂q_k
@@ -99,7 +99,7 @@ class DynamicsDerivatives {
   std::vector<D2> q2_;
 };
 
-/// Christoffel symbols of the first kind (PAPER.md):
+/// Christoffel symbols of the first kind (docs/method.md):
 ///   c_ijk = ½ (∂M_kj/∂q_i + ∂M_ki/∂q_j − ∂M_ij/∂q_k),   C(q, q̇)_kj = Σ_i c_ijk q̇_i.
 template <class S>
 std::vector<S> christoffel(int n, const std::vector<S>& dM) {

@@ -1,4 +1,4 @@
-// Rigid-body dynamics of the serial chain, M(q) q̈ + C(q, q̇) q̇ + g(q) = τ  (PAPER.md, (1)).
+// Rigid-body dynamics of the serial chain, M(q) q̈ + C(q, q̇) q̇ + g(q) = τ  (docs/method.md, (1)).
 //
 // Free functions templated on the scalar T (double, Dual<…>, Interval), Pinocchio style: a
 // constant ModelTpl<T> and a mutable DataTpl<T> workspace, so the double instantiation allocates
@@ -92,7 +92,7 @@ const std::vector<T>& rnea_oriented(const ModelTpl<T>& model, DataTpl<T>& data, 
   return data.tau;
 }
 
-/// Inverse dynamics τ = M(q) q̈ + C(q, q̇) q̇ + g(q) (PAPER.md (1) with d = 0).
+/// Inverse dynamics τ = M(q) q̈ + C(q, q̇) q̇ + g(q) (docs/method.md (1) with d = 0).
 template <class T>
 const std::vector<T>& rnea(const ModelTpl<T>& model, DataTpl<T>& data, const T* q, const T* qd, const T* qdd) {
   update_orientations(model, data, q);

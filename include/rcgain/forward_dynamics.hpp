@@ -1,4 +1,4 @@
-// Forward dynamics in double precision: q̈ = M(q)⁻¹ (τ + d − C(q, q̇) q̇ − g(q))  (PAPER.md, (1)).
+// Forward dynamics in double precision: q̈ = M(q)⁻¹ (τ + d − C(q, q̇) q̇ − g(q))  (docs/method.md, (1)).
 #pragma once
 
 #include <Eigen/Cholesky>

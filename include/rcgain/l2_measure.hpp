@@ -1,4 +1,4 @@
-// The L2 gain of Proposition 4, measured in simulation (PAPER.md (52)–(53)).
+// The L2 gain of Proposition 4, measured in simulation (docs/method.md (52)–(53)).
 //
 // The theorem: from zero storage, the map from the disturbance w to y1 = q̃̇ + αq̃ satisfies (in
 // coordinates x = S⁻¹q: from S w to S⁻¹y1, coordinates.hpp, which is what is measured)

@@ -99,7 +99,7 @@ Mat3<S> align_z_to(const Vec3<double>& u) {
   // k = 1/(s + u_z), |s + u_z| ≥ 1, so no cancellation anywhere on the sphere.
   //   b1 = (1 − s·x²k, −s·xyk, −s·x),   b2 = (−xyk, s − y²k, −y).
   // Rodrigues' z → u form, 1 + [v]× + [v]×²/(1 + u_z), loses all accuracy as u → −z: an axis 1e-8
-  // rad off −z gave a frame with errors ~1e-8 (issue 10, item 1). Columns orthonormal for any unit
+  // rad off −z gave a frame with errors ~1e-8. Columns orthonormal for any unit
   // u; u itself was normalised in double, so the frame is orthogonal to within a few ulps.
   const double sg = u.z >= 0 ? 1.0 : -1.0;
   S x(u.x), y(u.y), z(u.z), s(sg);

@@ -1,4 +1,4 @@
-// The periodic reference (PAPER.md (10)) and its certified sup norms (18), with the coefficient
+// The periodic reference (docs/method.md (10)) and its certified sup norms (18), with the coefficient
 // estimates (21):
 //   q_d(t) = a_0 + Σ_k [a_k cos(kωt) + b_k sin(kωt)],
 //   ‖q̇_d‖_M = sup_t ‖q̇_d(t)‖,  ‖q̈_d‖_M = sup_t ‖q̈_d(t)‖   (over one period 2π/ω).

@@ -46,12 +46,12 @@ void print_bounds_table(const BoundsReport& r) {
 void add_bounds(CLI::App& app, int& exit_code) {
   auto o = std::make_shared<BoundsCliOptions>();
   CLI::App* sub = app.add_subcommand("bounds", "certified bound constants kg, kM, kc1, kc2, lambda_max(M), lambda_min(M)");
-  CLI::Option* robot = sub->add_option("--robot", o->robot, "robot file (JSON or URDF)");
+  CLI::Option* robot_option = sub->add_option("--robot", o->robot, "robot file (JSON or URDF)");
   CLI::Option* from_case =
       sub->add_option("--case", o->case_file,
                       "take the robot, the form (\"bounds_form\") and the coordinates (\"coordinates\") from this case "
                       "file (its own \"bounds\" file is not read: this computes it)");
-  robot->excludes(from_case);
+  robot_option->excludes(from_case);
   sub->add_option("--scale", o->scale,
                   "the constants of the model in x = S^-1 q for S = diag(S1, ..., Sn) (n positive numbers; default: the "
                   "case's coordinates, else S = I)")
@@ -115,7 +115,7 @@ void add_bounds(CLI::App& app, int& exit_code) {
     if (o->json != "-") print_bounds_table(r);
     exit_code = kOk;
     if (!r.complete()) {
-      // sound but incomplete: the JSON is written, the exit code says so (README, exit codes)
+      // sound but incomplete: the JSON is written, the exit code says so (exit code 3)
       std::string list;
       for (const std::string& name : r.incomplete())
         list += " " + name + " (gap " + std::to_string(r.get(name).gap).substr(0, 8) + ")";

@@ -1,4 +1,4 @@
-// The simulator (issue 16): the paper case over 50 s under each controller and integrator, with
+// The simulator: the paper case over 50 s under each controller and integrator, with
 // exact and smoothed Coulomb friction, each against a tight Dormand–Prince run of the same model;
 // the 7-joint Panda case over 30 s and its verification; the batch API's throughput.
 // Targets: paper case ≤ 30 ms (500× a hand-written scipy loop, tools/scipy_baseline.py), smoothed
@@ -76,7 +76,7 @@ BENCHMARK(BM_simulate_paper_case)
     ->Unit(benchmark::kMillisecond)
     ->Apply(fastest_of<7>);
 
-/// Issue 16's item 2 at the same accuracy: the smoothed law's rtol halved from the case's until its
+/// The step-count target at the same accuracy: the smoothed law's rtol halved from the case's until its
 /// error is within 10 % of the exact law's at the case's rtol (the steep tanh band costs accuracy at a
 /// given rtol), found before the timing; the rtol used is a counter.
 void BM_simulate_paper_smoothed_at_exact_accuracy(benchmark::State& st) {

@@ -1,4 +1,4 @@
-// One run of the certified bound search for the growth table of reports/benchmarks.md (issue 11):
+// One run of the certified bound search for the growth table of reports/benchmarks.md:
 // a random robot of the tests' own generator (tests/random_robots.hpp, the soundness tests' and
 // the campaign's) or a robot file, all six constants at one tolerance within one time limit.
 // Prints a JSON object: wall time, peak resident memory of this process (getrusage, so one

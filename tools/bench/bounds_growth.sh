@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# The growth of the certified bound search with the number of joints (issue 11): all six constants
+# The growth of the certified bound search with the number of joints: all six constants
 # for random robots of the tests' generator (n = 2..8, seeds 1-3) and for the bundled 6- and 7-joint
 # arms, at tolerances 1e-2 and 1e-3, one process per run so each run's peak memory is its own.
 # Random robots with up to 6 joints and the 6-joint arms stop at 60 s, those with 7 or 8 joints and
-# the 7-joint arms at 120 s (issue 11's targets). Writes reports/bench/bounds_growth.jsonl (a header line naming the machine, then a line
+# the 7-joint arms at 120 s (the targets). Writes reports/bench/bounds_growth.jsonl (a header line naming the machine, then a line
 # per run); tools/render_benchmarks.py renders it into reports/benchmarks.md. About 40 minutes.
 #   tools/bench/bounds_growth.sh [BUILD_DIR]
 set -euo pipefail
@@ -23,7 +23,7 @@ for tol in 1e-2 1e-3; do
     for seed in 1 2 3; do
       echo "random n=$n seed=$seed tol=$tol" >&2
       limit=60
-      [ "$n" -ge 7 ] && limit=120  # the issue's targets: 60 s for a 6-joint arm, 120 s for a 7-joint one
+      [ "$n" -ge 7 ] && limit=120  # the targets: 60 s for a 6-joint arm, 120 s for a 7-joint one
       "$bin" --n "$n" --seed "$seed" --tol "$tol" --max-seconds "$limit" >>"$tmp"
     done
   done
