@@ -303,6 +303,13 @@ json DesignSession::save(const json& request) const {
                     std::all_of(name.begin(), name.end(), [](char ch) { return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-'; });
     if (!ok) f.fail("must be 1 to 64 of A-Z, a-z, 0-9, '_' and '-'");
   }
+  // a --out that cannot be written is said before the verification's seconds, not after them
+  // (and checked again when writing)
+  {
+    std::error_code ec;
+    if (std::filesystem::exists(options_.out_dir, ec) && !std::filesystem::is_directory(options_.out_dir, ec))
+      throw DesignStateError("cannot save to --out " + options_.out_dir + ": it is not a directory; nothing written");
+  }
   const auto t0 = std::chrono::steady_clock::now();
   TuneResult res = setup_.result();
   res.gains = g;

@@ -61,7 +61,7 @@ class Server:
         return time.monotonic() - t0, code
 
 
-def connect(port, timeout=10):
+def connect(port, timeout=120):  # a save verifies for seconds (a minute under the sanitizers)
     s = socket.create_connection(("127.0.0.1", port), timeout=timeout)
     s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
     return s

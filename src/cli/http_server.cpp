@@ -17,7 +17,6 @@
 // application/json without a preflight this server never answers). Heads are limited to 16 KiB
 // (431) and bodies to 64 KiB, declared or chunked (413).
 #include <algorithm>
-#include <array>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -56,6 +55,7 @@ constexpr std::size_t kMaxConnections = 512;  ///< beyond this a new connection 
 constexpr auto kRequestDeadline = std::chrono::seconds(5);  ///< one request, head and body, or an idle keep-alive
 constexpr auto kWriteDeadline = std::chrono::seconds(30);   ///< a reply to a client that does not read it
 constexpr auto kDrain = std::chrono::seconds(1);            ///< reading what a refused client still sends
+constexpr std::size_t kDrainChunk = 64 * 1024;               ///< per read while draining (few reads for a large upload)
 constexpr auto kStopGrace = std::chrono::milliseconds(500);  ///< for computations still running at a stop
 
 /// A JSON string literal of s (for the few replies made here; RFC 8259 section 7).
@@ -162,7 +162,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   std::optional<http::request_parser<http::string_body>> parser_;
   http::response<http::empty_body> continue_{http::status::continue_, 11};
   http::response<http::string_body> response_;
-  std::array<char, 4096> drain_buffer_{};
+  std::unique_ptr<char[]> drain_buffer_;  ///< kDrainChunk bytes, made only for a connection being drained
   beast::error_code ignored_;
   Server& server_;
 };
@@ -365,11 +365,12 @@ void Connection::answer(const HttpReply& r, const char* content_type, bool close
 void Connection::drain_and_close() {
   beast::get_lowest_layer(stream_).socket().shutdown(tcp::socket::shutdown_send, ignored_);
   stream_.expires_after(kDrain);
+  if (!drain_buffer_) drain_buffer_.reset(new char[kDrainChunk]);
   drain();
 }
 
 void Connection::drain() {
-  stream_.async_read_some(asio::buffer(drain_buffer_), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+  stream_.async_read_some(asio::buffer(drain_buffer_.get(), kDrainChunk), [self = shared_from_this()](beast::error_code ec, std::size_t) {
     if (!ec) return self->drain();
     self->close();
   });
