@@ -70,12 +70,18 @@ std::string as_str(const py::handle& h, const std::string& arg) {
   return h.cast<std::string>();
 }
 
-/// A file name: str or os.PathLike.
-std::string as_path(const py::handle& h, const std::string& arg) {
-  if (!py::isinstance<py::str>(h) && !py::hasattr(h, "__fspath__")) wrong_type(arg, "a file path (str or os.PathLike)", h);
+/// A file name: str or os.PathLike (`expected` says what else the argument may be).
+std::string as_path(const py::handle& h, const std::string& arg, const char* expected = "a file path (str or os.PathLike)") {
+  if (!py::isinstance<py::str>(h) && !py::hasattr(h, "__fspath__")) wrong_type(arg, expected, h);
   py::object p = py::module_::import("os").attr("fspath")(h);
-  if (!py::isinstance<py::str>(p)) wrong_type(arg, "a file path (str or os.PathLike)", h);
+  if (!py::isinstance<py::str>(p)) wrong_type(arg, expected, h);
   return p.cast<std::string>();
+}
+
+/// Refuses a non-finite element of `v`, naming it (arg[i]).
+void require_finite(const std::vector<double>& v, const char* arg, const char* consequence = "") {
+  for (std::size_t i = 0; i < v.size(); ++i)
+    if (!std::isfinite(v[i])) throw py::value_error(std::string(arg) + "[" + std::to_string(i) + "] is not finite" + consequence);
 }
 
 /// A sequence of numbers (list, tuple, numpy array), each element checked and named.
@@ -157,10 +163,8 @@ rcgain::Case read_case(const py::object& spec, bool strict) {
   rcgain::Case c;
   if (py::isinstance<py::dict>(spec)) {
     c = rcgain::case_from_json(json_of(spec, "<dict>"), "<dict>", "", {strict});
-  } else if (py::isinstance<py::str>(spec) || py::hasattr(spec, "__fspath__")) {
-    c = rcgain::load_case(as_path(spec, "case"), {strict});
   } else {
-    wrong_type("case", "a file path (str or os.PathLike) or a dict in the case schema", spec);
+    c = rcgain::load_case(as_path(spec, "case", "a file path (str or os.PathLike) or a dict in the case schema"), {strict});
   }
   emit_warnings(c.robot);
   return c;
@@ -169,9 +173,8 @@ rcgain::Case read_case(const py::object& spec, bool strict) {
 /// A gain set or case file (its gains), or a case dict.
 rcgain::CaseAndGains read_case_or_gainset(const py::object& spec, bool strict) {
   if (!py::isinstance<py::dict>(spec)) {
-    if (!py::isinstance<py::str>(spec) && !py::hasattr(spec, "__fspath__"))
-      wrong_type("case", "a gain set or case file path (str or os.PathLike) or a case dict", spec);
-    rcgain::CaseAndGains cg = rcgain::load_case_or_gainset(as_path(spec, "case"), false, {strict});
+    rcgain::CaseAndGains cg = rcgain::load_case_or_gainset(
+        as_path(spec, "case", "a gain set or case file path (str or os.PathLike) or a case dict"), false, {strict});
     emit_warnings(cg.c.robot);
     return cg;
   }
@@ -229,11 +232,8 @@ PYBIND11_MODULE(rcgain, m) {
             check_size(qd, c.dof(), "qd");
             // the controller refuses a non-finite measurement, or one whose torque or next state
             // overflows, and stays as it was (controller.hpp); the element is named here
-            for (const auto* v : {&q, &qd})
-              for (std::size_t i = 0; i < v->size(); ++i)
-                if (!std::isfinite((*v)[i]))
-                  throw py::value_error(std::string(v == &q ? "q" : "qd") + "[" + std::to_string(i) +
-                                        "] is not finite: the controller's state is left as it was");
+            require_finite(q, "q", ": the controller's state is left as it was");
+            require_finite(qd, "qd", ": the controller's state is left as it was");
             const double* u = c.update(q.data(), qd.data());
             if (u == nullptr)
               throw py::value_error("the torque or the controller's next state for this q, qd is not finite (a measurement "
@@ -325,9 +325,8 @@ PYBIND11_MODULE(rcgain, m) {
         check_size(qd, n, "qd");
         rcgain::Model model = rcgain::build_model(r);
         rcgain::Data data(n);
-        for (const std::vector<double>* v : {&q, static_cast<const std::vector<double>*>(&qd)})
-          for (std::size_t i = 0; i < v->size(); ++i)
-            if (!std::isfinite((*v)[i])) throw py::value_error(std::string(v == &q ? "q" : "qd") + "[" + std::to_string(i) + "] is not finite");
+        require_finite(q, "q");
+        require_finite(qd, "qd");
         rcgain::dynamics_terms(model, data, q.data(), qd.data());
         for (const auto* v : {&data.M, &data.tau, &data.g})
           for (double x : *v)

@@ -305,11 +305,15 @@ json DesignSession::save(const json& request) const {
   }
   // a --out that cannot be written is said before the verification's seconds, not after them
   // (and checked again when writing)
-  {
+  auto refused = [this](const std::string& why) {
+    return DesignStateError("cannot save to --out " + options_.out_dir + ": " + why + "; nothing written");
+  };
+  auto require_directory = [&] {
     std::error_code ec;
     if (std::filesystem::exists(options_.out_dir, ec) && !std::filesystem::is_directory(options_.out_dir, ec))
-      throw DesignStateError("cannot save to --out " + options_.out_dir + ": it is not a directory; nothing written");
-  }
+      throw refused("it is not a directory");
+  };
+  require_directory();
   const auto t0 = std::chrono::steady_clock::now();
   TuneResult res = setup_.result();
   res.gains = g;
@@ -328,14 +332,12 @@ json DesignSession::save(const json& request) const {
     return out;
   }
   const std::string path = (std::filesystem::absolute(options_.out_dir) / (name + ".json")).lexically_normal().string();
+  require_directory();
   try {
-    std::error_code ec;
-    if (std::filesystem::exists(options_.out_dir, ec) && !std::filesystem::is_directory(options_.out_dir, ec))
-      throw DesignStateError("it is not a directory");
     std::filesystem::create_directories(options_.out_dir);
     write_file_atomic(path, dump_json(gs, 2) + "\n");
   } catch (const std::exception& e) {
-    throw DesignStateError("cannot save to --out " + options_.out_dir + ": " + e.what() + "; nothing written");
+    throw refused(e.what());
   }
   out["path"] = path;
   out["message"] = "certified and verified; wrote " + path;
@@ -347,28 +349,44 @@ json DesignSession::pareto() const {
   return {{"status", pareto_status_}, {"message", pareto_message_}, {"points", pareto_points_}};
 }
 
+namespace {
+
+// The API's routes, once: answer() dispatches on them and get_routes()/post_routes() list them.
+using GetMethod = json (DesignSession::*)() const;
+using PostMethod = json (DesignSession::*)(const json&) const;
+const std::vector<std::pair<std::string, GetMethod>> kGetRoutes{{"info", &DesignSession::info}, {"pareto", &DesignSession::pareto}};
+const std::vector<std::pair<std::string, PostMethod>> kPostRoutes{{"contour", &DesignSession::contour},
+                                                                   {"certify", &DesignSession::certify},
+                                                                   {"simulate", &DesignSession::simulate},
+                                                                   {"save", &DesignSession::save}};
+
+template <class Table>
+std::vector<std::string> names_of(const Table& t) {
+  std::vector<std::string> n;
+  for (const auto& r : t) n.push_back(r.first);
+  return n;
+}
+
+}  // namespace
+
 const std::vector<std::string>& DesignSession::get_routes() {
-  static const std::vector<std::string> r{"info", "pareto"};
+  static const std::vector<std::string> r = names_of(kGetRoutes);
   return r;
 }
 
 const std::vector<std::string>& DesignSession::post_routes() {
-  static const std::vector<std::string> r{"contour", "certify", "simulate", "save"};
+  static const std::vector<std::string> r = names_of(kPostRoutes);
   return r;
 }
 
 DesignSession::Reply DesignSession::answer(const std::string& route, const std::string& body) const {
   auto error = [](int status, const std::string& message) { return Reply{status, dump_json(json{{"error", message}})}; };
   try {
-    if (route == "info") return {200, dump_json(info())};
-    if (route == "pareto") return {200, dump_json(pareto())};
-    json (DesignSession::*post)(const json&) const = route == "contour"    ? &DesignSession::contour
-                                                     : route == "certify"  ? &DesignSession::certify
-                                                     : route == "simulate" ? &DesignSession::simulate
-                                                     : route == "save"     ? &DesignSession::save
-                                                                           : nullptr;
-    if (post == nullptr) return error(404, "no such API route: " + route);
-    return {200, dump_json((this->*post)(parse_json(body, "<" + route + " request>")))};
+    for (const auto& [name, get] : kGetRoutes)
+      if (name == route) return {200, dump_json((this->*get)())};
+    for (const auto& [name, post] : kPostRoutes)
+      if (name == route) return {200, dump_json((this->*post)(parse_json(body, "<" + route + " request>")))};
+    return error(404, "no such API route: " + route);
   } catch (const InputError& e) {
     return error(400, e.what());
   } catch (const DesignStateError& e) {

@@ -15,14 +15,14 @@ namespace rcgain {
 double L2Measurement::max_ratio() const {
   double m = 0;
   for (const auto& e : experiments)
-    if (e.status == "completed") m = std::max(m, e.ratio);
+    if (e.completed()) m = std::max(m, e.ratio);
   return m;
 }
 
 bool L2Measurement::ok() const {
   if (experiments.empty()) return false;
   for (const auto& e : experiments)
-    if (e.status != "completed" || (gamma > 0 && !(e.ratio <= gamma))) return false;
+    if (!e.completed() || (gamma > 0 && !(e.ratio <= gamma))) return false;
   return true;
 }
 
@@ -311,7 +311,7 @@ L2Measurement measure_l2_gain(const CaseSimulation& cs, double gamma, const L2Me
     for (std::size_t j = 0; j < open.size(); ++j) {
       L2Experiment& e = m.experiments[decide[open[j]]];
       L2Experiment again = evaluate(e.name, tighter[j], rs[j]);
-      if (again.status != "completed") continue;  // the tighter run ran out: keep the figure, unresolved
+      if (!again.completed()) continue;  // the tighter run ran out: keep the figure, unresolved
       const double before = e.ratio;
       again.tightenings = round;
       again.ratio_change = before > 0 ? std::fabs(again.ratio - before) / before : (again.ratio > 0 ? 1.0 : 0.0);
@@ -327,7 +327,7 @@ nlohmann::json l2_measurement_json(const L2Measurement& m) {
   json ex = json::array();
   for (const auto& e : m.experiments) {
     // a run that did not complete has no norms and no ratio: null, never zeros
-    const bool done = e.status == "completed";
+    const bool done = e.completed();
     auto measured = [done](double v) { return done ? json(v) : json(nullptr); };
     ex.push_back({{"tightenings", e.tightenings},
                   {"ratio_change", e.ratio_change},
@@ -374,15 +374,14 @@ std::string l2_measurement_text(const L2Measurement& m) {
   }
   o << ":\n";
   for (const auto& e : m.experiments) {
-    if (e.status != "completed") {
+    if (!e.completed()) {
       std::snprintf(buf, sizeof buf, "  %-22s %s: no ratio (the run did not complete over its %.3g s)\n", e.name.c_str(),
                     e.status.c_str(), e.horizon);
       o << buf;
       continue;
     }
-    std::snprintf(buf, sizeof buf, "  %-22s |y1| %.4e  |w| %.4e (|r| %.3e)  ratio %.4e  over %.3g s%s%s\n", e.name.c_str(),
+    std::snprintf(buf, sizeof buf, "  %-22s |y1| %.4e  |w| %.4e (|r| %.3e)  ratio %.4e  over %.3g s%s\n", e.name.c_str(),
                   e.y1_norm, e.w_norm, e.residual_norm, e.ratio, e.horizon,
-                  e.status == "completed" ? "" : ("  " + e.status).c_str(),
                   m.gamma > 0 && !(e.ratio <= m.gamma)
                       ? (e.resolved ? "  ABOVE GAMMA: the certificate failed" : "  above gamma, UNRESOLVED (see below)")
                       : "");

@@ -599,8 +599,8 @@ void check_rate_remedy(const Case& c, const TuneOptions& options, const TuneSetu
       o.verify_agreement = false;
       o.check_rate_remedy = false;
       TuneSetup s = tune_setup(at, o, &setup);
-      s.sim.options.max_wall_seconds = std::min(s.sim.options.max_wall_seconds > 0 ? s.sim.options.max_wall_seconds : left, left);
-      s.max_wall_seconds = s.sim.options.max_wall_seconds;
+      const double own = s.sim.options.max_wall_seconds;  // 0: none
+      s.max_wall_seconds = s.sim.options.max_wall_seconds = own > 0 ? std::min(own, left) : left;
       const TuneResult t = tune_with_setup(at, s);
       m.tried.push_back(rate);
       if (t.success) {

@@ -67,47 +67,39 @@ def hostile(w):
     return rows
 
 
+def from_results(path, render):
+    """render(results) for a results file a check wrote, or "not run" when it wrote none."""
+    return render(json.load(open(path))) if path.exists() else ["not run", ""]
+
+
 def python_family(w):
     """tests/python_bad_inputs.py's results (run now by make_robustness_report.sh)."""
-    p = w / "python.json"
-    out = ["### The Python family", "",
-           "`tests/bad_inputs/python.json`, run by `tests/python_bad_inputs.py`: each call must raise the exception named "
-           "(a wrong type: TypeError naming the argument and the type expected, never pybind11's own \"Unable to cast\"; a "
-           "bad field of a dict: InputError naming `<dict>` and the JSON pointer), and a controller that refused a "
-           "measurement must be exactly as a twin that never saw it.", ""]
-    if not p.exists():
-        return out + ["not run", ""]
-    r = json.load(open(p))
-    out += [f"{r['passed']} of {r['total']} refused as they should be.", "",
-            "| call | passed | message |", "| --- | --- | --- |"]
-    for e in r["entries"]:
-        out.append(f"| {e['name']} | {'yes' if e['passed'] else 'NO: ' + str(e['problem'])} | "
-                   f"{e['message'][:160].replace('|', '/')} |")
-    return out + [""]
+    def render(r):
+        out = [f"{r['passed']} of {r['total']} refused as they should be.", "",
+               "| call | passed | message |", "| --- | --- | --- |"]
+        for e in r["entries"]:
+            out.append(f"| {e['name']} | {'yes' if e['passed'] else 'NO: ' + str(e['problem'])} | "
+                       f"{e['message'][:160].replace('|', '/')} |")
+        return out + [""]
+    return ["### The Python family", "",
+            "`tests/bad_inputs/python.json`, run by `tests/python_bad_inputs.py`: each call must raise the exception named "
+            "(a wrong type: TypeError naming the argument and the type expected, never pybind11's own \"Unable to cast\"; a "
+            "bad field of a dict: InputError naming `<dict>` and the JSON pointer), and a controller that refused a "
+            "measurement must be exactly as a twin that never saw it.", ""] + from_results(w / "python.json", render)
 
 
 def server(w):
     """tests/server_checks.py's three modes (run now by make_robustness_report.sh)."""
-    out = ["## The design server (run now)", "",
-           "`rcgain serve` (Boost.Beast: one I/O thread, a connection costs a file descriptor, never a thread; a request "
-           "must arrive whole within 5 s; heads up to 16 KiB, bodies up to 64 KiB declared or chunked; computations on "
-           "a pool) driven over loopback sockets by `tests/server_checks.py`, which ctest runs as server_table, "
-           "server_load and server_stop.", "", "### The server family", ""]
-    t = w / "server_table.json"
-    if t.exists():
-        r = json.load(open(t))
-        out += [f"`tests/bad_inputs/server.json`: {r['passed']} of {r['total']} answered as they should be; every "
-                "refusal is JSON with an \"error\".", "", "| request | status | wanted | passed | note |",
-                "| --- | --- | --- | --- | --- |"]
+    def table(r):
+        out = [f"`tests/bad_inputs/server.json`: {r['passed']} of {r['total']} answered as they should be; every "
+               "refusal is JSON with an \"error\".", "", "| request | status | wanted | passed | note |",
+               "| --- | --- | --- | --- | --- |"]
         for e in r["entries"]:
             out.append(f"| {e['name']} | {e['status']} | {e['want']} | {'yes' if e['passed'] else 'NO'} | {e['note']} |")
-    else:
-        out.append("not run")
-    out += ["", "### Load with idle and slow clients held", ""]
-    l = w / "server_load.json"
-    if l.exists():
-        r = json.load(open(l))
-        out += [f"{r['requests']} GET /api/info from {r['clients']} clients (a new connection each) while {r['idle']} "
+        return out + [""]
+
+    def load(r):
+        return [f"{r['requests']} GET /api/info from {r['clients']} clients (a new connection each) while {r['idle']} "
                 f"idle connections (sending nothing) and {r['slow']} slow ones (a header line every 0.5 s) were held: "
                 f"{r['ok']} answered 200; latency p50 {1e3 * r['p50']:.1f} ms, p99 {1e3 * r['p99']:.1f} ms, max "
                 f"{1e3 * r['max']:.1f} ms; all {r['requests']} in {r['wall']:.2f} s. The page itself: {r['page_status']} in "
@@ -115,19 +107,20 @@ def server(w):
                 f"open after the load; the slow clients were cut at {min(r['slow_closed_after']):.2f}–"
                 f"{max(r['slow_closed_after']):.2f} s (the 5 s request deadline). SIGINT then ended the server in "
                 f"{1e3 * r['stop_seconds']:.1f} ms.", ""]
-    else:
-        out += ["not run", ""]
-    out += ["### Stopping", ""]
-    st = w / "server_stop.json"
-    if st.exists():
-        r = json.load(open(st))
-        out += [f"SIGINT or SIGTERM (alternately) the moment the start banner is out, 15 times: every server ended, the "
-                f"slowest in {1e3 * r['at_banner_max']:.1f} ms. With 50 idle and 10 slow connections held and a save "
-                f"still verifying (a computation of about 14 s), SIGINT ended it in {1e3 * r['under_load']:.0f} ms "
-                "(half a second of grace for the computation, then the process ends).", ""]
-    else:
-        out += ["not run", ""]
-    return out
+
+    def stop(r):
+        return [f"SIGINT or SIGTERM (alternately) the moment the start banner is out, 15 times: every server ended, the "
+                f"slowest in {1e3 * r['at_banner_max']:.1f} ms. With 50 idle and 10 slow connections held and a save of "
+                f"stiff gains still verifying, SIGINT ended it in {1e3 * r['under_load']:.0f} ms (half a second of grace "
+                "for the computation, then the process ends).", ""]
+
+    return (["## The design server (run now)", "",
+             "`rcgain serve` (Boost.Beast: one I/O thread, a connection costs a file descriptor, never a thread; a request "
+             "must arrive whole within 5 s; heads up to 16 KiB, bodies up to 64 KiB declared or chunked; computations on "
+             "a pool) driven over loopback sockets by `tests/server_checks.py`, which ctest runs as server_table, "
+             "server_load and server_stop.", "", "### The server family", ""] + from_results(w / "server_table.json", table) +
+            ["### Load with idle and slow clients held", ""] + from_results(w / "server_load.json", load) +
+            ["### Stopping", ""] + from_results(w / "server_stop.json", stop))
 
 
 def main(w):

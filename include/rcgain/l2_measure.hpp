@@ -40,6 +40,7 @@ struct L2Experiment {
   int tightenings = 0;
   double ratio_change = 0;
   bool resolved = true;  ///< false: still changing by more than kL2Resolution after kL2MaxTightenings
+  bool completed() const { return status == "completed"; }  ///< a run that did not has no norms and no ratio
 };
 
 constexpr double kL2Resolution = 0.01;

@@ -178,7 +178,6 @@ class Server {
   const HttpSite& site() const { return site_; }
   const std::vector<std::string>& hosts() const { return hosts_; }
   WorkerPool& pool() { return pool_; }
-  asio::io_context& io() { return io_; }
 
   /// Serves until stop() is posted; true when every route's computation ended within the grace.
   bool run() {

@@ -10,30 +10,19 @@
 //
 //   node tests/browser/design_diagnosis.mjs RCGAIN SOURCE_DIR
 // Exit 0 pass, 1 fail, 77 skipped (no browser or no playwright-core: run tools/setup.sh).
-import { spawn, spawnSync } from "node:child_process";
+import { spawnSync } from "node:child_process";
 import fs from "node:fs";
 import os from "node:os";
 import path from "node:path";
-import { pathToFileURL } from "node:url";
+import { checks, chromiumOrSkip, chromiumPath, serve as serveWith, stop as stopWith } from "./harness.mjs";
 
 const [rcgain, src] = process.argv.slice(2);
 if (!rcgain || !src) {
   console.error("usage: node design_diagnosis.mjs RCGAIN SOURCE_DIR");
   process.exit(2);
 }
-const chromiumPath = "/usr/bin/chromium";
-const pwPath = path.resolve(src, "tools/web/node_modules/playwright-core/index.mjs");
-if (!fs.existsSync(chromiumPath) || !fs.existsSync(pwPath)) {
-  console.log(`SKIP: needs ${chromiumPath} (Debian chromium) and ${pwPath} (npm ci in tools/web); tools/setup.sh installs both`);
-  process.exit(77);
-}
-const { chromium } = await import(pathToFileURL(pwPath).href);
-
-let failures = 0;
-function check(ok, what) {
-  console.log((ok ? "ok   " : "FAIL ") + what);
-  if (!ok) failures++;
-}
+const chromium = await chromiumOrSkip(src);
+const { check, failures } = checks();
 
 const tmp = fs.mkdtempSync(path.join(os.tmpdir(), "rcgain-diagnosis-"));
 const data = path.resolve(src, "data");
@@ -50,29 +39,8 @@ function caseWith(name, edit) {
   return out;
 }
 
-async function serve(caseFile) {
-  const server = spawn(rcgain, ["serve", caseFile, "--port", "0", "--no-pareto", "--out", path.join(tmp, "saved"), "--quiet"],
-    { stdio: ["ignore", "pipe", "inherit"] });
-  const url = await new Promise((resolve, reject) => {
-    let out = "";
-    const timer = setTimeout(() => reject(new Error("rcgain serve printed no address in 120 s: " + out)), 120000);
-    server.stdout.on("data", (d) => {
-      out += d;
-      const m = out.match(/http:\/\/127\.0\.0\.1:\d+\//);
-      if (m) {
-        clearTimeout(timer);
-        resolve(m[0]);
-      }
-    });
-    server.on("exit", (code) => reject(new Error("rcgain serve exited " + code + ": " + out)));
-  });
-  return { server, url };
-}
-
-async function stop(server) {
-  server.kill("SIGINT");
-  return new Promise((resolve) => server.on("exit", (c) => resolve(c)));
-}
+const serve = (caseFile) => serveWith(rcgain, [caseFile, "--no-pareto", "--out", path.join(tmp, "saved"), "--quiet"], 120000);
+const stop = (server) => stopWith(server, "SIGINT");
 
 const browser = await chromium.launch({ executablePath: chromiumPath, args: ["--no-sandbox"] });
 try {
@@ -143,5 +111,5 @@ try {
   await browser.close();
 }
 fs.rmSync(tmp, { recursive: true, force: true });
-console.log(failures ? `${failures} check(s) failed` : "all checks passed");
-process.exit(failures ? 1 : 0);
+console.log(failures() ? `${failures()} check(s) failed` : "all checks passed");
+process.exit(failures() ? 1 : 0);

@@ -8,31 +8,20 @@
 //   node tests/browser/design_loop.mjs RCGAIN SOURCE_DIR SCREENSHOT.png [FRONT.json]
 // FRONT: a front from rcgain pareto of the paper case to show (default: a short one made here).
 // Exit 0 pass, 1 fail, 77 skipped (no browser or no playwright-core: run tools/setup.sh).
-import { spawn, spawnSync } from "node:child_process";
+import { spawnSync } from "node:child_process";
 import fs from "node:fs";
 import http from "node:http";
 import os from "node:os";
 import path from "node:path";
-import { pathToFileURL } from "node:url";
+import { checks, chromiumOrSkip, chromiumPath, serve, stop } from "./harness.mjs";
 
 const [rcgain, src, shot, givenFront] = process.argv.slice(2);
 if (!rcgain || !src || !shot) {
   console.error("usage: node design_loop.mjs RCGAIN SOURCE_DIR SCREENSHOT.png");
   process.exit(2);
 }
-const chromiumPath = "/usr/bin/chromium";
-const pwPath = path.resolve(src, "tools/web/node_modules/playwright-core/index.mjs");
-if (!fs.existsSync(chromiumPath) || !fs.existsSync(pwPath)) {
-  console.log(`SKIP: needs ${chromiumPath} (Debian chromium) and ${pwPath} (npm ci in tools/web); tools/setup.sh installs both`);
-  process.exit(77);
-}
-const { chromium } = await import(pathToFileURL(pwPath).href);
-
-let failures = 0;
-function check(ok, what) {
-  console.log((ok ? "ok   " : "FAIL ") + what);
-  if (!ok) failures++;
-}
+const chromium = await chromiumOrSkip(src);
+const { check, failures } = checks();
 const near = (a, b, rel) => Math.abs(a - b) <= rel * Math.max(Math.abs(a), Math.abs(b));
 
 const tmp = fs.mkdtempSync(path.join(os.tmpdir(), "rcgain-browser-"));
@@ -47,21 +36,7 @@ if (!givenFront) {
   check(front.status === 0 || front.status === 1, `rcgain pareto wrote a front (exit ${front.status})`);
 }
 
-const server = spawn(rcgain, ["serve", caseFile, "--port", "0", "--out", path.join(tmp, "saved"), "--pareto",
-  frontFile, "--quiet"], { stdio: ["ignore", "pipe", "inherit"] });
-const url = await new Promise((resolve, reject) => {
-  let out = "";
-  const timer = setTimeout(() => reject(new Error("rcgain serve printed no address in 60 s: " + out)), 60000);
-  server.stdout.on("data", (d) => {
-    out += d;
-    const m = out.match(/http:\/\/127\.0\.0\.1:\d+\//);
-    if (m) {
-      clearTimeout(timer);
-      resolve(m[0]);
-    }
-  });
-  server.on("exit", (code) => reject(new Error("rcgain serve exited " + code + ": " + out)));
-});
+const { server, url } = await serve(rcgain, [caseFile, "--out", path.join(tmp, "saved"), "--pareto", frontFile, "--quiet"], 60000);
 console.log("serving at " + url);
 const port = Number(new URL(url).port);
 
@@ -201,9 +176,8 @@ const escape = await request({ method: "POST", path: "/api/save", headers: { "Co
   JSON.stringify({ alpha: 1.5, kp: 1200, kd: 600, kD1: 200, name: "../../etc/x" }));
 check(escape.status === 400 && JSON.parse(escape.body).error.includes("/name"), `a file name with a path is refused (${escape.status})`);
 
-server.kill("SIGTERM");
-const code = await new Promise((resolve) => server.on("exit", (c) => resolve(c)));
+const code = await stop(server, "SIGTERM");
 check(code === 0, `rcgain serve stops on SIGTERM with exit 0 (${code})`);
 fs.rmSync(tmp, { recursive: true, force: true });
-console.log(failures ? `${failures} check(s) failed` : "all checks passed");
-process.exit(failures ? 1 : 0);
+console.log(failures() ? `${failures()} check(s) failed` : "all checks passed");
+process.exit(failures() ? 1 : 0);

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "rcgain/case.hpp"
 #include "rcgain/design_session.hpp"
@@ -31,8 +32,14 @@ const rcgain::DesignSession& session() {
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size == 0) return 0;
-  static const char* routes[] = {"contour", "certify", "simulate", "save", "info", "pareto", "bogus"};
-  const std::string route = routes[data[0] % 7];
+  // the session's own routes (posts first, as the seeds in tools/fuzz.sh number them) and one it lacks
+  static const std::vector<std::string> routes = [] {
+    std::vector<std::string> r = rcgain::DesignSession::post_routes();
+    for (const std::string& g : rcgain::DesignSession::get_routes()) r.push_back(g);
+    r.push_back("bogus");
+    return r;
+  }();
+  const std::string route = routes[data[0] % routes.size()];
   const std::string body(reinterpret_cast<const char*>(data + 1), size - 1);
   const rcgain::DesignSession::Reply r = session().answer(route, body);
   const bool expected = r.status == 200 || r.status == 400 || r.status == 409 || (r.status == 404 && route == "bogus");
