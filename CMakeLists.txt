@@ -1,4 +1,4 @@
-cmake_minimum_required(VERSION 3.20)
+cmake_minimum_required(VERSION 3.22)  # gtest_discover_tests(TEST_FILTER)
 project(rcgain VERSION 0.1.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
@@ -17,6 +17,9 @@ option(RCGAIN_BUILD_PYTHON "Build the Python module (for /usr/bin/python3)" ON)
 option(RCGAIN_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 # libFuzzer targets (tools/fuzz.sh; needs clang): the library instrumented for coverage.
 option(RCGAIN_FUZZ "Build the libFuzzer targets (clang)" OFF)
+# MuJoCo as an independent plant (verify --plant mujoco, docs/mujoco.md): built where libmujoco-dev
+# is found, in a module of its own loaded only by the commands that simulate in it.
+option(RCGAIN_WITH_MUJOCO "Build the MuJoCo plant when MuJoCo is found" ON)
 if(RCGAIN_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
@@ -42,6 +45,18 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 # rcgain serve's HTTP server: Boost.Beast and Boost.Asio (header-only, in libboost-dev), its module only
 find_package(Boost 1.74 REQUIRED)
+if(RCGAIN_WITH_MUJOCO)
+  # the header and the library directly: Debian's mujoco::mujoco target names an include
+  # directory (/usr/include/libqhull_r) that its package does not install, which CMake refuses
+  find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h)
+  find_library(MUJOCO_LIBRARY mujoco)
+  if(MUJOCO_INCLUDE_DIR AND MUJOCO_LIBRARY)
+    set(mujoco_FOUND TRUE)
+    message(STATUS "rcgain: MuJoCo found (${MUJOCO_LIBRARY}): the MuJoCo plant is built")
+  else()
+    message(STATUS "rcgain: MuJoCo not found (libmujoco-dev): the MuJoCo plant is left out")
+  endif()
+endif()
 
 # Warnings for project code only.
 # -ffp-contract=off: the interval error-free transformations need every operation rounded as written.
@@ -82,9 +97,12 @@ add_library(rcgain
   src/l2_measure.cpp
   src/l2_linearised.cpp
   src/simulate.cpp
+  src/mjcf.cpp
+  src/mujoco_plant.cpp
   src/batch.cpp
   src/simulate_case.cpp
   src/verify.cpp
+  src/verify_mujoco.cpp
   src/gainset.cpp
   src/optimize.cpp
   src/module_loader.cpp
@@ -126,6 +144,20 @@ target_compile_definitions(rcgain_ipopt PRIVATE RCGAIN_VERSION="${PROJECT_VERSIO
 target_include_directories(rcgain_ipopt PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(rcgain_ipopt PRIVATE PkgConfig::IPOPT)
 add_dependencies(rcgain rcgain_ipopt)
+# MuJoCo, for the MuJoCo plant (src/mujoco_module.hpp): loaded by the commands that use it only
+if(mujoco_FOUND)
+  add_library(rcgain_mujoco MODULE src/mujoco_module.cpp)
+  set_target_properties(rcgain_mujoco PROPERTIES PREFIX "" OUTPUT_NAME rcgain_mujoco
+    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR} CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+  target_compile_options(rcgain_mujoco PRIVATE ${RCGAIN_WARNINGS})
+  target_compile_definitions(rcgain_mujoco PRIVATE RCGAIN_VERSION="${PROJECT_VERSION}")
+  target_include_directories(rcgain_mujoco PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_include_directories(rcgain_mujoco SYSTEM PRIVATE ${MUJOCO_INCLUDE_DIR})
+  target_link_libraries(rcgain_mujoco PRIVATE ${MUJOCO_LIBRARY})
+  add_dependencies(rcgain rcgain_mujoco)
+  set_source_files_properties(src/mujoco_plant.cpp PROPERTIES COMPILE_DEFINITIONS RCGAIN_HAVE_MUJOCO=1)
+  install(TARGETS rcgain_mujoco LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/rcgain)
+endif()
 
 add_executable(rcgain_cli
   src/cli/main.cpp
@@ -137,6 +169,7 @@ add_executable(rcgain_cli
   src/cli/cmd_tune.cpp
   src/cli/cmd_pareto.cpp
   src/cli/cmd_serve.cpp
+  src/cli/cmd_export_mjcf.cpp
 )
 set_target_properties(rcgain_cli PROPERTIES OUTPUT_NAME rcgain)
 target_compile_options(rcgain_cli PRIVATE ${RCGAIN_WARNINGS})
@@ -173,10 +206,11 @@ if(RCGAIN_BUILD_TESTS)
   enable_testing()
   if(RCGAIN_BUILD_PYTHON)
     add_test(NAME python_module COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/python/test_rcgain.py ${PROJECT_SOURCE_DIR}/data)
-    set_tests_properties(python_module PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python")
+    set_tests_properties(python_module PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python" LABELS "python;fast")
     # the Python family of the bad-input suite (tests/bad_inputs/python.json)
     add_test(NAME python_bad_inputs COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/python_bad_inputs.py ${PROJECT_SOURCE_DIR}/data)
-    set_tests_properties(python_bad_inputs PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python" TIMEOUT 600)
+    set_tests_properties(python_bad_inputs PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python" TIMEOUT 600
+                         LABELS "python;fast")
   endif()
   add_subdirectory(tests)
 endif()
@@ -201,4 +235,5 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/rcgainConfig.cmake ${CMAKE_CURRENT_BIN
   DESTINATION ${RCGAIN_CMAKE_DIR})
 if(RCGAIN_BUILD_TESTS)
   add_test(NAME cmake_package COMMAND bash ${PROJECT_SOURCE_DIR}/tests/package_check.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(cmake_package PROPERTIES LABELS slow)
 endif()

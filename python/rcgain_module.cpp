@@ -16,6 +16,7 @@
 #include "rcgain/certificate.hpp"
 #include "rcgain/controller.hpp"
 #include "rcgain/gainset.hpp"
+#include "rcgain/mujoco_plant.hpp"
 #include "rcgain/verify.hpp"
 #include "rcgain/dynamics.hpp"
 #include "rcgain/error.hpp"
@@ -261,11 +262,23 @@ PYBIND11_MODULE(rcgain, m) {
   m.def(
       "verify",
       [](const py::object& spec, const py::object& rate, const py::object& agreement, const py::object& l2,
-         const py::object& constants_arg, const py::object& strict, const py::object& allow_uncertified) {
+         const py::object& constants_arg, const py::object& strict, const py::object& allow_uncertified,
+         const py::object& plant_arg, const py::object& mujoco_timestep, const py::object& mujoco_integrator) {
         const std::string constants = as_str(constants_arg, "constants");
         if (constants != "reported" && constants != "certified")
           throw py::value_error("constants must be 'certified' or 'reported'");
         rcgain::VerifyOptions vo;
+        const std::string plant = as_str(plant_arg, "plant");
+        if (plant != "rcgain" && plant != "mujoco") throw py::value_error("plant must be 'rcgain' or 'mujoco'");
+        if (plant == "mujoco") {
+          std::string why;
+          if (!rcgain::mujoco_available(&why)) throw py::value_error("plant='mujoco': MuJoCo is not available: " + why);
+          vo.plant = rcgain::Plant::MuJoCo;
+          vo.mujoco.timestep = as_float(mujoco_timestep, "mujoco_timestep");
+          if (!vo.mujoco.is_valid()) throw py::value_error("mujoco_timestep must be 0 (automatic) or at least 1e-7 s");
+          if (!rcgain::mujoco_integrator_from_name(as_str(mujoco_integrator, "mujoco_integrator"), &vo.mujoco.integrator))
+            throw py::value_error("mujoco_integrator must be 'rk4', 'euler' or 'implicit'");
+        }
         vo.check_agreement = as_bool(agreement, "agreement");
         vo.measure_l2 = as_bool(l2, "l2");
         const bool allow = as_bool(allow_uncertified, "allow_uncertified");
@@ -284,10 +297,41 @@ PYBIND11_MODULE(rcgain, m) {
       },
       py::arg("case"), py::arg("rate") = py::none(), py::arg("agreement") = true, py::arg("l2") = true,
       py::arg("constants") = "certified", py::arg("strict") = false, py::arg("allow_uncertified") = false,
+      py::arg("plant") = "rcgain", py::arg("mujoco_timestep") = 0.0, py::arg("mujoco_integrator") = "rk4",
       "Verifies a case's gains (case: file path, gain set file, or dict) as rcgain verify --json reports it: the gains "
       "certified again from the constants (pass is false when they are not), then simulated; rate in Hz (0: continuous; "
       "None: the case's); l2: measure the L2 gain against the gamma certified now. A gain set whose status is not "
-      "'certified' raises UncertifiedError unless allow_uncertified.");
+      "'certified' raises UncertifiedError unless allow_uncertified. plant='mujoco' simulates in MuJoCo beside rcgain's run "
+      "(mujoco_timestep: 0 the longest <= 1e-4 s dividing the control period; mujoco_integrator rk4, euler or implicit).");
+
+  m.def(
+      "mujoco_friction_probe",
+      [](const py::object& fc, const py::object& inertia, const py::object& ratios, const py::object& seconds,
+         const py::object& timestep, const py::object& integrator) {
+        std::string why;
+        if (!rcgain::mujoco_available(&why)) throw py::value_error("MuJoCo is not available: " + why);
+        const double f = as_float(fc, "fc"), I = as_float(inertia, "inertia"), T = as_float(seconds, "seconds"),
+                     h = as_float(timestep, "timestep");
+        if (!(f > 0) || !(I > 0) || !(T > 0) || !(h >= 1e-7) || !(T / h <= 1e8))
+          throw py::value_error("fc, inertia, seconds must be positive, timestep at least 1e-7 s and seconds / timestep <= 1e8");
+        rcgain::MujocoIntegrator k;
+        if (!rcgain::mujoco_integrator_from_name(as_str(integrator, "integrator"), &k))
+          throw py::value_error("integrator must be 'rk4', 'euler' or 'implicit'");
+        py::list out;
+        for (const rcgain::FrictionProbe& p : rcgain::mujoco_friction_probe(f, I, as_floats(ratios, "ratios"), T, h, k)) {
+          py::dict d;
+          d["ratio"] = p.ratio;
+          d["final_velocity"] = p.final_velocity;
+          d["exact_velocity"] = p.exact_velocity;
+          d["friction_force"] = p.friction_force;
+          out.append(d);
+        }
+        return out;
+      },
+      py::arg("fc"), py::arg("inertia"), py::arg("ratios"), py::arg("seconds") = 1.0, py::arg("timestep") = 1e-4,
+      py::arg("integrator") = "rk4",
+      "MuJoCo's frictionloss against the exact sign law on one joint: the torque ratio*fc held from rest for seconds; "
+      "a list of {ratio, final_velocity, exact_velocity, friction_force}.");
 
   py::class_<rcgain::Robot>(m, "Robot")
       .def_readonly("name", &rcgain::Robot::name)
@@ -298,10 +342,22 @@ PYBIND11_MODULE(rcgain, m) {
                                for (const auto& x : r.warnings) w.push_back(x.message());
                                return w;
                              })
-      .def_property_readonly("torque_limits", [](const rcgain::Robot& r) {
-        std::vector<double> t;
-        for (const auto& j : r.joints) t.push_back(j.torque_limit ? *j.torque_limit : INFINITY);
-        return t;
+      .def_property_readonly("torque_limits",
+                             [](const rcgain::Robot& r) {
+                               std::vector<double> t;
+                               for (const auto& j : r.joints) t.push_back(j.torque_limit ? *j.torque_limit : INFINITY);
+                               return t;
+                             })
+      .def_property_readonly("viscous",
+                             [](const rcgain::Robot& r) {
+                               std::vector<double> v;
+                               for (const auto& j : r.joints) v.push_back(j.viscous);
+                               return v;
+                             })
+      .def_property_readonly("coulomb", [](const rcgain::Robot& r) {
+        std::vector<double> v;
+        for (const auto& j : r.joints) v.push_back(j.coulomb);
+        return v;
       });
   m.def(
       "load_robot",

@@ -8,6 +8,7 @@ import rcgain
 DATA = sys.argv[1]
 robot = rcgain.load_robot(os.path.join(DATA, "robots/paper-3dof.json"))
 assert robot.dof == 3 and robot.name == "paper-3dof"
+assert robot.coulomb == [0.0, 0.0, 0.0] and robot.viscous == [0.0, 0.0, 0.0], (robot.coulomb, robot.viscous)
 d = rcgain.dynamics(robot, [0.1, 0.2, 0.3], [1.0, -1.0, 0.5])
 m3, l3, m = 4.8, 0.4331, 0.5
 assert abs(d["M"][2][2] - (m3 * l3 * l3 / 3 + m * l3 * l3)) < 1e-13, d["M"]
@@ -277,4 +278,21 @@ refused(lambda: rcgain.simulate_batch(doc, gains=[{"Kp": -1}]), ["<gains[0]>", "
 refused(lambda: rcgain.simulate_batch(doc, gains={"Kp": 1}), ["list"], TypeError)
 refused(lambda: rcgain.simulate_batch(doc, scenarios=["nowhere"]), ["nowhere"])
 refused(lambda: rcgain.simulate_batch(doc, threads=-2), ["threads"])
+# MuJoCo as the plant (when this build has it): without friction the two plants agree along the run
+if "mujoco" in rcgain.verify.__doc__:
+    nofric = with_("/simulation/friction", {"viscous": 0, "coulomb": 0})
+    nofric["simulation"]["t_end"] = 4 * math.pi
+    try:
+        vm = rcgain.verify(nofric, rate=20000, agreement=False, l2=False, plant="mujoco")
+    except ValueError as e:
+        assert "not available" in str(e), str(e)
+        vm = None
+    if vm is not None:
+        assert vm["plant"] == "mujoco" and vm["mujoco"]["steps_per_control_period"] == 1, vm["mujoco"]
+        d = vm["scenarios"][0]["mujoco_vs_rcgain"]["max_position_difference"]
+        assert d is not None and d < 1e-9, vm["scenarios"][0]
+        probe = rcgain.mujoco_friction_probe(5.0, 0.1, [0.5, 1.5])
+        assert probe[0]["exact_velocity"] == 0 and 0 < abs(probe[0]["final_velocity"]) < 1, probe
+        assert abs(abs(probe[1]["friction_force"]) - 5.0) < 1e-6, probe
+    refused(lambda: rcgain.verify(doc, plant="gazebo"), ["plant"])
 print("python module: all checks passed")

@@ -2,7 +2,8 @@
 // first use so that every other rcgain process starts without their dependencies.
 //   rcgain_ipopt.so  Ipopt and its chain (MUMPS, SCOTCH, LAPACK, gfortran): solve_ipopt (tune,
 //                    pareto). About 3 ms of every process's start-up when linked.
-//   rcgain_http.so   cpp-httplib with OpenSSL, zlib, Brotli: rcgain serve (src/cli/http_server.hpp).
+//   rcgain_http.so   Boost.Beast's server: rcgain serve (src/cli/http_server.hpp).
+//   rcgain_mujoco.so MuJoCo: the MuJoCo plant (verify --plant mujoco, src/mujoco_module.hpp).
 // Internal to the library: not installed, not part of the API.
 #pragma once
 

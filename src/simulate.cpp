@@ -1139,7 +1139,9 @@ class Stepper {
   std::vector<double> robot_floor_;
 };
 
-/// Least-squares slope of ln(max error per period) against time, over the converging periods.
+}  // namespace
+
+// Least-squares slope of ln(max error per period) against time, over the converging periods.
 double fit_convergence_rate(const std::vector<PeriodMetrics>& p, double period) {
   if (p.size() < 3) return 0;
   const double final = p.back().max_error;
@@ -1165,7 +1167,42 @@ double fit_convergence_rate(const std::vector<PeriodMetrics>& p, double period) 
   return -slope;
 }
 
-}  // namespace
+void PeriodAccumulator::add(const double* e, const double* u, const std::vector<double>& torque_limits) {
+  const long p = recorded_ / per_;
+  if (static_cast<long>(acc_.size()) <= p) {
+    acc_.emplace_back();
+    acc_.back().max_per_joint.assign(n_, 0.0);
+    acc_.back().rms_per_joint.assign(n_, 0.0);
+  }
+  PeriodMetrics& m = acc_[p];
+  double e2 = 0;
+  for (int i = 0; i < n_; ++i) {
+    e2 += e[i] * e[i];
+    m.max_per_joint[i] = std::max(m.max_per_joint[i], std::fabs(e[i]));
+    m.rms_per_joint[i] += e[i] * e[i];
+    if (std::fabs(u[i]) >= torque_limits[i]) ++at_limit_[i];
+  }
+  m.max_error = std::max(m.max_error, std::sqrt(e2));
+  m.rms_error += e2;
+  ++recorded_;
+}
+
+void PeriodAccumulator::finish(SimulationResult& r, double period) {
+  const long full = recorded_ > 0 ? (recorded_ - 1) / per_ : 0;
+  for (long p = 0; p < full; ++p) {
+    PeriodMetrics& m = acc_[p];
+    m.rms_error = std::sqrt(m.rms_error / per_);
+    for (double& v : m.rms_per_joint) v = std::sqrt(v / per_);
+    r.periods.push_back(std::move(m));
+  }
+  if (!r.periods.empty()) {
+    r.final_period_max_error = r.periods.back().max_error;
+    r.final_period_max_error_per_joint = r.periods.back().max_per_joint;
+  }
+  r.saturation_fraction.resize(n_);
+  for (int i = 0; i < n_; ++i) r.saturation_fraction[i] = recorded_ == 0 ? 0.0 : double(at_limit_[i]) / recorded_;
+  r.convergence_rate = fit_convergence_rate(r.periods, period);
+}
 
 std::vector<TorqueViolation> torque_violations(const SimulationResult& r, const std::vector<double>& limits, double margin) {
   std::vector<TorqueViolation> v;
@@ -1295,7 +1332,6 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   }
   r.peak_torque.assign(n, 0.0);
   r.peak_torque_time.assign(n, 0.0);
-  std::vector<long> at_limit(n, 0);
   r.peak_error.assign(n, std::vector<double>(n, 0.0));
   r.peak_error_rate = r.peak_error;
   r.peak_memory = r.peak_error;
@@ -1319,34 +1355,18 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   };
   // per-period metrics accumulated sample by sample (period p holds samples p·per .. (p+1)·per − 1;
   // only complete periods are kept at the end)
-  const long per = o.samples_per_period;
-  long recorded = 0;
-  std::vector<PeriodMetrics> acc;  // rms fields hold sums of squares until the end
+  PeriodAccumulator periods(n, o.samples_per_period);
   std::vector<double> record_error(n), record_row(n);
   auto record = [&](double t, const double* state) {
     const std::vector<double>& u = f.control(t, state);  // also evaluates the reference at t
     const std::vector<double>& qref = f.q_ref();
     const std::vector<double>& vref = f.qd_ref();
-    const long p = recorded / per;
-    if (static_cast<long>(acc.size()) <= p) {
-      acc.emplace_back();
-      acc.back().max_per_joint.assign(n, 0.0);
-      acc.back().rms_per_joint.assign(n, 0.0);
-    }
-    PeriodMetrics& m = acc[p];
     std::vector<double>& e = record_error;
-    double e2 = 0;
     for (int i = 0; i < n; ++i) {
       e[i] = state[i] - qref[i];
-      e2 += e[i] * e[i];
-      m.max_per_joint[i] = std::max(m.max_per_joint[i], std::fabs(e[i]));
-      m.rms_per_joint[i] += e[i] * e[i];
       if (std::fabs(u[i]) > r.peak_torque[i]) note_peak(i, t, std::fabs(u[i]), state);
-      if (std::fabs(u[i]) >= loop.torque_limits[i]) ++at_limit[i];
     }
-    m.max_error = std::max(m.max_error, std::sqrt(e2));
-    m.rms_error += e2;
-    ++recorded;
+    periods.add(e.data(), u.data(), loop.torque_limits);
     if (!o.keep_samples) return;
     r.t.push_back(t);
     r.q.push_back(state);
@@ -1718,21 +1738,7 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& sc, const Simu
   r.control_samples = sample_index;
   r.final_state.assign(x.begin(), x.begin() + 2 * n);
 
-  // metrics per full period
-  const long full = (recorded - 1) / per;
-  for (long p = 0; p < full; ++p) {
-    PeriodMetrics& m = acc[p];
-    m.rms_error = std::sqrt(m.rms_error / per);
-    for (double& v : m.rms_per_joint) v = std::sqrt(v / per);
-    r.periods.push_back(std::move(m));
-  }
-  if (!r.periods.empty()) {
-    r.final_period_max_error = r.periods.back().max_error;
-    r.final_period_max_error_per_joint = r.periods.back().max_per_joint;
-  }
-  r.saturation_fraction.resize(n);
-  for (int i = 0; i < n; ++i) r.saturation_fraction[i] = recorded == 0 ? 0.0 : double(at_limit[i]) / recorded;
-  r.convergence_rate = fit_convergence_rate(r.periods, period);
+  periods.finish(r, period);
   r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return r;
 }

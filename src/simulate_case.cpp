@@ -47,6 +47,7 @@ CaseSimulation case_simulation(const Case& c) {
   const int n = c.robot.dof();
   cs.loop.controller_model = build_model(c.robot);
   cs.loop.plant_model = cs.loop.controller_model;
+  cs.plant_robot = c.robot;
   cs.loop.reference = c.reference;
   cs.loop.gains = c.gains;
   cs.loop.ct_gains = c.ct_gains;
@@ -97,6 +98,7 @@ CaseSimulation case_simulation(const Case& c) {
     Robot plant = parse_robot(read_referenced(*p, plant_file), plant_file);
     if (plant.dof() != n) p->fail("the plant must have the same number of joints as the robot");
     cs.loop.plant_model = build_model(plant);
+    cs.plant_robot = std::move(plant);
   }
   if (auto d = s.find("disturbance")) {
     for (std::size_t k = 0; k < d->size(); ++k) {

@@ -212,6 +212,27 @@ Certificate certificate_of(const Case& c, const Gains& gains, const VerifyOption
 
 }  // namespace
 
+const char* plant_name(Plant p) { return p == Plant::MuJoCo ? "mujoco" : "rcgain"; }
+
+ScenarioVerdict scenario_verdict(const Scenario& sc, const SimulationResult& r, const CaseSimulation& cs, double margin) {
+  ScenarioVerdict v;
+  v.name = sc.name;
+  v.status = r.status;
+  v.peak_torque = r.peak_torque;
+  v.torque_limits = cs.loop.torque_limits;
+  v.violations = torque_violations(r, cs.loop.torque_limits, margin);
+  v.torque_ok = v.violations.empty();
+  v.error_measured = r.errors_measured();
+  v.final_period_max_error = v.error_measured ? r.final_period_max_error : 0;
+  v.first_period_max_error = v.error_measured ? r.periods.front().max_error : 0;
+  v.error_tolerance = cs.error_tolerance;
+  v.error_ok = v.error_measured && r.final_period_max_error <= cs.error_tolerance &&
+               r.final_period_max_error <= v.first_period_max_error;
+  v.convergence_rate = v.error_measured ? r.convergence_rate : 0;
+  v.agreement_tolerance = cs.agreement_tolerance;
+  return v;
+}
+
 VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) {
   const Certificate cert = certificate_of(c, gains, vo);
   CaseSimulation cs = case_simulation(c);
@@ -221,18 +242,28 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
   if (!vo.initial.empty()) cs.scenarios = {scenario_state(vo.initial, vo.initial, cs.loop.reference)};
   const double margin = vo.torque_margin >= 0 ? vo.torque_margin : cs.torque_margin;
   VerifyReport rep;
-  rep.timing = timing_name(cs.options);
-  rep.control_rate = cs.options.control_rate;
   rep.path_min_inertia = min_inertia_along(cs.loop.plant_model, cs.loop.reference, 64, gains.coordinates);
   rep.coordinates = gains.coordinates;
   rep.certification = certification_check(cert);
   double kd_x = 0;
   for (std::size_t i = 0; i < gains.Kd.size(); ++i) kd_x = std::max(kd_x, gains.Kd[i] / damping_weight(gains, static_cast<int>(i)));
   rep.velocity_loop_min_rate = kd_x / (2 * rep.path_min_inertia);
+  // MuJoCo's plant runs the controller sampled: a continuous case at mujoco_default_rate, and
+  // rcgain's comparison run with it
+  const bool rate_defaulted = vo.plant == Plant::MuJoCo && !(cs.options.control_rate > 0);
+  if (rate_defaulted) cs.options.control_rate = mujoco_default_rate(rep.velocity_loop_min_rate);
+  rep.timing = timing_name(cs.options);
+  rep.control_rate = cs.options.control_rate;
   if (vo.measure_l2) {
     // held to the γ made here: a record's γ may belong to other gains
     rep.l2 = measure_l2_gain(cs, rep.certification.gamma.value_or(0));
     rep.l2->constants = rep.certification.constants;
+  }
+  if (vo.plant == Plant::MuJoCo) {
+    rep.plant = Plant::MuJoCo;
+    verify_in_mujoco(cs, vo, margin, rep);
+    rep.mujoco->rate_defaulted = rate_defaulted;
+    return rep;
   }
   // The scenarios' runs side by side, then every agreement check's two reference runs side by
   // side (simulate_batch: all cores).
@@ -252,20 +283,7 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
   for (std::size_t k = 0; k < cs.scenarios.size(); ++k) {
     const Scenario& sc = cs.scenarios[k];
     const SimulationResult& r = runs[k];
-    ScenarioVerdict v;
-    v.name = sc.name;
-    v.status = r.status;
-    v.peak_torque = r.peak_torque;
-    v.torque_limits = cs.loop.torque_limits;
-    v.violations = torque_violations(r, cs.loop.torque_limits, margin);
-    v.torque_ok = v.violations.empty();
-    v.error_measured = r.errors_measured();
-    v.final_period_max_error = v.error_measured ? r.final_period_max_error : 0;
-    v.first_period_max_error = v.error_measured ? r.periods.front().max_error : 0;
-    v.error_tolerance = cs.error_tolerance;
-    v.error_ok = v.error_measured && r.final_period_max_error <= cs.error_tolerance &&
-                 r.final_period_max_error <= v.first_period_max_error;
-    v.convergence_rate = v.error_measured ? r.convergence_rate : 0;
+    ScenarioVerdict v = scenario_verdict(sc, r, cs, margin);
     v.agreement_tolerance = cs.agreement_tolerance;
     v.agreement_ok = !vo.check_agreement && r.ok();
     if (vo.check_agreement && r.ok()) {
@@ -442,6 +460,30 @@ nlohmann::json verify_json(const VerifyReport& r) {
                   {"rk4_retried", s.rk4_retried},
                   {"agreement_tolerance", s.agreement_tolerance},
                   {"agreement_ok", s.agreement_ok}});
+    if (s.mujoco) {
+      const PlantComparison& p = *s.mujoco;
+      const bool comparable = std::isfinite(p.distance);
+      sc.back()["mujoco_vs_rcgain"] = {
+          {"max_position_difference", comparable ? json(p.distance) : json(nullptr)},
+          {"at_time", comparable ? json(p.distance_time) : json(nullptr)},
+          {"at_joint", comparable ? json(p.distance_joint + 1) : json(nullptr)},
+          {"rcgain_status", p.rcgain_status},
+          {"rcgain_first_period_max_error", p.rcgain_error_measured ? json(p.rcgain_first_error) : json(nullptr)},
+          {"rcgain_final_period_max_error", p.rcgain_error_measured ? json(p.rcgain_final_error) : json(nullptr)},
+          {"rcgain_peak_torque", p.rcgain_peak_torque},
+          {"mujoco_period_max_error", p.mujoco_period_errors},
+          {"rcgain_period_max_error", p.rcgain_period_errors},
+          {"mujoco_steps", p.mujoco_steps},
+          {"mujoco_wall_seconds", p.mujoco_wall_seconds},
+          {"rcgain_wall_seconds", p.rcgain_wall_seconds},
+          {"trace", {{"t", p.trace_t},
+                     {"mujoco_error_norm", p.trace_mujoco_error},
+                     {"rcgain_error_norm", p.trace_rcgain_error},
+                     {"max_position_difference", p.trace_difference},
+                     {"method", "at most 1000 metric samples, evenly spaced, the last included"}}},
+          {"method", "max |q_mujoco - q_rcgain| over the metric samples; rcgain's run has the same controller at the same "
+                     "rate with the case's integrator; reported, not a criterion"}};
+    }
   }
   const CertificationCheck& k = r.certification;
   json cert = {{"certified", k.certified},
@@ -459,7 +501,20 @@ nlohmann::json verify_json(const VerifyReport& r) {
             {"path_min_inertia", r.path_min_inertia},
             {"coordinates", coordinates_json(r.coordinates)},
             {"velocity_loop_min_rate", r.velocity_loop_min_rate},
+            {"plant", plant_name(r.plant)},
             {"scenarios", sc}};
+  if (r.mujoco) {
+    const VerifyReport::MujocoSetup& m = *r.mujoco;
+    j["mujoco"] = {{"version", m.version},
+                   {"model", {{"kind", m.source.kind},
+                              {"file", m.source.file},
+                              {"urdf_refused", m.source.urdf_refused.empty() ? json(nullptr) : json(m.source.urdf_refused)},
+                              {"notes", m.source.notes}}},
+                   {"integrator", mujoco_integrator_name(m.integrator)},
+                   {"timestep", m.timestep},
+                   {"steps_per_control_period", m.substeps},
+                   {"rate_defaulted", m.rate_defaulted}};
+  }
   if (r.l2) j["l2_gain_measured"] = l2_measurement_json(*r.l2);
   json in = json::array();
   for (const auto& c : r.inputs)
@@ -497,6 +552,17 @@ std::string verify_text(const VerifyReport& r) {
     o << "input " << c.role << " " << c.file << ": "
       << (c.changed() ? "CHANGED since the gain set was written (accepted by --accept-changed-inputs)" : "sha256 unchanged") << "\n";
   o << "controller " << r.timing << "\n";
+  if (r.mujoco) {
+    const VerifyReport::MujocoSetup& m = *r.mujoco;
+    std::snprintf(buf, sizeof buf, "plant: MuJoCo %s, %s at %.3g s (%d steps per control period); contacts and joint limits off\n",
+                  m.version.c_str(), mujoco_integrator_name(m.integrator), m.timestep, m.substeps);
+    o << buf << "  model: " << m.source.describe() << "\n";
+    for (const std::string& note : m.source.notes) o << "  model note: " << note << "\n";
+    if (m.rate_defaulted)
+      o << "  the case runs its controller in continuous time: sampled at " << r.control_rate
+        << " Hz here (the first of 1, 2, 5 x 10^k Hz from 1 kHz at least 4 x max Kd / (2 mu)), in MuJoCo and in rcgain's "
+           "run beside it (--rate sets it)\n";
+  }
   if (r.coordinates.identity())
     std::snprintf(buf, sizeof buf,
                   "  a sampled controller needs a rate above max Kd / (2 mu) = %.4g Hz (mu = %.4g kg m^2, the least "
@@ -530,7 +596,22 @@ std::string verify_text(const VerifyReport& r) {
       std::snprintf(buf, sizeof buf, "  tracking error per period: not measured (the run ended %s before a whole period) NOT MET\n",
                     s.status.c_str());
     o << buf;
-    if (!s.agreement_note.empty()) {
+    if (s.mujoco) {
+      const PlantComparison& p = *s.mujoco;
+      if (std::isfinite(p.distance))
+        std::snprintf(buf, sizeof buf, "  MuJoCo vs rcgain's simulation: max |q_mujoco - q_rcgain| %.3e rad (joint %d, t = %.4g s)\n",
+                      p.distance, p.distance_joint + 1, p.distance_time);
+      else
+        std::snprintf(buf, sizeof buf, "  MuJoCo vs rcgain's simulation: not comparable (MuJoCo's run %s, rcgain's %s)\n",
+                      s.status.c_str(), p.rcgain_status.c_str());
+      o << buf;
+      if (p.rcgain_error_measured)
+        std::snprintf(buf, sizeof buf, "  rcgain's run: %s, tracking error per period first %.3e, final %.3e rad\n",
+                      p.rcgain_status.c_str(), p.rcgain_first_error, p.rcgain_final_error);
+      else
+        std::snprintf(buf, sizeof buf, "  rcgain's run: %s\n", p.rcgain_status.c_str());
+      o << buf;
+    } else if (!s.agreement_note.empty()) {
       o << "  RK4 vs Dormand-Prince: " << s.agreement_note << " NOT MET\n";
     } else if (s.agreement_checked) {
       const double tol = s.agreement_tolerance;

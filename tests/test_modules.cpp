@@ -13,6 +13,7 @@
 #include <dlfcn.h>
 
 #include "ipopt_module.hpp"
+#include "rcgain/mujoco_plant.hpp"
 #include "module_loader.hpp"
 #include "rcgain/optimize.hpp"
 
@@ -49,11 +50,30 @@ const fs::path kBuildDir = fs::path(RCGAIN_CLI).parent_path();
 TEST(Modules, TheExecutableStartsWithoutIpoptOrTheHttpStack) {
   const std::string needed = command_output("readelf -d '" + std::string(RCGAIN_CLI) + "' 2>&1");
   ASSERT_NE(needed.find("libnlopt"), std::string::npos) << needed;  // the listing was read
-  for (const char* lib : {"libipopt", "mumps", "libgfortran", "liblapack", "httplib", "libssl", "libcrypto"})
+  for (const char* lib : {"libipopt", "mumps", "libgfortran", "liblapack", "httplib", "libssl", "libcrypto", "libmujoco"})
     EXPECT_EQ(needed.find(lib), std::string::npos) << lib << " is linked into rcgain:\n" << needed;
   // and the two modules were built beside it
   EXPECT_TRUE(fs::exists(kBuildDir / detail::kIpoptModuleFile));
   EXPECT_TRUE(fs::exists(kBuildDir / "rcgain_http.so"));
+  // MuJoCo, where this build has it, in its module
+  if (mujoco_available()) {
+    EXPECT_TRUE(fs::exists(kBuildDir / "rcgain_mujoco.so"));
+  }
+}
+
+TEST(Modules, MujocoIsLoadedOnlyWhenItsPlantIsUsed) {
+  std::string why;
+  if (!mujoco_available(&why)) GTEST_SKIP() << why;
+  // the dynamic loader's own account (LD_DEBUG=files) of what each process opened
+  const std::string env = "env LD_DEBUG=files ";
+  const std::string out = command_output(env + RCGAIN_CLI + " dynamics --robot " + std::string(RCGAIN_DATA_DIR "/robots/ur5.urdf") +
+                                         " --q 0,0,0,0,0,0 2>&1");
+  ASSERT_NE(out.find("file=libnlopt"), std::string::npos) << out.substr(0, 2000);  // the account was read
+  EXPECT_EQ(out.find("libmujoco"), std::string::npos) << "rcgain dynamics opened MuJoCo";
+  const std::string mj = command_output(env + RCGAIN_CLI + " verify " + std::string(RCGAIN_DATA_DIR "/cases/ur5.json") +
+                                        " --plant mujoco --no-l2 --initial moving 2>&1");
+  EXPECT_NE(mj.find("rcgain_mujoco.so"), std::string::npos);
+  EXPECT_NE(mj.find("libmujoco"), std::string::npos);
 }
 
 TEST(Modules, CandidatesTakeTheOverrideFirstThenTheBinarysDirectory) {
@@ -68,7 +88,8 @@ TEST(Modules, CandidatesTakeTheOverrideFirstThenTheBinarysDirectory) {
   // build tree (where the modules are) and the install tree
   const fs::path self = fs::read_symlink("/proc/self/exe").parent_path();
   ASSERT_GE(without.size(), 3u);
-  EXPECT_EQ(without.front(), self / "m.so");
+  EXPECT_EQ(without.front().filename(), "m.so");
+  EXPECT_TRUE(fs::equivalent(without.front().parent_path(), self)) << without.front();  // however the binary was named
   bool build = false;
   for (const fs::path& c : without) {
     EXPECT_EQ(c.filename(), "m.so");

@@ -14,6 +14,7 @@ PACKAGES=(
   python3-numpy python3-scipy python3-matplotlib python3-jsonschema
   clang libclang-rt-14-dev
   libcpp-httplib-dev chromium
+  libmujoco-dev
 )
 
 missing=()

@@ -168,6 +168,29 @@ struct TorqueViolation {
 std::vector<TorqueViolation> torque_violations(const SimulationResult& r, const std::vector<double>& torque_limits,
                                                double margin);
 
+/// Least-squares slope of ln(max error per period) against time over the converging periods
+/// (the periods until the error first falls within twice its final value): λ in ‖q̃‖ ≈ C e^{−λt}.
+double fit_convergence_rate(const std::vector<PeriodMetrics>& periods, double period);
+
+/// A run's per-period metrics accumulated sample by sample (period p holds samples p·per ..
+/// (p + 1)·per − 1; only complete periods are kept), for rcgain's simulator and the MuJoCo plant.
+class PeriodAccumulator {
+ public:
+  PeriodAccumulator(int n, long samples_per_period) : n_(n), per_(samples_per_period), at_limit_(n, 0) {}
+  /// One metric sample: its tracking error e and commanded torque u (n values each).
+  void add(const double* e, const double* u, const std::vector<double>& torque_limits);
+  long recorded() const { return recorded_; }
+  /// Into r: the complete periods, the final period's errors, the fraction of samples at each
+  /// joint's limit and the convergence rate (fit_convergence_rate).
+  void finish(SimulationResult& r, double period);
+
+ private:
+  int n_;
+  long per_, recorded_ = 0;
+  std::vector<PeriodMetrics> acc_;  ///< rms fields hold sums of squares until finish
+  std::vector<long> at_limit_;
+};
+
 /// max |q_a,i − q_b,i| over the metric samples of two runs of one scenario; +∞ when their sample
 /// counts differ (one stopped early).
 double max_position_difference(const SimulationResult& a, const SimulationResult& b);
@@ -189,6 +212,9 @@ SimulationResult simulate(const ClosedLoop& loop, const Scenario& scenario, cons
 /// pointers under /simulation in errors). Friction defaults to the robot file's.
 struct CaseSimulation {
   ClosedLoop loop;
+  /// The robot loop.plant_model was built from (the case's, or its "plant" file): what the
+  /// MuJoCo plant (mujoco_plant.hpp) loads.
+  Robot plant_robot;
   SimulationOptions options;
   std::vector<Scenario> scenarios;
   double error_tolerance = 1e-2;     ///< verify: final-period max error must fall below, rad

@@ -17,9 +17,30 @@
 #include "rcgain/certificate.hpp"
 #include "rcgain/gainset.hpp"
 #include "rcgain/l2_measure.hpp"
+#include "rcgain/mujoco_plant.hpp"
 #include "rcgain/simulate.hpp"
 
 namespace rcgain {
+
+/// With the MuJoCo plant: rcgain's own simulation of the same gains on the same scenario (the
+/// controller sampled at the same rate, the case's integrator), beside MuJoCo's run.
+struct PlantComparison {
+  /// max |q_mujoco,i − q_rcgain,i| over the metric samples, and when; +∞ when one run stopped
+  /// early (their samples differ).
+  double distance = 0, distance_time = 0;
+  int distance_joint = 0;  ///< 0-based
+  std::string rcgain_status;
+  bool rcgain_error_measured = false;
+  double rcgain_first_error = 0, rcgain_final_error = 0;
+  std::vector<double> rcgain_peak_torque;
+  std::vector<double> mujoco_period_errors, rcgain_period_errors;  ///< max ‖q̃‖ per period
+  double mujoco_wall_seconds = 0, rcgain_wall_seconds = 0;
+  long mujoco_steps = 0;
+  /// The two runs along time, at most kTracePoints metric samples evenly spaced: ‖q̃‖ of each and
+  /// max_i |q_mujoco,i − q_rcgain,i| (empty when the runs are not comparable).
+  std::vector<double> trace_t, trace_mujoco_error, trace_rcgain_error, trace_difference;
+  static constexpr std::size_t kTracePoints = 1000;
+};
 
 struct ScenarioVerdict {
   std::string name, status;
@@ -43,6 +64,8 @@ struct ScenarioVerdict {
   /// The per-period errors and the convergence rate were measured: the run completed with at least
   /// one whole period. A diverged or stopped run has none (reported as absent, never as zeros).
   bool error_measured = false;
+  /// With the MuJoCo plant (the verdict is then read from MuJoCo's run).
+  std::optional<PlantComparison> mujoco;
   /// The simulation's verdict alone (the certificate is the report's: VerifyReport::pass).
   bool simulation_pass() const { return status == "completed" && torque_ok && error_ok && agreement_ok; }
 };
@@ -68,7 +91,16 @@ struct CertificationCheck {
 /// The check of a certificate (the first failing condition written out with its numbers).
 CertificationCheck certification_check(const Certificate& cert);
 
+/// The plant a verification simulates: rcgain's own dynamics, or MuJoCo's (mujoco_plant.hpp).
+enum class Plant { Rcgain, MuJoCo };
+const char* plant_name(Plant p);
+
 struct VerifyOptions {
+  Plant plant = Plant::Rcgain;
+  /// The MuJoCo plant's step and integrator (plant MuJoCo only). The RK4 agreement check is
+  /// rcgain's own integrators' and is not run with it: the comparison with rcgain's run takes
+  /// its place.
+  MujocoOptions mujoco;
   bool check_agreement = true;  ///< the RK4 run (the slow part)
   double torque_margin = -1;    ///< < 0: the case's
   /// Hz; < 0: the case's "control": {"rate"} (sampled-data when it names one); 0: continuous.
@@ -98,6 +130,18 @@ struct VerifyReport {
   Coordinates coordinates;  ///< of the gains verified (coordinates.hpp)
   std::optional<L2Measurement> l2;  ///< when measured: a ratio above a certified γ fails the verification
   CertificationCheck certification;
+  Plant plant = Plant::Rcgain;
+  /// The MuJoCo plant's setup (plant MuJoCo only).
+  struct MujocoSetup {
+    std::string version;
+    MujocoModelSource source;
+    MujocoIntegrator integrator = MujocoIntegrator::RK4;
+    double timestep = 0;
+    int substeps = 0;
+    /// The case runs its controller in continuous time: sampled at mujoco_default_rate for MuJoCo.
+    bool rate_defaulted = false;
+  };
+  std::optional<MujocoSetup> mujoco;
   /// Every scenario passed in simulation and the L2 measurement held (whatever the certificate).
   bool simulation_pass() const;
   /// Why the simulation failed, in one sentence with its numbers (the first failing check of the
@@ -166,6 +210,14 @@ double reference_rtol(double agreement_tolerance);
 /// Re z ≤ 0; 2.785 on the negative real axis, 2.828 on the imaginary): reach 2 keeps every mode the
 /// estimate ρ covers within it, with 30 % to spare for what ρ leaves out (C(q, q̇), g).
 constexpr double kRk4FirstReach = 2.0;
+
+/// The verdict of one scenario's run (status, torque peaks against the limits less `margin`, the
+/// tracking error per period), the agreement left to the caller.
+ScenarioVerdict scenario_verdict(const Scenario& sc, const SimulationResult& r, const CaseSimulation& cs, double margin);
+
+/// The scenarios of `cs` run in MuJoCo and in rcgain's simulator side by side (plant MuJoCo):
+/// the verdicts from MuJoCo's runs, rcgain's in PlantComparison (verify_mujoco.cpp).
+void verify_in_mujoco(const CaseSimulation& cs, const VerifyOptions& vo, double margin, VerifyReport& rep);
 
 /// Verifies `gains` (the case's when null) on the case's scenarios.
 VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& options = {});

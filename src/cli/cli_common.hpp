@@ -127,6 +127,7 @@ void add_tune(CLI::App& app, int& exit_code);
 void add_design(CLI::App& app, int& exit_code);
 void add_pareto(CLI::App& app, int& exit_code);
 void add_serve(CLI::App& app, int& exit_code);
+void add_export_mjcf(CLI::App& app, int& exit_code);
 /// data/cases/paper.json of the source tree (tune and pareto default to it).
 std::string default_case();
 

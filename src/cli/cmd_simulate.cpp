@@ -2,7 +2,8 @@
 //   [--integrator rk4|dopri5|rosw] [--dt h | --rtol r --atol a] [--saturate] [--scenario NAME]
 //   [--samples K] [--csv OUT] [--json OUT]
 // rcgain verify CASE_OR_GAINSET [--json OUT] [--no-agreement] [--rate HZ] [--no-l2] [--constants certified|reported]
-//   [--bounds FILE] [--lowest-rate [--rate-range LO:HI]]
+//   [--bounds FILE] [--lowest-rate [--rate-range LO:HI]] [--plant rcgain|mujoco [--mujoco-timestep S]
+//   [--mujoco-integrator rk4|euler|implicit]]
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -16,6 +17,7 @@
 #include "rcgain/error.hpp"
 #include "rcgain/gainset.hpp"
 #include "rcgain/io.hpp"
+#include "rcgain/mujoco_plant.hpp"
 #include "rcgain/simulate.hpp"
 #include "rcgain/verify.hpp"
 
@@ -127,9 +129,9 @@ void add_simulate(CLI::App& app, int& exit_code) {
 namespace {
 
 struct VerifyCliOptions {
-  std::string file, json, constants, rate_range = "50:100000", initial;
+  std::string file, json, constants, rate_range = "50:100000", initial, plant = "rcgain", mujoco_integrator = "rk4";
   BoundsSource bounds;
-  double rate = -1, max_seconds = 600;
+  double rate = -1, max_seconds = 600, mujoco_timestep = 0;
   bool no_agreement = false, accept_changed = false, no_l2 = false, lowest_rate = false, quiet = false,
        allow_uncertified = false;
 };
@@ -173,9 +175,19 @@ void add_verify(CLI::App& app, int& exit_code) {
   sub->add_flag("--allow-uncertified", o->allow_uncertified,
                 "simulate a gain set whose record says it is not certified (tune's closest_attempt.json); the verdict "
                 "still fails, every line marked UNCERTIFIED");
+  sub->add_option("--plant", o->plant,
+                  "the plant simulated: rcgain (its own dynamics, default) or mujoco (MuJoCo's, beside rcgain's run of the "
+                  "same gains; docs/mujoco.md)")
+      ->check(CLI::IsMember({"rcgain", "mujoco"}));
+  sub->add_option("--mujoco-timestep", o->mujoco_timestep,
+                  "MuJoCo's step, s, dividing the control period (default: the longest <= 1e-4 s that does)")
+      ->check(positive_number());
+  sub->add_option("--mujoco-integrator", o->mujoco_integrator, "MuJoCo's integrator: rk4 (default), euler or implicit")
+      ->check(CLI::IsMember({"rk4", "euler", "implicit"}));
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
   sub->callback([o, &exit_code] {
     check_outputs({o->json});
+
     std::pair<double, double> range{0, 0};
     if (o->lowest_rate) range = parse_rate_range(o->rate_range);
     CaseAndGains cg = load_case_or_gainset(o->file, o->accept_changed, robot_read_options());
@@ -194,6 +206,26 @@ void add_verify(CLI::App& app, int& exit_code) {
     vo.measure_l2 = !o->no_l2;
     vo.initial = o->initial;
     vo.max_wall_seconds = o->max_seconds;
+    if (o->plant == "mujoco") {
+      vo.plant = Plant::MuJoCo;
+      vo.mujoco.timestep = o->mujoco_timestep;
+      mujoco_integrator_from_name(o->mujoco_integrator, &vo.mujoco.integrator);
+      // a step that does not divide the period is the option's fault, said before any work
+      SimulationOptions so = case_simulation(cg.c).options;
+      if (o->rate >= 0) so.control_rate = o->rate;
+      double rate = 0, step = 0;
+      int substeps = 0;
+      try {
+        mujoco_timing(so, vo.mujoco, &rate, &step, &substeps);
+      } catch (const InputError& e) {
+        throw InputError("", "--mujoco-timestep", e.reason());
+      }      std::string why;
+      if (!mujoco_available(&why)) {
+        std::cerr << "rcgain: --plant mujoco: MuJoCo is not available: " << why << "\n";
+        exit_code = kInternal;
+        return;
+      }
+    }
     // the gains certified again, every time: from --bounds (or a search asked for), else the gain
     // set's own bounds file, else the case's
     CertifyOptions co = recertify_options(cg);

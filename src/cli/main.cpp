@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
   add_design(app, exit_code);
   add_pareto(app, exit_code);
   add_serve(app, exit_code);
+  add_export_mjcf(app, exit_code);
   add_strict_flag(app);
   forbid_non_finite(app);
   try {
@@ -56,7 +57,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::RequiredError& e) {
     if (app.get_subcommands().empty()) {
       std::cerr << "rcgain: " << (argc > 1 ? "unknown subcommand '" + std::string(argv[1]).substr(0, 40) + "'; " : std::string())
-                << "a subcommand is required: dynamics, bounds, certify, contour, simulate, verify, tune, design, pareto or serve "
+                << "a subcommand is required: dynamics, bounds, certify, contour, simulate, verify, tune, design, pareto, serve or export-mjcf "
                    "(rcgain --help; rcgain SUBCOMMAND --help)\n";
       return kBadInput;
     }
