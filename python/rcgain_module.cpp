@@ -8,6 +8,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "rcgain/gains_json.hpp"
 #include "rcgain/batch.hpp"
 #include "rcgain/json_field.hpp"
 #include "rcgain/bounds.hpp"
@@ -20,6 +21,7 @@
 #include "rcgain/verify.hpp"
 #include "rcgain/dynamics.hpp"
 #include "rcgain/error.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 #include "rcgain/tune.hpp"
 

@@ -1,3 +1,5 @@
+#include "rcgain/reference_json.hpp"
+#include "rcgain/gains_json.hpp"
 #include "rcgain/case.hpp"
 #include "rcgain/json_field.hpp"
 

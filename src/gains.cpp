@@ -1,3 +1,4 @@
+#include "rcgain/gains_json.hpp"
 #include "rcgain/gains.hpp"
 
 #include "rcgain/coordinates_json.hpp"

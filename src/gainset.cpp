@@ -1,3 +1,4 @@
+#include "rcgain/gains_json.hpp"
 #include "rcgain/gainset.hpp"
 
 #include <filesystem>

@@ -11,6 +11,7 @@
 
 #include "mujoco_module.hpp"
 #include "module_loader.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/controller.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/mjcf.hpp"

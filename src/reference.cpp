@@ -1,3 +1,4 @@
+#include "rcgain/reference_json.hpp"
 #include "rcgain/reference.hpp"
 
 #include <algorithm>

@@ -5,10 +5,12 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "rcgain/gains_json.hpp"
 #include "rcgain/dynamics.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/case.hpp"
 #include "rcgain/json_field.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 
 namespace rcgain {

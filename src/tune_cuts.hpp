@@ -4,6 +4,7 @@
 
 #include <vector>
 
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 #include "rcgain/tune.hpp"
 

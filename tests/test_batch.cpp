@@ -2,6 +2,7 @@
 // number of threads; metrics-only runs keep the same metrics; errors come back as InputError.
 #include <gtest/gtest.h>
 
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/batch.hpp"
 #include "rcgain/error.hpp"
 #include "test_paper_case.hpp"

@@ -10,6 +10,7 @@
 #include "rcgain/case.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/io.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 #include "test_util.hpp"
 

@@ -18,6 +18,7 @@
 #include "rcgain/gainset.hpp"
 #include "rcgain/io.hpp"
 #include "rcgain/l2_gain.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 #include "test_paper_case.hpp"
 #include "test_util.hpp"

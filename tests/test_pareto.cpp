@@ -13,6 +13,7 @@
 #include "rcgain/controller.hpp"
 #include "rcgain/io.hpp"
 #include "rcgain/pareto.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 #include "test_paper_case.hpp"
 #include "test_util.hpp"

@@ -11,6 +11,7 @@
 #include "rcgain/dynamics.hpp"
 #include "rcgain/ode.hpp"
 #include "rcgain/rosenbrock.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 #include "test_util.hpp"
 

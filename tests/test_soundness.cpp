@@ -22,6 +22,7 @@
 #include "rcgain/interval.hpp"
 #include "rcgain/io.hpp"
 #include "rcgain/model.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 #include "random_robots.hpp"
 #include "test_paper_case.hpp"

@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 
 #include "rcgain/io.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 #include "rcgain/tune.hpp"
 #include "test_paper_case.hpp"

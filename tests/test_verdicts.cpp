@@ -23,6 +23,7 @@
 #include "rcgain/io.hpp"
 #include "rcgain/l2_linearised.hpp"
 #include "rcgain/l2_measure.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 #include "rcgain/tune.hpp"
 #include "rcgain/verify.hpp"

@@ -11,6 +11,7 @@
 
 #include "rcgain/bounds.hpp"
 #include "rcgain/gains.hpp"
+#include "rcgain/json_field.hpp"
 #include "rcgain/reference.hpp"
 #include "rcgain/robot.hpp"
 

@@ -8,7 +8,6 @@
 #include <vector>
 
 #include "rcgain/coordinates.hpp"
-#include "rcgain/json_field.hpp"
 
 namespace rcgain {
 
@@ -36,17 +35,7 @@ struct CtGains {
   std::vector<double> Kp, Kd;
 };
 
-/// Reads {"alpha", "Kp": [..] | v, "Kd": [..] | v, "kD1", "KI": [..] | v, "Q": [..] | v | [[..] per k], "N"
-/// [, "coordinates"][, "frame"]} for n joints (a scalar v means v·I); "coordinates" as a gain set
-/// records it (coordinates_json.hpp), else S = I. "frame": "x" (a case's gains only) says the
-/// numbers are in the case's coordinates x: the case maps them with joint_space_gains.
-Gains parse_gains(const Field& f, int n);
-CtGains parse_ct_gains(const Field& f, int n);
-
 /// The joint-space gains of gains stated in coordinates x = S⁻¹q (coordinates.hpp):
 /// Kp, Kd, KI ← S⁻¹(·)S⁻¹, Qk ← S⁻¹Qk; α, kD1, N kept; the result carries `coordinates`.
 Gains joint_space_gains(Gains x_gains, const Coordinates& coordinates);
-/// A diagonal given as a scalar (v·I) or as n values.
-std::vector<double> parse_diagonal(const Field& f, int n);
-
 }  // namespace rcgain

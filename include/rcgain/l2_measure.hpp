@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "rcgain/l2_linearised.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 
 namespace rcgain {

@@ -25,6 +25,8 @@
 
 namespace rcgain {
 
+struct CaseSimulation;  // case_simulation.hpp: a case's loop, options and scenarios
+
 enum class MujocoIntegrator { Euler, RK4, Implicit };
 const char* mujoco_integrator_name(MujocoIntegrator k);
 /// "euler", "rk4", "implicit"; false for anything else.

@@ -9,7 +9,6 @@
 #include <type_traits>
 #include <vector>
 
-#include "rcgain/json_field.hpp"
 
 namespace rcgain {
 
@@ -79,11 +78,6 @@ struct Reference {
     }
   }
 };
-
-/// Reads a reference: {"omega" | "period", "a0", "harmonics": [{"k", "a", "b"}]} or the sines
-/// form {"omega" | "period", "terms": [{"joint", "k", "amplitude", "phase"}]} (A·sin(kωt + φ),
-/// joint numbered from 1), for a robot of n joints.
-Reference parse_reference(const Field& f, int n);
 
 /// A certified sup norm over one period.
 struct SupNorm {

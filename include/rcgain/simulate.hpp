@@ -16,9 +16,6 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
-#include "rcgain/case.hpp"
 #include "rcgain/gains.hpp"
 #include "rcgain/model.hpp"
 #include "rcgain/reference.hpp"
@@ -208,24 +205,6 @@ inline double metric_samples(double t_end, double period, int samples_per_period
 /// max_wall_seconds, divergence and stall detection) with its status saying which bound struck.
 SimulationResult simulate(const ClosedLoop& loop, const Scenario& scenario, const SimulationOptions& options);
 
-/// The closed loop, options and scenarios of a case's "simulation" object (validated; JSON
-/// pointers under /simulation in errors). Friction defaults to the robot file's.
-struct CaseSimulation {
-  ClosedLoop loop;
-  /// The robot loop.plant_model was built from (the case's, or its "plant" file): what the
-  /// MuJoCo plant (mujoco_plant.hpp) loads.
-  Robot plant_robot;
-  SimulationOptions options;
-  std::vector<Scenario> scenarios;
-  double error_tolerance = 1e-2;     ///< verify: final-period max error must fall below, rad
-  /// verify: RK4 vs Dormand–Prince, rad. Not tighter: at a grazing velocity reversal (q̇_i touching 0)
-  /// the exact-sign friction model decides stick or slip on a hair, which moves q by ~1e-6 rad.
-  double agreement_tolerance = 1e-5;
-  double rk4_dt = 1e-4;
-  double torque_margin = 0.0;        ///< tune: peak |u_i| ≤ (1 − margin) τmax_i
-};
-CaseSimulation case_simulation(const Case& c);
-
 /// min over t of λmin(M(q_d(t))), sampled at `samples` instants of one period: the smallest
 /// inertia a mode of the loop linearised along the reference sees (an upper bound on the true
 /// minimum over the path, so a condition that fails with it fails somewhere on the path).
@@ -235,9 +214,6 @@ double min_inertia_along(const Model& model, const Reference& reference, int sam
 
 /// The resolved initial state of a scenario on a reference (rest: q_d(0), 0; moving: q_d(0), q̇_d(0)).
 Scenario scenario_state(const std::string& name, const std::string& kind, const Reference& r);
-
-nlohmann::json simulation_json(const SimulationResult& r, const SimulationOptions& o);
-std::string simulation_csv(const SimulationResult& r, int max_rows);
 
 const char* controller_name(ControllerKind k);
 const char* integrator_name(Integrator k);

@@ -25,6 +25,7 @@
 #include "rcgain/case.hpp"
 #include "rcgain/certificate.hpp"
 #include "rcgain/optimize.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 #include "rcgain/tune_diagnosis.hpp"
 #include "rcgain/verify.hpp"

@@ -25,6 +25,7 @@
 #include <nlohmann/json.hpp>
 
 #include "rcgain/case.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 
 namespace rcgain {

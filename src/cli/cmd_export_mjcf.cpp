@@ -7,6 +7,7 @@
 #include "rcgain/error.hpp"
 #include "rcgain/io.hpp"
 #include "rcgain/mjcf.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 
 namespace rcgain::cli {

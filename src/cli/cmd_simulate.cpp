@@ -18,6 +18,7 @@
 #include "rcgain/gainset.hpp"
 #include "rcgain/io.hpp"
 #include "rcgain/mujoco_plant.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 #include "rcgain/verify.hpp"
 

@@ -6,6 +6,7 @@
 #include "rcgain/case.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/json_field.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "rcgain/batch.hpp"
+#include "rcgain/case_simulation.hpp"
 #include "rcgain/simulate.hpp"
 #include "rcgain/verify.hpp"
 
