@@ -42,6 +42,14 @@ std::string attr(const std::string& s) {
   return o;
 }
 
+/// Text for an XML comment: attr's escapes and no "--", which XML forbids inside a comment (a
+/// robot's name or file may hold one).
+std::string comment(const std::string& s) {
+  std::string o = attr(s);
+  for (std::size_t k = o.find("--"); k != std::string::npos; k = o.find("--", k)) o.replace(k, 2, "- -");
+  return o;
+}
+
 double per_joint(const std::vector<double>& v, int i, double otherwise) {
   return i < static_cast<int>(v.size()) ? v[i] : otherwise;
 }
@@ -137,16 +145,13 @@ MjcfExport export_mjcf(const Robot& robot, const MjcfOptions& o) {
   const std::vector<std::string> names = mjcf_joint_names(robot);
   std::vector<std::string>& notes = out.notes;
   std::ostringstream x, bodies;
-  x << "<!-- " << attr(robot.name.empty() ? std::string("robot") : robot.name)
-    << " written by rcgain export-mjcf from " << attr(robot.source)
+  x << "<!-- " << comment(robot.name.empty() ? std::string("robot") : robot.name)
+    << " written by rcgain export-mjcf from " << comment(robot.source)
     << ": rcgain's model (body i = B_i, a hinge about its z axis), no geometry -->\n";
   x << "<mujoco model=\"" << attr(robot.name.empty() ? std::string("robot") : robot.name) << "\">\n";
   x << "  <compiler angle=\"radian\" autolimits=\"true\"/>\n";
-  x << "  <option gravity=\"" << (o.gravity ? num(m.gravity.x) + " " + num(m.gravity.y) + " " + num(m.gravity.z) : "0 0 0")
-    << "\"";
-  if (o.timestep > 0) x << " timestep=\"" << num(o.timestep) << "\"";
-  if (!o.integrator.empty()) x << " integrator=\"" << o.integrator << "\"";
-  x << ">\n    <flag contact=\"disable\"/>\n  </option>\n";
+  x << "  <option gravity=\"" << num(m.gravity.x) << " " << num(m.gravity.y) << " " << num(m.gravity.z)
+    << "\">\n    <flag contact=\"disable\"/>\n  </option>\n";
   std::string indent = "    ";
   for (int i = 0; i < m.n; ++i) {
     const Mat3<double>& R = m.R[i];
@@ -164,7 +169,7 @@ MjcfExport export_mjcf(const Robot& robot, const MjcfOptions& o) {
     indent.resize(indent.size() - 2);
     bodies << indent << "</body>\n";
   }
-  for (const std::string& note : notes) x << "  <!-- " << attr(note) << " -->\n";
+  for (const std::string& note : notes) x << "  <!-- " << comment(note) << " -->\n";
   x << "  <worldbody>\n" << bodies.str();
   x << "  </worldbody>\n</mujoco>\n";
   out.xml = x.str();

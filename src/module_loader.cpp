@@ -80,4 +80,13 @@ void* load_module_symbol(const std::vector<fs::path>& candidates, const char* sy
   throw std::runtime_error("cannot load " + what + " (rebuild or reinstall rcgain, or set RCGAIN_MODULE_DIR to the directory that holds it); tried:" + tried);
 }
 
+std::function<std::string(void* handle)> abi_check(const char* abi_symbol, std::string ours) {
+  return [abi_symbol, ours = std::move(ours)](void* handle) -> std::string {
+    auto abi = reinterpret_cast<const char* (*)()>(::dlsym(handle, abi_symbol));
+    if (!abi) return std::string("no symbol ") + abi_symbol;
+    const std::string theirs = abi();
+    return theirs == ours ? std::string() : "built for " + theirs + ", not " + ours;
+  };
+}
+
 }  // namespace rcgain::detail

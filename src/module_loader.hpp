@@ -26,6 +26,10 @@ std::vector<std::filesystem::path> module_candidates(const std::string& file, co
 /// the symbol and passes `check` (given the handle: an empty string, or why this copy will not
 /// do, e.g. built from another version). Throws std::runtime_error naming `what`, every path
 /// tried and why each failed, and what to do.
+/// load_module_symbol's check that a module was built with this library: its function
+/// `abi_symbol` (const char* (*)()) must return `ours`; otherwise why not, in words.
+std::function<std::string(void* handle)> abi_check(const char* abi_symbol, std::string ours);
+
 void* load_module_symbol(const std::vector<std::filesystem::path>& candidates, const char* symbol, const std::string& what,
                          const std::function<std::string(void* handle)>& check = {});
 

@@ -1,7 +1,5 @@
 #include "rcgain/mujoco_plant.hpp"
 
-#include <dlfcn.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -15,6 +13,7 @@
 #include "rcgain/controller.hpp"
 #include "rcgain/error.hpp"
 #include "rcgain/mjcf.hpp"
+#include "rcgain/ode.hpp"
 
 namespace rcgain {
 
@@ -40,15 +39,10 @@ const detail::MjApi* api(std::string* why) {
       return l;
     }
     try {
-      const auto check = [](void* handle) -> std::string {
-        auto abi = reinterpret_cast<const char* (*)()>(::dlsym(handle, detail::kMujocoAbiSymbol));
-        if (!abi) return std::string("no symbol ") + detail::kMujocoAbiSymbol;
-        const std::string theirs = abi(), ours = detail::mujoco_module_abi();
-        return theirs == ours ? std::string() : "built for " + theirs + ", not " + ours;
-      };
       auto fn = reinterpret_cast<detail::MjApiFn>(detail::load_module_symbol(
           detail::module_candidates(detail::kMujocoModuleFile, reinterpret_cast<const void*>(&mujoco_version)),
-          detail::kMujocoApiSymbol, "the MuJoCo module rcgain_mujoco.so", check));
+          detail::kMujocoApiSymbol, "the MuJoCo module rcgain_mujoco.so",
+          detail::abi_check(detail::kMujocoAbiSymbol, detail::mujoco_module_abi())));
       l.api = fn();
     } catch (const std::exception& e) {
       l.error = e.what();
@@ -236,7 +230,8 @@ void mujoco_timing(const SimulationOptions& o, const MujocoOptions& mo, double* 
   *timestep = T / *substeps;
 }
 
-MujocoRun simulate_mujoco(const CaseSimulation& cs, const Robot& plant_robot, const Scenario& sc, const MujocoOptions& mo) {
+MujocoRun simulate_mujoco(const CaseSimulation& cs, const Scenario& sc, const MujocoOptions& mo) {
+  const Robot& plant_robot = cs.plant_robot;
   const auto wall0 = std::chrono::steady_clock::now();
   const SimulationOptions& o = cs.options;
   const ClosedLoop& loop = cs.loop;
@@ -351,12 +346,11 @@ MujocoRun simulate_mujoco(const CaseSimulation& cs, const Robot& plant_robot, co
       const double h = t - t0;
       while (next_sample <= last_sample && next_sample * ds <= t + 1e-12 * h) {
         const double ts = next_sample * ds, th = std::min(1.0, std::max(0.0, (ts - t0) / h));
-        const double h00 = (1 + 2 * th) * (1 - th) * (1 - th), h10 = th * (1 - th) * (1 - th), h01 = th * th * (3 - 2 * th),
-                     h11 = th * th * (th - 1);
-        const double d00 = 6 * th * (th - 1) / h, d10 = (1 - th) * (1 - 3 * th), d01 = -d00, d11 = th * (3 * th - 2);
+        const HermiteBasis at(th, h);
+        const HermiteSlopeBasis slope(th, h);
         for (int i = 0; i < n; ++i) {
-          qs[i] = h00 * q[i] + h10 * h * qd[i] + h01 * q1[i] + h11 * h * qd1[i];
-          vs[i] = d00 * q[i] + d10 * qd[i] + d01 * q1[i] + d11 * qd1[i];
+          qs[i] = at(q[i], qd[i], q1[i], qd1[i]);
+          vs[i] = slope(q[i], qd[i], q1[i], qd1[i]);
         }
         record(ts, qs.data(), vs.data());
         ++next_sample;
@@ -394,10 +388,10 @@ std::vector<FrictionProbe> mujoco_friction_probe(double fc, double inertia, cons
   robot.joints.push_back(j);
   MujocoOptions mo;
   mo.prefer_urdf = false;
+  MujocoPlant plant(robot, mo);
   std::vector<FrictionProbe> out;
   for (double ratio : ratios) {
-    MujocoPlant plant(robot, mo);
-    plant.configure({0.0}, {0.0}, {fc}, {0, 0, 0}, timestep, integrator);
+    plant.configure({0.0}, {0.0}, {fc}, {0, 0, 0}, timestep, integrator);  // and MuJoCo's state reset
     const double zero = 0;
     plant.set_state(&zero, &zero, 0);
     const double tau = ratio * fc;

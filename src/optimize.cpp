@@ -3,7 +3,6 @@
 #include <chrono>
 #include <cmath>
 
-#include <dlfcn.h>
 #include <nlopt.hpp>
 
 #include "ipopt_module.hpp"
@@ -93,15 +92,10 @@ SolverSummary solve_nlopt(const SmoothProblem& p, const std::string& algorithm, 
 SolverSummary solve_ipopt(const SmoothProblem& p, double tol, int max_iter) {
   // Ipopt lives in the module rcgain_ipopt.so, loaded on the first solve (ipopt_module.hpp)
   static const detail::IpoptSolveFn solve = [] {
-    const auto check = [](void* handle) -> std::string {
-      auto abi = reinterpret_cast<const char* (*)()>(::dlsym(handle, detail::kIpoptAbiSymbol));
-      if (!abi) return std::string("no symbol ") + detail::kIpoptAbiSymbol;
-      const std::string theirs = abi(), ours = detail::ipopt_module_abi();
-      return theirs == ours ? std::string() : "built for " + theirs + ", not " + ours;
-    };
     return reinterpret_cast<detail::IpoptSolveFn>(detail::load_module_symbol(
         detail::module_candidates(detail::kIpoptModuleFile, reinterpret_cast<const void*>(&solve_ipopt)),
-        detail::kIpoptSolveSymbol, "the Ipopt module rcgain_ipopt.so", check));
+        detail::kIpoptSolveSymbol, "the Ipopt module rcgain_ipopt.so",
+        detail::abi_check(detail::kIpoptAbiSymbol, detail::ipopt_module_abi())));
   }();
   SolverSummary s;
   solve(&p, tol, max_iter, &s);

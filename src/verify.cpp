@@ -202,6 +202,16 @@ double reference_rtol(double agreement_tolerance) { return std::min(1e-9, 1e-4 *
 
 namespace {
 
+/// max Kd_x / (2μ_x): the rate below which the sampled velocity loop breaks Kd T/μ < 2.
+double velocity_loop_min_rate(const Gains& gains, double mu) {
+  double kd_x = 0;
+  for (std::size_t i = 0; i < gains.Kd.size(); ++i) kd_x = std::max(kd_x, gains.Kd[i] / damping_weight(gains, static_cast<int>(i)));
+  return kd_x / (2 * mu);
+}
+
+/// The MuJoCo plant samples a continuous case's controller (at mujoco_default_rate).
+bool rate_defaults(const VerifyOptions& vo, double rate) { return vo.plant == Plant::MuJoCo && !(rate > 0); }
+
 /// The certificate of `gains` on the case: the caller's, or made here from the constants.
 Certificate certificate_of(const Case& c, const Gains& gains, const VerifyOptions& vo) {
   if (vo.certificate) return *vo.certificate;
@@ -211,6 +221,14 @@ Certificate certificate_of(const Case& c, const Gains& gains, const VerifyOption
 }
 
 }  // namespace
+
+double verify_control_rate(const Case& c, const Gains& gains, const VerifyOptions& vo) {
+  const CaseSimulation cs = case_simulation(c);
+  const double rate = vo.control_rate >= 0 ? vo.control_rate : cs.options.control_rate;
+  if (!rate_defaults(vo, rate)) return rate;
+  return mujoco_default_rate(
+      velocity_loop_min_rate(gains, min_inertia_along(cs.loop.plant_model, cs.loop.reference, 64, gains.coordinates)));
+}
 
 const char* plant_name(Plant p) { return p == Plant::MuJoCo ? "mujoco" : "rcgain"; }
 
@@ -245,12 +263,10 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
   rep.path_min_inertia = min_inertia_along(cs.loop.plant_model, cs.loop.reference, 64, gains.coordinates);
   rep.coordinates = gains.coordinates;
   rep.certification = certification_check(cert);
-  double kd_x = 0;
-  for (std::size_t i = 0; i < gains.Kd.size(); ++i) kd_x = std::max(kd_x, gains.Kd[i] / damping_weight(gains, static_cast<int>(i)));
-  rep.velocity_loop_min_rate = kd_x / (2 * rep.path_min_inertia);
+  rep.velocity_loop_min_rate = velocity_loop_min_rate(gains, rep.path_min_inertia);
   // MuJoCo's plant runs the controller sampled: a continuous case at mujoco_default_rate, and
   // rcgain's comparison run with it
-  const bool rate_defaulted = vo.plant == Plant::MuJoCo && !(cs.options.control_rate > 0);
+  const bool rate_defaulted = rate_defaults(vo, cs.options.control_rate);
   if (rate_defaulted) cs.options.control_rate = mujoco_default_rate(rep.velocity_loop_min_rate);
   rep.timing = timing_name(cs.options);
   rep.control_rate = cs.options.control_rate;
@@ -260,7 +276,6 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
     rep.l2->constants = rep.certification.constants;
   }
   if (vo.plant == Plant::MuJoCo) {
-    rep.plant = Plant::MuJoCo;
     verify_in_mujoco(cs, vo, margin, rep);
     rep.mujoco->rate_defaulted = rate_defaulted;
     return rep;
@@ -284,7 +299,6 @@ VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& vo) 
     const Scenario& sc = cs.scenarios[k];
     const SimulationResult& r = runs[k];
     ScenarioVerdict v = scenario_verdict(sc, r, cs, margin);
-    v.agreement_tolerance = cs.agreement_tolerance;
     v.agreement_ok = !vo.check_agreement && r.ok();
     if (vo.check_agreement && r.ok()) {
       SimulationOptions tight = o, fixed = o;
@@ -501,7 +515,7 @@ nlohmann::json verify_json(const VerifyReport& r) {
             {"path_min_inertia", r.path_min_inertia},
             {"coordinates", coordinates_json(r.coordinates)},
             {"velocity_loop_min_rate", r.velocity_loop_min_rate},
-            {"plant", plant_name(r.plant)},
+            {"plant", plant_name(r.plant())},
             {"scenarios", sc}};
   if (r.mujoco) {
     const VerifyReport::MujocoSetup& m = *r.mujoco;

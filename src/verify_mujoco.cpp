@@ -68,7 +68,7 @@ void verify_in_mujoco(const CaseSimulation& cs, const VerifyOptions& vo, double 
   std::vector<std::future<MujocoRun>> mujoco_runs;
   for (const Scenario& sc : cs.scenarios)
     mujoco_runs.push_back(std::async(std::launch::async, [&mj, &vo, sc] {
-      return simulate_mujoco(mj, mj.plant_robot, sc, vo.mujoco);
+      return simulate_mujoco(mj, sc, vo.mujoco);
     }));
   std::vector<BatchJob> jobs;
   for (const Scenario& sc : cs.scenarios) jobs.push_back({std::nullopt, sc, o});

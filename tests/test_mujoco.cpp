@@ -113,6 +113,21 @@ TEST(Mujoco, EveryBundledRobotsModelAgreesWithRcgains) {
   }
 }
 
+// XML forbids "--" inside a comment: a robot named with one still gives a file MuJoCo reads.
+TEST(Mujoco, AnExportedModelIsWellFormedWhateverTheRobotIsNamed) {
+  REQUIRE_MUJOCO();
+  Robot robot = load_robot(test::data_path("robots/panda.json"));
+  robot.name = "arm--v2 <\"test\"> & co -";
+  const MjcfExport ex = export_mjcf(robot);
+  const std::string first_comment = ex.xml.substr(0, ex.xml.find("-->"));
+  EXPECT_EQ(first_comment.find("--", 4), std::string::npos) << first_comment;
+  EXPECT_NE(ex.xml.find("model=\"arm--v2 &lt;&quot;test&quot;&gt; &amp; co -\""), std::string::npos);
+  MujocoOptions mo;
+  mo.prefer_urdf = false;
+  const MujocoPlant plant(robot, mo);
+  EXPECT_EQ(plant.dof(), 7);
+}
+
 TEST(Mujoco, URDFsMuJoCoRefusesAreWrittenAsMjcfAndSaySo) {
   REQUIRE_MUJOCO();
   const MujocoPlant plant(load_robot(test::data_path("robots/paper-3dof.urdf")));

@@ -20,10 +20,6 @@ namespace rcgain {
 struct MjcfOptions {
   /// Per joint; empty: the robot file's.
   std::vector<double> viscous, coulomb;
-  bool gravity = true;
-  /// The simulation options written into <option> (0: MuJoCo's default).
-  double timestep = 0;
-  std::string integrator;  ///< "Euler", "RK4", "implicit"; empty: MuJoCo's default
 };
 
 struct MjcfExport {

@@ -118,13 +118,12 @@ struct MujocoRun {
 /// when a given step does not divide the period.
 void mujoco_timing(const SimulationOptions& o, const MujocoOptions& mo, double* rate, double* timestep, int* substeps);
 
-/// Runs scenario `sc` of the case's loop in MuJoCo with `plant_robot` (the case's robot, or its
+/// Runs scenario `sc` of the case's loop in MuJoCo with cs.plant_robot (the case's robot, or its
 /// "plant" file). The repetitive controller is RepetitiveController at the rate mujoco_timing
 /// gives. Friction mode Off zeroes damping and frictionloss; Compensated is refused (the
 /// repetitive controller does not compensate); the case's tanh smoothing does not apply (MuJoCo
 /// has its own law). Disturbance terms are applied at each MuJoCo step's start.
-MujocoRun simulate_mujoco(const CaseSimulation& cs, const Robot& plant_robot, const Scenario& sc,
-                          const MujocoOptions& mo = {});
+MujocoRun simulate_mujoco(const CaseSimulation& cs, const Scenario& sc, const MujocoOptions& mo = {});
 
 /// MuJoCo's frictionloss against the exact sign law on one joint of inertia `inertia` (no
 /// gravity, no damping) with Coulomb friction fc: for each ratio r, the torque r·fc held for

@@ -44,6 +44,19 @@ struct HermiteBasis {
   double operator()(double x0, double f0, double x1, double f1) const { return c0 * x0 + c1 * f0 + c2 * x1 + c3 * f1; }
 };
 
+/// The derivative of the same cubic at θ, d/dt x(t0 + θh) = c0 x0 + c1 f0 + c2 x1 + c3 f1.
+struct HermiteSlopeBasis {
+  double c0, c1, c2, c3;
+  HermiteSlopeBasis(double theta, double h) {
+    const double t2 = theta * theta;
+    c0 = (6 * t2 - 6 * theta) / h;
+    c1 = 3 * t2 - 4 * theta + 1;
+    c2 = -c0;
+    c3 = 3 * t2 - 2 * theta;
+  }
+  double operator()(double x0, double f0, double x1, double f1) const { return c0 * x0 + c1 * f0 + c2 * x1 + c3 * f1; }
+};
+
 /// The cubic Hermite interpolant at t0 + θh through (x0, f0) at θ = 0 and (x1, f1) at θ = 1.
 inline double hermite(double theta, double h, double x0, double f0, double x1, double f1) {
   return HermiteBasis(theta, h)(x0, f0, x1, f1);

@@ -131,8 +131,7 @@ struct VerifyReport {
   Coordinates coordinates;  ///< of the gains verified (coordinates.hpp)
   std::optional<L2Measurement> l2;  ///< when measured: a ratio above a certified γ fails the verification
   CertificationCheck certification;
-  Plant plant = Plant::Rcgain;
-  /// The MuJoCo plant's setup (plant MuJoCo only).
+  /// The MuJoCo plant's setup (plant MuJoCo only: its presence says which plant ran).
   struct MujocoSetup {
     std::string version;
     MujocoModelSource source;
@@ -143,6 +142,7 @@ struct VerifyReport {
     bool rate_defaulted = false;
   };
   std::optional<MujocoSetup> mujoco;
+  Plant plant() const { return mujoco ? Plant::MuJoCo : Plant::Rcgain; }
   /// Every scenario passed in simulation and the L2 measurement held (whatever the certificate).
   bool simulation_pass() const;
   /// Why the simulation failed, in one sentence with its numbers (the first failing check of the
@@ -219,6 +219,11 @@ ScenarioVerdict scenario_verdict(const Scenario& sc, const SimulationResult& r, 
 /// The scenarios of `cs` run in MuJoCo and in rcgain's simulator side by side (plant MuJoCo):
 /// the verdicts from MuJoCo's runs, rcgain's in PlantComparison (verify_mujoco.cpp).
 void verify_in_mujoco(const CaseSimulation& cs, const VerifyOptions& vo, double margin, VerifyReport& rep);
+
+/// The controller rate verify(c, gains, options) runs at, Hz (0: continuous): options.control_rate
+/// when ≥ 0, else the case's; with the MuJoCo plant a continuous case at
+/// mujoco_default_rate(max Kd / (2μ)).
+double verify_control_rate(const Case& c, const Gains& gains, const VerifyOptions& options);
 
 /// Verifies `gains` (the case's when null) on the case's scenarios.
 VerifyReport verify(const Case& c, const Gains& gains, const VerifyOptions& options = {});

@@ -212,8 +212,8 @@ void add_verify(CLI::App& app, int& exit_code) {
       vo.mujoco.timestep = o->mujoco_timestep;
       mujoco_integrator_from_name(o->mujoco_integrator, &vo.mujoco.integrator);
       // a step that does not divide the period is the option's fault, said before any work
-      SimulationOptions so = case_simulation(cg.c).options;
-      if (o->rate >= 0) so.control_rate = o->rate;
+      SimulationOptions so;
+      so.control_rate = verify_control_rate(cg.c, cg.gains, vo);
       double rate = 0, step = 0;
       int substeps = 0;
       try {
